@@ -1,0 +1,112 @@
+//! `sensor-models map info | convert | distance`.
+
+use std::path::Path;
+
+use serde_json::json;
+
+use sensor_models::maps::{
+    DistanceField, DistanceOptions, LoadOptions, OccupancyGrid, load_map, save_map,
+};
+
+use crate::error::CliError;
+use crate::input::read_points;
+
+/// The summary of `map info`, as JSON.
+pub fn summary(grid: &OccupancyGrid) -> serde_json::Value {
+    let g = grid.geometry();
+    let o = g.origin();
+    let c = grid.counts();
+    json!({
+        "width": g.width(),
+        "height": g.height(),
+        "resolution": g.resolution(),
+        "origin": [o.x, o.y, o.theta],
+        "occupied": c.occupied,
+        "free": c.free,
+        "unknown": c.unknown,
+    })
+}
+
+/// Prints a map summary for a person.
+pub fn print_summary(name: &str, grid: &OccupancyGrid) {
+    let g = grid.geometry();
+    let o = g.origin();
+    let c = grid.counts();
+    let [ex, ey] = g.extent();
+    println!("{name}");
+    println!(
+        "  size        {} x {} cells at {} m ({ex:.2} m x {ey:.2} m)",
+        g.width(),
+        g.height(),
+        g.resolution()
+    );
+    println!("  origin      [{}, {}, {}]", o.x, o.y, o.theta);
+    println!(
+        "  cells       {} occupied, {} free, {} unknown",
+        c.occupied, c.free, c.unknown
+    );
+}
+
+/// `map info MAP`.
+pub fn info(map: &Path, json: bool) -> Result<(), CliError> {
+    let grid = load_map(map, LoadOptions::default())?;
+    if json {
+        println!("{}", summary(&grid));
+    } else {
+        print_summary(&map.display().to_string(), &grid);
+    }
+    Ok(())
+}
+
+/// `map convert IN OUT`.
+pub fn convert(input: &Path, output: &Path, json: bool) -> Result<(), CliError> {
+    let grid = load_map(input, LoadOptions::default())?;
+    save_map(&grid, output)?;
+    if json {
+        let mut s = summary(&grid);
+        s["written"] = json!(output.display().to_string());
+        println!("{s}");
+    } else {
+        println!(
+            "wrote {} ({} x {} cells)",
+            output.display(),
+            grid.width(),
+            grid.height()
+        );
+    }
+    Ok(())
+}
+
+/// `map distance MAP --points P`: metres to the nearest obstacle; `null` off the map, and on a
+/// map without obstacles (where the distance is infinite).
+pub fn distance(
+    map: &Path,
+    points: &Path,
+    unknown_occupied: bool,
+    json: bool,
+) -> Result<(), CliError> {
+    let grid = load_map(map, LoadOptions::default())?;
+    let points = read_points(points)?;
+    let field = DistanceField::with_options(
+        &grid,
+        DistanceOptions {
+            cap: None,
+            unknown_is_occupied: unknown_occupied,
+        },
+    );
+    let distances: Vec<Option<f32>> = points
+        .iter()
+        .map(|p| field.at_world(p[0], p[1]).filter(|d| d.is_finite()))
+        .collect();
+    if json {
+        println!("{}", json!({ "distances": distances }));
+    } else {
+        for (p, d) in points.iter().zip(&distances) {
+            match d {
+                Some(d) => println!("({:.3}, {:.3})  {d:.4} m", p[0], p[1]),
+                None => println!("({:.3}, {:.3})  -", p[0], p[1]),
+            }
+        }
+    }
+    Ok(())
+}

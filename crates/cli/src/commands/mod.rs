@@ -1,0 +1,4 @@
+//! One module per command group.
+
+pub mod demo;
+pub mod map;

@@ -1,0 +1,62 @@
+//! The CLI's error: one line on stderr, exit status 2.
+
+use std::path::PathBuf;
+
+/// Everything that makes a command fail.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CliError {
+    /// A map could not be read or written.
+    #[error(transparent)]
+    Map(#[from] sensor_models::maps::MapError),
+    /// An input file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An input JSON file is malformed.
+    #[error("{path}: {message}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with line and column.
+        message: String,
+    },
+    /// An output picture could not be written.
+    #[error("{path}: cannot write image: {message}")]
+    Image {
+        /// The file.
+        path: PathBuf,
+        /// The encoder's explanation.
+        message: String,
+    },
+}
+
+impl CliError {
+    /// Wraps an I/O error with its file.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        CliError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+/// One line: the message, then each source not already contained in it.
+pub fn one_line(err: &dyn std::error::Error) -> String {
+    let mut line = err.to_string();
+    let mut source = err.source();
+    while let Some(s) = source {
+        let text = s.to_string();
+        if !line.contains(&text) {
+            line.push_str(": ");
+            line.push_str(&text);
+        }
+        source = s.source();
+    }
+    line.replace('\n', " ")
+}

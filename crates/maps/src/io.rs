@@ -1,0 +1,66 @@
+//! Reading and writing maps by file extension: `.yaml` / `.yml` (map_server) or `.json`.
+
+use std::path::Path;
+
+use crate::error::MapError;
+use crate::json::{map_json_string, parse_map_json};
+use crate::occupancy::OccupancyGrid;
+use crate::ros::{LoadOptions, read_ros_map, write_ros_map};
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Yaml,
+    Json,
+}
+
+fn format_of(path: &Path) -> Result<Format, MapError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("yaml" | "yml") => Ok(Format::Yaml),
+        Some("json") => Ok(Format::Json),
+        _ => Err(MapError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+/// Reads a map: a map_server YAML (with its image) or a map JSON, by extension.
+///
+/// ```no_run
+/// use sensor_models_maps::{load_map, LoadOptions};
+/// let grid = load_map("maps/office.yaml", LoadOptions::default())?;
+/// println!("{} x {} cells", grid.width(), grid.height());
+/// # Ok::<(), sensor_models_maps::MapError>(())
+/// ```
+pub fn load_map(path: impl AsRef<Path>, options: LoadOptions) -> Result<OccupancyGrid, MapError> {
+    let path = path.as_ref();
+    match format_of(path)? {
+        Format::Yaml => read_ros_map(path, options),
+        Format::Json => {
+            let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            parse_map_json(&text, path, options)
+        }
+    }
+}
+
+/// Writes a map by extension: `.yaml` writes the YAML and a trinary PGM beside it (map_saver's
+/// format), `.json` the map JSON.
+pub fn save_map(grid: &OccupancyGrid, path: impl AsRef<Path>) -> Result<(), MapError> {
+    let path = path.as_ref();
+    match format_of(path)? {
+        Format::Yaml => write_ros_map(grid, path),
+        Format::Json => {
+            std::fs::write(path, map_json_string(grid)).map_err(|source| MapError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+        }
+    }
+}
