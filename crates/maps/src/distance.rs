@@ -10,7 +10,7 @@
 //! feature it splits the columns into strips and the row pass splits the rows, on rayon.
 
 use crate::grid::GridGeometry;
-use crate::occupancy::OccupancyGrid;
+use crate::occupancy::{OCCUPIED_THRESHOLD, OccupancyGrid};
 
 /// Options of the distance transform.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -45,8 +45,40 @@ pub struct DistanceField {
     cap: Option<f32>,
 }
 
-/// "No obstacle in this column": larger than any real distance, and its square fits in f64 exactly.
-const FAR: u32 = u32::MAX;
+/// A column distance in cells: u16 for grids under 65535 rows (half the memory traffic), else u32.
+/// `FAR` ("no obstacle in this column") is the type's maximum.
+trait ColumnDistance: Copy + Send + Sync + PartialEq + Ord + 'static {
+    const FAR: Self;
+    const ZERO: Self;
+    fn plus_one(self) -> Self;
+    fn to_f64(self) -> f64;
+}
+
+impl ColumnDistance for u16 {
+    const FAR: Self = u16::MAX;
+    const ZERO: Self = 0;
+    #[inline(always)]
+    fn plus_one(self) -> Self {
+        self.saturating_add(1)
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+}
+
+impl ColumnDistance for u32 {
+    const FAR: Self = u32::MAX;
+    const ZERO: Self = 0;
+    #[inline(always)]
+    fn plus_one(self) -> Self {
+        self.saturating_add(1)
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+}
 
 impl DistanceField {
     /// The exact, uncapped distance field of a grid; unknown cells are not obstacles.
@@ -56,8 +88,9 @@ impl DistanceField {
 
     /// The distance field of a grid with the given options.
     pub fn with_options(grid: &OccupancyGrid, options: DistanceOptions) -> Self {
-        let mask = grid.occupancy_mask(options.unknown_is_occupied);
-        Self::from_mask(*grid.geometry(), &mask, options.cap)
+        let unknown = options.unknown_is_occupied;
+        let obstacle = move |v: i8| v >= OCCUPIED_THRESHOLD || (unknown && v < 0);
+        Self::compute(*grid.geometry(), grid.data(), obstacle, options.cap)
     }
 
     /// The distance field of a row-major obstacle mask (true = obstacle) of the geometry's size.
@@ -66,17 +99,27 @@ impl DistanceField {
     /// If `obstacles.len()` is not the geometry's cell count (a programming error).
     pub fn from_mask(geometry: GridGeometry, obstacles: &[bool], cap: Option<f64>) -> Self {
         assert_eq!(obstacles.len(), geometry.len(), "mask size != grid size");
+        Self::compute(geometry, obstacles, |o| o, cap)
+    }
+
+    fn compute<T: Copy + Sync>(
+        geometry: GridGeometry,
+        cells: &[T],
+        obstacle: impl Fn(T) -> bool + Sync,
+        cap: Option<f64>,
+    ) -> Self {
         let cap = cap.filter(|c| !c.is_nan()).map(|c| c.max(0.0) as f32);
         let (w, h) = (geometry.width(), geometry.height());
-        let strips = column_pass(obstacles, w, h);
         let mut distances = vec![0.0f32; w * h];
-        row_pass(
-            &strips,
-            w,
-            geometry.resolution() as f32,
-            cap,
-            &mut distances,
-        );
+        let resolution = geometry.resolution() as f32;
+        // A column distance never exceeds the height, so u16 holds it below 65535 rows.
+        if h < usize::from(u16::MAX) {
+            let strips = column_pass::<T, u16>(cells, obstacle, w, h);
+            row_pass(&strips, w, resolution, cap, &mut distances);
+        } else {
+            let strips = column_pass::<T, u32>(cells, obstacle, w, h);
+            row_pass(&strips, w, resolution, cap, &mut distances);
+        }
         Self {
             geometry,
             distances,
@@ -133,10 +176,10 @@ impl DistanceField {
 
 /// Column strips of the first pass: each holds, for a range of columns, the vertical distance
 /// (in cells) to the nearest obstacle in the same column, row-major within the strip.
-struct Strip {
+struct Strip<D> {
     col0: usize,
     width: usize,
-    g: Vec<u32>,
+    g: Vec<D>,
 }
 
 fn strip_count(width: usize) -> usize {
@@ -151,35 +194,42 @@ fn strip_count(width: usize) -> usize {
     1
 }
 
-fn column_pass(obstacles: &[bool], w: usize, h: usize) -> Vec<Strip> {
+/// The column pass over cells `cells` (row-major, `w` wide), `obstacle` deciding each cell.
+fn column_pass<T: Copy + Sync, D: ColumnDistance>(
+    cells: &[T],
+    obstacle: impl Fn(T) -> bool + Sync,
+    w: usize,
+    h: usize,
+) -> Vec<Strip<D>> {
     let n = strip_count(w);
     let bounds: Vec<(usize, usize)> = (0..n).map(|i| (i * w / n, (i + 1) * w / n)).collect();
     let one = |&(c0, c1): &(usize, usize)| {
         let sw = c1 - c0;
-        let mut g = vec![FAR; sw * h];
-        // Downward sweep: distance to the nearest obstacle at or below.
+        // Zeroed pages come from the allocator for free; every entry is written below.
+        let mut g = vec![D::ZERO; sw * h];
+        // Upward sweep: distance to the nearest obstacle at or below.
         for row in 0..h {
-            let src = &obstacles[row * w + c0..row * w + c1];
+            let src = &cells[row * w + c0..row * w + c1];
             let (done, rest) = g.split_at_mut(row * sw);
             let cur = &mut rest[..sw];
             if row == 0 {
                 for (c, &o) in cur.iter_mut().zip(src) {
-                    *c = if o { 0 } else { FAR };
+                    *c = if obstacle(o) { D::ZERO } else { D::FAR };
                 }
             } else {
                 let prev = &done[(row - 1) * sw..];
                 for ((c, &o), &p) in cur.iter_mut().zip(src).zip(prev) {
-                    *c = if o { 0 } else { p.saturating_add(1) };
+                    *c = if obstacle(o) { D::ZERO } else { p.plus_one() };
                 }
             }
         }
-        // Upward sweep: the nearer of below and above.
+        // Downward sweep: the nearer of below and above.
         for row in (0..h.saturating_sub(1)).rev() {
             let (head, tail) = g.split_at_mut((row + 1) * sw);
             let cur = &mut head[row * sw..];
             let next = &tail[..sw];
             for (c, &nx) in cur.iter_mut().zip(next) {
-                *c = (*c).min(nx.saturating_add(1));
+                *c = (*c).min(nx.plus_one());
             }
         }
         Strip {
@@ -199,53 +249,71 @@ fn column_pass(obstacles: &[bool], w: usize, h: usize) -> Vec<Strip> {
 }
 
 /// Scratch space of the lower-envelope pass over one row.
-struct Envelope {
-    row: Vec<u32>,
+struct Envelope<D> {
+    row: Vec<D>,
+    /// Sites (columns) of the parabolas in the envelope.
     sites: Vec<u32>,
-    bounds: Vec<f64>,
+    /// `g(p)^2 + p^2` of each site.
+    heights: Vec<f64>,
+    /// Where parabola k starts to win, as the fraction `numer[k] / denom[k]` (denom > 0);
+    /// entry 0 stands for -inf and is never read.
+    numer: Vec<f64>,
+    denom: Vec<f64>,
+    /// Squared distances of the row, in cells^2.
+    d2: Vec<f32>,
 }
 
-impl Envelope {
+impl<D: ColumnDistance> Envelope<D> {
     fn new(w: usize) -> Self {
         Self {
-            row: vec![0; w],
+            row: vec![D::ZERO; w],
             sites: vec![0; w],
-            bounds: vec![0.0; w + 1],
+            heights: vec![0.0; w],
+            numer: vec![0.0; w],
+            denom: vec![1.0; w],
+            d2: vec![0.0; w],
         }
     }
 
     /// Fills `out` with the distances (metres) of one row, from the column distances `g`.
-    fn run(&mut self, g: &[u32], resolution: f32, cap: Option<f32>, out: &mut [f32]) {
+    ///
+    /// The intersections of parabolas are compared as cross-multiplied fractions, with no
+    /// division; every product is a whole number below 2^53 (and so exact in f64) while the
+    /// grid's sides stay below 2^17 cells.
+    fn run(&mut self, g: &[D], resolution: f32, cap: Option<f32>, out: &mut [f32]) {
         let w = g.len();
-        let sq = |v: u32| {
-            let v = f64::from(v);
+        let sq = |v: D| {
+            let v = v.to_f64();
             v * v
         };
         // Lower envelope of the parabolas y = (q - p)^2 + g(p)^2 over the sites p with finite g.
         let mut k: usize = 0;
         let mut have = false;
-        for q in 0..w {
-            if g[q] == FAR {
+        for (q, &gq) in g.iter().enumerate() {
+            if gq == D::FAR {
                 continue;
             }
-            let fq = sq(g[q]) + (q * q) as f64;
+            let qf = q as f64;
+            let fq = sq(gq) + qf * qf;
             if !have {
                 have = true;
                 self.sites[0] = q as u32;
-                self.bounds[0] = f64::NEG_INFINITY;
+                self.heights[0] = fq;
                 continue;
             }
             loop {
-                let p = self.sites[k] as usize;
-                let fp = sq(g[p]) + (p * p) as f64;
-                let s = (fq - fp) / (2.0 * (q - p) as f64);
-                if s <= self.bounds[k] {
-                    // bounds[0] is -inf, so k never underflows.
+                let p = f64::from(self.sites[k]);
+                let num = fq - self.heights[k];
+                let den = 2.0 * (qf - p);
+                // s = num / den <= numer[k] / denom[k]: parabola k never wins; drop it.
+                if k > 0 && num * self.denom[k] <= self.numer[k] * den {
                     k -= 1;
                 } else {
                     k += 1;
                     self.sites[k] = q as u32;
-                    self.bounds[k] = s;
+                    self.heights[k] = fq;
+                    self.numer[k] = num;
+                    self.denom[k] = den;
                     break;
                 }
             }
@@ -255,22 +323,29 @@ impl Envelope {
             out.fill(cap);
             return;
         }
-        self.bounds[k + 1] = f64::INFINITY;
         let mut j = 0;
-        for (q, o) in out.iter_mut().enumerate() {
-            while self.bounds[j + 1] < q as f64 {
+        for (q, d2) in self.d2[..w].iter_mut().enumerate() {
+            let qf = q as f64;
+            while j < k && self.numer[j + 1] < qf * self.denom[j + 1] {
                 j += 1;
             }
-            let p = self.sites[j] as usize;
-            let dq = q.abs_diff(p) as f64;
-            let d2 = dq * dq + sq(g[p]);
-            *o = ((d2.sqrt() as f32) * resolution).min(cap);
+            let p = f64::from(self.sites[j]);
+            *d2 = ((qf - p) * (qf - p) + self.heights[j] - p * p) as f32;
+        }
+        for (o, &d2) in out.iter_mut().zip(&self.d2[..w]) {
+            *o = (d2.sqrt() * resolution).min(cap);
         }
     }
 }
 
-fn row_pass(strips: &[Strip], w: usize, resolution: f32, cap: Option<f32>, out: &mut [f32]) {
-    let run_row = |env: &mut Envelope, row: usize, out_row: &mut [f32]| {
+fn row_pass<D: ColumnDistance>(
+    strips: &[Strip<D>],
+    w: usize,
+    resolution: f32,
+    cap: Option<f32>,
+    out: &mut [f32],
+) {
+    let run_row = |env: &mut Envelope<D>, row: usize, out_row: &mut [f32]| {
         if let [only] = strips {
             env.run(&only.g[row * w..(row + 1) * w], resolution, cap, out_row);
         } else {
@@ -287,13 +362,14 @@ fn row_pass(strips: &[Strip], w: usize, resolution: f32, cap: Option<f32>, out: 
     {
         use rayon::prelude::*;
         if strips.len() > 1 {
-            out.par_chunks_mut(w)
-                .enumerate()
-                .for_each_init(|| Envelope::new(w), |env, (row, o)| run_row(env, row, o));
+            out.par_chunks_mut(w).enumerate().for_each_init(
+                || Envelope::<D>::new(w),
+                |env, (row, o)| run_row(env, row, o),
+            );
             return;
         }
     }
-    let mut env = Envelope::new(w);
+    let mut env = Envelope::<D>::new(w);
     for (row, o) in out.chunks_mut(w).enumerate() {
         run_row(&mut env, row, o);
     }
@@ -347,6 +423,46 @@ mod tests {
                         "trial {trial} ({w}x{h}) cell {i}: {got} vs {want}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn wide_grid_equals_brute_force() {
+        // Wide enough for the parallel path's column strips (with the `parallel` feature).
+        let mut rng = StdRng::seed_from_u64(11);
+        let (w, h) = (700, 23);
+        let mask: Vec<bool> = (0..w * h).map(|_| rng.random_bool(0.002)).collect();
+        let geometry = GridGeometry::new(w, h, 0.05, Pose2::IDENTITY).unwrap();
+        let field = DistanceField::from_mask(geometry, &mask, None);
+        let expect = brute_force(&mask, w, h, 0.05, None);
+        for (i, (&got, &want)) in field.distances().iter().zip(&expect).enumerate() {
+            assert!(
+                (f64::from(got) - want).abs() <= 1e-6 * want.max(1.0),
+                "cell {i}: {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn tall_grid_uses_wide_column_distances() {
+        // 70,000 rows: column distances beyond u16, in a 2 x 70000 grid with two obstacles.
+        let (w, h) = (2, 70_000);
+        let mut mask = vec![false; w * h];
+        mask[0] = true; // (0, 0)
+        mask[(h - 1) * w + 1] = true; // (1, h - 1)
+        let geometry = GridGeometry::new(w, h, 1.0, Pose2::IDENTITY).unwrap();
+        let field = DistanceField::from_mask(geometry, &mask, None);
+        for row in [0usize, 1, 40_000, 69_998, 69_999] {
+            for col in 0..2usize {
+                let a = (col as f64).hypot(row as f64);
+                let b = ((1 - col) as f64).hypot((h - 1 - row) as f64);
+                let want = a.min(b);
+                let got = f64::from(field.get(col, row));
+                assert!(
+                    (got - want).abs() <= 1e-6 * want.max(1.0),
+                    "({col}, {row}): {got} vs {want}"
+                );
             }
         }
     }
