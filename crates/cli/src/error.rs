@@ -9,6 +9,9 @@ pub enum CliError {
     /// A map could not be read or written.
     #[error(transparent)]
     Map(#[from] sensor_models::maps::MapError),
+    /// A scan or a caster could not be made.
+    #[error(transparent)]
+    Raycast(#[from] sensor_models::raycast::RaycastError),
     /// An input file could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -34,3 +34,12 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 2]>, CliError> {
 pub fn write_text(path: &Path, text: &str) -> Result<(), CliError> {
     std::fs::write(path, text).map_err(|e| CliError::io(path, e))
 }
+
+/// Reads a poses JSON `[[x, y, theta], ...]`.
+pub fn read_poses(path: &Path) -> Result<Vec<sensor_models::maps::Pose2>, CliError> {
+    let poses: Vec<[f64; 3]> = read_json(path)?;
+    Ok(poses
+        .into_iter()
+        .map(sensor_models::maps::Pose2::from)
+        .collect())
+}

@@ -14,7 +14,14 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use sensor_models::raycast::CasterKind;
+
 use crate::error::{CliError, one_line};
+
+fn parse_method(s: &str) -> Result<CasterKind, String> {
+    s.parse()
+        .map_err(|e: sensor_models::raycast::RaycastError| e.to_string())
+}
 
 /// Probabilistic robot measurement models (Probabilistic Robotics, ch. 6).
 #[derive(Parser, Debug)]
@@ -32,6 +39,29 @@ enum Command {
     /// Maps: inspect, convert, query the distance field.
     #[command(subcommand)]
     Map(MapCommand),
+    /// Expected ranges from poses: the distance along each heading to the first obstacle.
+    Raycast {
+        /// The map: a map_server YAML or a map JSON.
+        map: PathBuf,
+        /// The caster: bresenham, dda (exact), ray-marching, cddt, pcddt or lut.
+        #[arg(long, default_value = "dda", value_parser = parse_method)]
+        method: CasterKind,
+        /// Maximum range in metres.
+        #[arg(long, allow_hyphen_values = true)]
+        max_range: f32,
+        /// JSON poses [[x, y, theta], ...] in world metres and radians.
+        #[arg(long)]
+        queries: PathBuf,
+        /// How unknown cells treat rays: free (pass through) or occupied (stop).
+        #[arg(long, default_value = "free", value_parser = ["free", "occupied"])]
+        unknown: String,
+        /// Heading bins over the full circle (cddt, pcddt, lut).
+        #[arg(long, default_value_t = sensor_models::raycast::DEFAULT_HEADING_BINS)]
+        heading_bins: usize,
+        /// Memory budget of the lookup table, MiB.
+        #[arg(long, default_value_t = 1024)]
+        lut_budget_mib: u64,
+    },
     /// The main job on the built-in office map: writes pictures and prints a summary.
     Demo {
         /// Folder to write into (created if missing).
@@ -79,6 +109,26 @@ fn run(cli: Cli) -> Result<(), CliError> {
             points,
             unknown_occupied,
         }) => commands::map::distance(&map, &points, unknown_occupied, json),
+        Command::Raycast {
+            map,
+            method,
+            max_range,
+            queries,
+            unknown,
+            heading_bins,
+            lut_budget_mib,
+        } => commands::raycast::run(
+            &commands::raycast::RaycastArgs {
+                map: &map,
+                method,
+                max_range,
+                queries: &queries,
+                unknown_occupied: unknown == "occupied",
+                heading_bins,
+                lut_budget_mib,
+            },
+            json,
+        ),
         Command::Demo { out } => commands::demo::run(&out, json),
     }
 }

@@ -6,9 +6,9 @@
 //! | feature | crate | what |
 //! |---|---|---|
 //! | `maps` (default) | [`maps`] | poses, ROS grids, occupancy, exact distance fields, landmark maps, map_server I/O |
+//! | `raycast` (default) | [`raycast`] | laser scans (REP 117), six range casters behind one trait |
 //!
-//! The ray casters, the beam model, the likelihood field and the feature models join as their
-//! crates land. `parallel` turns on rayon in every crate that has a parallel path.
+//! The beam model, the likelihood field and the feature models join as their crates land. `parallel` turns on rayon in every crate that has a parallel path.
 //!
 //! ## Example
 //! ```
@@ -22,6 +22,8 @@
 
 #[cfg(feature = "maps")]
 pub use sensor_models_maps as maps;
+#[cfg(feature = "raycast")]
+pub use sensor_models_raycast as raycast;
 
 /// The types most programs use, in one import.
 pub mod prelude {
@@ -29,5 +31,10 @@ pub mod prelude {
     pub use sensor_models_maps::{
         CellState, DistanceField, DistanceOptions, GridGeometry, Landmark, LandmarkMap,
         LoadOptions, MapError, OccupancyGrid, Pose2, load_map, office, save_map, wrap_angle,
+    };
+    #[cfg(feature = "raycast")]
+    pub use sensor_models_raycast::{
+        BeamSelection, CastGrid, CasterKind, CasterOptions, ExactCaster, RangeCaster, RangeScan,
+        Reading, ScanGeometry, UnknownCells, build_caster,
     };
 }

@@ -1,0 +1,331 @@
+//! The one trait over every range caster, [`RangeCaster`], and the grid they share, [`CastGrid`].
+
+use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2};
+
+use crate::error::{RaycastError, invalid};
+use crate::scan::ScanGeometry;
+
+/// How a caster treats unknown cells (-1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum UnknownCells {
+    /// Rays pass through unknown cells (DESIGN.md's default).
+    #[default]
+    Free,
+    /// Rays stop at unknown cells (AMCL's choice).
+    Occupied,
+}
+
+/// Rays longer than this many cells are refused (a lookup table stores ranges in u16 steps).
+pub const MAX_RANGE_CELLS: f64 = 60_000.0;
+
+/// A ray in the grid's own frame, in cell units: it starts at `(u, v)` (cell `(floor(u),
+/// floor(v))`) and heads along `(cos, sin)`, at angle `heading` from the grid's x axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridRay {
+    /// Start, x in cells.
+    pub u: f64,
+    /// Start, y in cells.
+    pub v: f64,
+    /// Direction cosine.
+    pub cos: f64,
+    /// Direction sine.
+    pub sin: f64,
+    /// The direction's angle in radians (any multiple of 2 pi).
+    pub heading: f64,
+}
+
+/// What every caster needs of the map: the grid's geometry, one obstacle byte per cell (unknown
+/// cells resolved by [`UnknownCells`]), and the maximum range.
+#[derive(Clone, Debug)]
+pub struct CastGrid {
+    geometry: GridGeometry,
+    obstacles: Vec<u8>,
+    unknown: UnknownCells,
+    max_range: f32,
+    max_range_cells: f64,
+}
+
+impl CastGrid {
+    /// The cast grid of an occupancy grid, for rays of at most `max_range` metres.
+    pub fn new(
+        grid: &OccupancyGrid,
+        max_range: f32,
+        unknown: UnknownCells,
+    ) -> Result<Self, RaycastError> {
+        let geometry = *grid.geometry();
+        if !(max_range.is_finite() && max_range > 0.0) {
+            return Err(invalid("max_range", max_range, "must be finite and > 0"));
+        }
+        let max_range_cells = f64::from(max_range) / geometry.resolution();
+        if max_range_cells > MAX_RANGE_CELLS {
+            return Err(invalid(
+                "max_range",
+                max_range,
+                &format!("at most {MAX_RANGE_CELLS} cells of the map"),
+            ));
+        }
+        let obstacles = grid
+            .data()
+            .iter()
+            .map(|&v| match CellState::of(v) {
+                CellState::Occupied => 1,
+                CellState::Unknown => u8::from(unknown == UnknownCells::Occupied),
+                CellState::Free => 0,
+            })
+            .collect();
+        Ok(Self {
+            geometry,
+            obstacles,
+            unknown,
+            max_range,
+            max_range_cells,
+        })
+    }
+
+    /// The grid's geometry.
+    #[inline]
+    pub fn geometry(&self) -> &GridGeometry {
+        &self.geometry
+    }
+
+    /// One byte per cell, row-major: 1 where a ray stops.
+    #[inline]
+    pub fn obstacles(&self) -> &[u8] {
+        &self.obstacles
+    }
+
+    /// How unknown cells were resolved.
+    #[inline]
+    pub fn unknown(&self) -> UnknownCells {
+        self.unknown
+    }
+
+    /// Maximum range in metres.
+    #[inline]
+    pub fn max_range(&self) -> f32 {
+        self.max_range
+    }
+
+    /// Maximum range in cells.
+    #[inline]
+    pub fn max_range_cells(&self) -> f64 {
+        self.max_range_cells
+    }
+
+    /// True when the cell containing grid point (u, v) stops rays; false off the grid.
+    #[inline]
+    pub fn is_obstacle_at(&self, u: f64, v: f64) -> bool {
+        let (w, h) = (self.geometry.width(), self.geometry.height());
+        if u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64 {
+            self.obstacles[(v as usize).min(h - 1) * w + (u as usize).min(w - 1)] != 0
+        } else {
+            false
+        }
+    }
+
+    /// The grid ray of a world pose, or `None` when the pose is not finite or starts off the
+    /// grid (every caster then answers max range).
+    #[inline]
+    pub fn ray(&self, pose: &Pose2) -> Option<GridRay> {
+        if !pose.is_finite() {
+            return None;
+        }
+        let heading = pose.theta - self.geometry.origin().theta;
+        let (sin, cos) = heading.sin_cos();
+        self.ray_with_direction(pose.x, pose.y, cos, sin, heading)
+    }
+
+    #[inline]
+    fn ray_with_direction(
+        &self,
+        x: f64,
+        y: f64,
+        cos: f64,
+        sin: f64,
+        heading: f64,
+    ) -> Option<GridRay> {
+        let [u, v] = self.geometry.world_to_grid(x, y);
+        let inside = u >= 0.0
+            && v >= 0.0
+            && u < self.geometry.width() as f64
+            && v < self.geometry.height() as f64;
+        inside.then_some(GridRay {
+            u,
+            v,
+            cos,
+            sin,
+            heading,
+        })
+    }
+
+    /// Heap memory in bytes.
+    pub fn memory_bytes(&self) -> usize {
+        self.obstacles.len()
+    }
+}
+
+/// A range caster: given a world pose, the distance along its heading to the first obstacle.
+///
+/// The semantics are DESIGN.md's: from the pose's position along its heading, the distance in
+/// metres to where the ray first enters an obstacle cell (0 if it starts in one), at most
+/// [`RangeCaster::max_range`]; a ray that leaves the map, finds nothing, starts off the map, or
+/// has a non-finite pose gives `max_range`. [`crate::ExactCaster`] computes exactly that; the other
+/// casters approximate it, each documenting its error.
+///
+/// ```
+/// use sensor_models_maps::{GridGeometry, OccupancyGrid, Pose2};
+/// use sensor_models_raycast::{CastGrid, ExactCaster, RangeCaster, UnknownCells};
+/// let geometry = GridGeometry::new(100, 10, 0.1, Pose2::IDENTITY).unwrap();
+/// let mut grid = OccupancyGrid::filled(geometry, 0);
+/// grid.fill_rect(80, 0, 80, 9, 100); // a wall at x in [8.0, 8.1)
+/// let caster = ExactCaster::new(CastGrid::new(&grid, 20.0, UnknownCells::Free).unwrap());
+/// let r = caster.cast(&Pose2::new(1.05, 0.5, 0.0));
+/// assert!((r - 6.95).abs() < 1e-5);
+/// assert_eq!(caster.cast(&Pose2::new(1.05, 0.5, std::f64::consts::PI)), 20.0); // leaves the map
+/// ```
+pub trait RangeCaster: Send + Sync {
+    /// The shared grid.
+    fn cast_grid(&self) -> &CastGrid;
+
+    /// The range in metres of a ray that starts on the grid (see [`CastGrid::ray`]).
+    fn cast_ray(&self, ray: &GridRay) -> f32;
+
+    /// A short name ("dda", "bresenham", ...).
+    fn name(&self) -> &'static str;
+
+    /// Heap memory in bytes, the shared grid included.
+    fn memory_bytes(&self) -> usize;
+
+    /// The maximum range in metres.
+    #[inline]
+    fn max_range(&self) -> f32 {
+        self.cast_grid().max_range()
+    }
+
+    /// The range from a world pose along its heading.
+    #[inline]
+    fn cast(&self, pose: &Pose2) -> f32 {
+        match self.cast_grid().ray(pose) {
+            Some(ray) => self.cast_ray(&ray),
+            None => self.max_range(),
+        }
+    }
+
+    /// The range of every pose in `poses`, into `out` (same length); in parallel with the
+    /// `parallel` feature.
+    ///
+    /// # Panics
+    /// If the lengths differ (a programming error).
+    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
+        assert_eq!(poses.len(), out.len(), "one output per pose");
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            if poses.len() >= 4096 {
+                out.par_chunks_mut(1024)
+                    .zip(poses.par_chunks(1024))
+                    .for_each(|(o, p)| {
+                        for (o, p) in o.iter_mut().zip(p) {
+                            *o = self.cast(p);
+                        }
+                    });
+                return;
+            }
+        }
+        for (o, p) in out.iter_mut().zip(poses) {
+            *o = self.cast(p);
+        }
+    }
+
+    /// The expected ranges of the beams `beams` of a scan taken from `robot` (the sensor sits at
+    /// the geometry's `sensor_pose`), into `out` (one per selected beam). Sines and cosines come
+    /// from the geometry's table, rotated once by the robot's heading.
+    ///
+    /// # Panics
+    /// If `out` and `beams` differ in length or a beam index is out of range.
+    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
+        assert_eq!(beams.len(), out.len(), "one output per beam");
+        let grid = self.cast_grid();
+        let sensor = scan.sensor_in_world(robot);
+        if !sensor.is_finite() {
+            out.fill(self.max_range());
+            return;
+        }
+        let Some(start) = grid.ray_with_direction(sensor.x, sensor.y, 1.0, 0.0, 0.0) else {
+            out.fill(self.max_range());
+            return;
+        };
+        // Robot-frame directions rotate by the robot's heading, then into the grid's frame.
+        let turn = robot.theta - grid.geometry().origin().theta;
+        let (st, ct) = turn.sin_cos();
+        let base = turn + scan.sensor_pose().theta + scan.angle_min();
+        let directions = scan.directions();
+        for (o, &k) in out.iter_mut().zip(beams) {
+            let [c, s] = directions[k];
+            let ray = GridRay {
+                u: start.u,
+                v: start.v,
+                cos: ct * c - st * s,
+                sin: st * c + ct * s,
+                heading: base + k as f64 * scan.angle_increment(),
+            };
+            *o = self.cast_ray(&ray);
+        }
+    }
+
+    /// The expected scans of many robot poses (a particle cloud): `out` holds `beams.len()`
+    /// ranges per pose, pose after pose; in parallel with the `parallel` feature.
+    ///
+    /// # Panics
+    /// If `out.len() != robots.len() * beams.len()`.
+    fn expected_scans(
+        &self,
+        robots: &[Pose2],
+        scan: &ScanGeometry,
+        beams: &[usize],
+        out: &mut [f32],
+    ) {
+        let n = beams.len();
+        assert_eq!(out.len(), robots.len() * n, "beams.len() outputs per pose");
+        if n == 0 {
+            return;
+        }
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            if robots.len() >= 64 {
+                out.par_chunks_mut(n * 32)
+                    .zip(robots.par_chunks(32))
+                    .for_each(|(o, r)| {
+                        for (o, r) in o.chunks_mut(n).zip(r) {
+                            self.expected_scan(r, scan, beams, o);
+                        }
+                    });
+                return;
+            }
+        }
+        for (o, r) in out.chunks_mut(n).zip(robots) {
+            self.expected_scan(r, scan, beams, o);
+        }
+    }
+}
+
+/// The largest t (cells) at which a ray is still inside the grid box `[0, w] x [0, h]`.
+#[inline]
+pub(crate) fn exit_distance(ray: &GridRay, w: f64, h: f64) -> f64 {
+    let tx = if ray.cos > 0.0 {
+        (w - ray.u) / ray.cos
+    } else if ray.cos < 0.0 {
+        -ray.u / ray.cos
+    } else {
+        f64::INFINITY
+    };
+    let ty = if ray.sin > 0.0 {
+        (h - ray.v) / ray.sin
+    } else if ray.sin < 0.0 {
+        -ray.v / ray.sin
+    } else {
+        f64::INFINITY
+    };
+    tx.min(ty)
+}

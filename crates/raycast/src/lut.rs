@@ -1,0 +1,139 @@
+//! A giant lookup table over (cell, heading bin): [`LookupTableCaster`].
+
+use std::f64::consts::TAU;
+
+use sensor_models_maps::OccupancyGrid;
+
+use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells};
+use crate::error::{RaycastError, invalid};
+use crate::marching::MarchingCaster;
+
+/// The default memory budget of a lookup table: 1 GiB.
+pub const DEFAULT_LUT_BUDGET: u64 = 1 << 30;
+
+/// A table of ranges from every cell centre at every heading bin, u16 each: a query is one read.
+///
+/// Built with the (exact) [`MarchingCaster`] from each cell's centre at each bin's heading,
+/// ranges quantized to `max_range / 65535`. Errors against the exact traversal: the start snaps
+/// to its cell's centre (up to 0.71 cells), the heading to its bin (up to half a bin), and the
+/// range rounds to the quantum. It states its size before building ([`LookupTableCaster::bytes_needed`])
+/// and refuses with [`RaycastError::OverBudget`] past the caller's budget.
+#[derive(Clone, Debug)]
+pub struct LookupTableCaster {
+    grid: CastGrid,
+    bins: usize,
+    /// Ranges, `[cell * bins + bin]`, in units of `quantum` metres.
+    table: Vec<u16>,
+    quantum: f32,
+}
+
+impl LookupTableCaster {
+    /// Bytes a table for this grid and bin count needs.
+    pub fn bytes_needed(grid: &OccupancyGrid, bins: usize) -> u64 {
+        (grid.geometry().len() as u64)
+            .saturating_mul(bins as u64)
+            .saturating_mul(2)
+    }
+
+    /// Builds the table with `bins` heading bins over the full circle, unless it would need more
+    /// than `budget_bytes`.
+    pub fn new(
+        grid: &OccupancyGrid,
+        max_range: f32,
+        unknown: UnknownCells,
+        bins: usize,
+        budget_bytes: u64,
+    ) -> Result<Self, RaycastError> {
+        if bins == 0 || bins > 1 << 16 {
+            return Err(invalid("heading_bins", bins, "must be from 1 to 65536"));
+        }
+        let bytes = Self::bytes_needed(grid, bins);
+        if bytes > budget_bytes {
+            return Err(RaycastError::OverBudget {
+                width: grid.width(),
+                height: grid.height(),
+                bins,
+                bytes,
+                budget: budget_bytes,
+            });
+        }
+        let marcher = MarchingCaster::new(grid, max_range, unknown)?;
+        let cast = marcher.cast_grid().clone();
+        let quantum = max_range / f32::from(u16::MAX);
+        let directions: Vec<(f64, f64, f64)> = (0..bins)
+            .map(|b| {
+                let phi = b as f64 * TAU / bins as f64;
+                let (s, c) = phi.sin_cos();
+                (c, s, phi)
+            })
+            .collect();
+        let w = grid.width();
+        let fill_cell = |cell: usize, out: &mut [u16]| {
+            let (col, row) = (cell % w, cell / w);
+            if cast.obstacles()[cell] != 0 {
+                out.fill(0);
+                return;
+            }
+            for (o, &(cos, sin, heading)) in out.iter_mut().zip(&directions) {
+                let ray = GridRay {
+                    u: col as f64 + 0.5,
+                    v: row as f64 + 0.5,
+                    cos,
+                    sin,
+                    heading,
+                };
+                let r = marcher.cast_ray(&ray);
+                *o = (r / quantum).round().min(f32::from(u16::MAX)) as u16;
+            }
+        };
+        let mut table = vec![0u16; grid.geometry().len() * bins];
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            table
+                .par_chunks_mut(bins)
+                .enumerate()
+                .for_each(|(cell, out)| fill_cell(cell, out));
+        }
+        #[cfg(not(feature = "parallel"))]
+        for (cell, out) in table.chunks_mut(bins).enumerate() {
+            fill_cell(cell, out);
+        }
+        Ok(Self {
+            grid: cast,
+            bins,
+            table,
+            quantum,
+        })
+    }
+
+    /// Heading bins over the full circle.
+    pub fn bins(&self) -> usize {
+        self.bins
+    }
+}
+
+impl RangeCaster for LookupTableCaster {
+    #[inline]
+    fn cast_grid(&self) -> &CastGrid {
+        &self.grid
+    }
+
+    #[inline]
+    fn cast_ray(&self, ray: &GridRay) -> f32 {
+        let g = self.grid.geometry();
+        let (w, h) = (g.width(), g.height());
+        let cell = (ray.v as usize).min(h - 1) * w + (ray.u as usize).min(w - 1);
+        let bins = self.bins as f64;
+        let b = ((ray.heading * (bins / TAU)).round().rem_euclid(bins)) as usize % self.bins;
+        (f32::from(self.table[cell * self.bins + b]) * self.quantum).min(self.grid.max_range())
+    }
+
+    fn name(&self) -> &'static str {
+        "lut"
+    }
+
+    fn memory_bytes(&self) -> usize {
+        self.grid.memory_bytes() + self.table.len() * 2
+    }
+}

@@ -1,0 +1,142 @@
+//! Choosing a caster by name: [`CasterKind`], [`CasterOptions`], [`build_caster`].
+
+use std::str::FromStr;
+
+use sensor_models_maps::OccupancyGrid;
+
+use crate::bresenham::BresenhamCaster;
+use crate::caster::{CastGrid, RangeCaster, UnknownCells};
+use crate::cddt::{CddtCaster, DEFAULT_HEADING_BINS};
+use crate::dda::ExactCaster;
+use crate::error::{RaycastError, invalid};
+use crate::lut::{DEFAULT_LUT_BUDGET, LookupTableCaster};
+use crate::marching::MarchingCaster;
+
+/// The six casters, by the names the CLI uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CasterKind {
+    /// `bresenham`: [`BresenhamCaster`].
+    Bresenham,
+    /// `dda`: [`ExactCaster`], the exact traversal.
+    Dda,
+    /// `ray-marching`: [`MarchingCaster`].
+    RayMarching,
+    /// `cddt`: [`CddtCaster`], plain.
+    Cddt,
+    /// `pcddt`: [`CddtCaster`], pruned.
+    PrunedCddt,
+    /// `lut`: [`LookupTableCaster`].
+    Lut,
+}
+
+impl CasterKind {
+    /// Every kind, in the order of DESIGN.md.
+    pub const ALL: [CasterKind; 6] = [
+        CasterKind::Bresenham,
+        CasterKind::Dda,
+        CasterKind::RayMarching,
+        CasterKind::Cddt,
+        CasterKind::PrunedCddt,
+        CasterKind::Lut,
+    ];
+
+    /// The CLI name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CasterKind::Bresenham => "bresenham",
+            CasterKind::Dda => "dda",
+            CasterKind::RayMarching => "ray-marching",
+            CasterKind::Cddt => "cddt",
+            CasterKind::PrunedCddt => "pcddt",
+            CasterKind::Lut => "lut",
+        }
+    }
+}
+
+impl FromStr for CasterKind {
+    type Err = RaycastError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        CasterKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                invalid(
+                    "method",
+                    s,
+                    "expected bresenham, dda, ray-marching, cddt, pcddt or lut",
+                )
+            })
+    }
+}
+
+impl std::fmt::Display for CasterKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Settings of the casters that discretize heading or need a table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CasterOptions {
+    /// How unknown cells stop rays.
+    pub unknown: UnknownCells,
+    /// Heading bins over the full circle (CDDT, pruned CDDT, LUT).
+    pub heading_bins: usize,
+    /// The lookup table's memory budget in bytes.
+    pub lut_budget: u64,
+}
+
+impl Default for CasterOptions {
+    fn default() -> Self {
+        Self {
+            unknown: UnknownCells::Free,
+            heading_bins: DEFAULT_HEADING_BINS,
+            lut_budget: DEFAULT_LUT_BUDGET,
+        }
+    }
+}
+
+/// Builds a caster of the given kind.
+///
+/// ```
+/// use sensor_models_maps::{office, Pose2};
+/// use sensor_models_raycast::{build_caster, CasterKind, CasterOptions};
+/// let map = office();
+/// let caster = build_caster(CasterKind::PrunedCddt, &map.grid, 10.0, CasterOptions::default()).unwrap();
+/// assert_eq!(caster.name(), "pcddt");
+/// assert!(caster.cast(&Pose2::new(6.5, 7.5, 0.0)) > 0.0);
+/// ```
+pub fn build_caster(
+    kind: CasterKind,
+    grid: &OccupancyGrid,
+    max_range: f32,
+    options: CasterOptions,
+) -> Result<Box<dyn RangeCaster>, RaycastError> {
+    let u = options.unknown;
+    Ok(match kind {
+        CasterKind::Bresenham => Box::new(BresenhamCaster::new(CastGrid::new(grid, max_range, u)?)),
+        CasterKind::Dda => Box::new(ExactCaster::new(CastGrid::new(grid, max_range, u)?)),
+        CasterKind::RayMarching => Box::new(MarchingCaster::new(grid, max_range, u)?),
+        CasterKind::Cddt => Box::new(CddtCaster::new(
+            grid,
+            max_range,
+            u,
+            options.heading_bins,
+            false,
+        )?),
+        CasterKind::PrunedCddt => Box::new(CddtCaster::new(
+            grid,
+            max_range,
+            u,
+            options.heading_bins,
+            true,
+        )?),
+        CasterKind::Lut => Box::new(LookupTableCaster::new(
+            grid,
+            max_range,
+            u,
+            options.heading_bins,
+            options.lut_budget,
+        )?),
+    })
+}
