@@ -1,6 +1,6 @@
 //! Bresenham's integer line walk: [`BresenhamCaster`].
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, exit_distance};
+use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, floor_i64};
 
 /// Bresenham's line from the start cell to the cell at max range (clipped to the grid), in
 /// integer steps; the first obstacle cell on the line is the hit.
@@ -31,40 +31,49 @@ impl RangeCaster for BresenhamCaster {
     fn cast_ray(&self, ray: &GridRay) -> f32 {
         let g = self.grid.geometry();
         let (w, h) = (g.width(), g.height());
-        let obstacles = self.grid.obstacles();
+        let (cells, stride) = self.grid.padded();
         let x0 = (ray.u as i64).min(w as i64 - 1);
         let y0 = (ray.v as i64).min(h as i64 - 1);
-        if obstacles[y0 as usize * w + x0 as usize] != 0 {
+        let mut index = self.grid.padded_index(x0 as usize, y0 as usize);
+        if cells[index] == OBSTACLE_CELL {
             return 0.0;
         }
-        // End at max range, pulled back inside the grid.
-        let t_end = self
-            .grid
-            .max_range_cells()
-            .min(exit_distance(ray, w as f64, h as f64) - 1e-9)
-            .max(0.0);
-        let x1 = ((ray.u + t_end * ray.cos).floor() as i64).clamp(0, w as i64 - 1);
-        let y1 = ((ray.v + t_end * ray.sin).floor() as i64).clamp(0, h as i64 - 1);
+        // The line runs to the cell at max range; the border of outside cells stops it at the
+        // map's edge.
+        let t_end = self.grid.max_range_cells();
+        let x1 = floor_i64(ray.u + t_end * ray.cos);
+        let y1 = floor_i64(ray.v + t_end * ray.sin);
         let dx = (x1 - x0).abs();
         let dy = -(y1 - y0).abs();
-        let sx = if x0 < x1 { 1 } else { -1 };
-        let sy = if y0 < y1 { 1 } else { -1 };
+        let (sx, step_x) = if x0 < x1 { (1, 1isize) } else { (-1, -1) };
+        let (sy, step_y) = if y0 < y1 {
+            (1, stride as isize)
+        } else {
+            (-1, -(stride as isize))
+        };
         let mut err = dx + dy;
         let (mut x, mut y) = (x0, y0);
-        while x != x1 || y != y1 {
+        for _ in 0..dx.max(-dy) {
             let e2 = 2 * err;
             if e2 >= dy {
                 err += dy;
                 x += sx;
+                index = index.wrapping_add_signed(step_x);
             }
             if e2 <= dx {
                 err += dx;
                 y += sy;
+                index = index.wrapping_add_signed(step_y);
             }
-            if obstacles[y as usize * w + x as usize] != 0 {
-                let along = (x as f64 + 0.5 - ray.u) * ray.cos + (y as f64 + 0.5 - ray.v) * ray.sin;
-                let entry = (along - 0.5 * (ray.cos.abs() + ray.sin.abs())).max(0.0);
-                return ((entry * g.resolution()) as f32).min(self.grid.max_range());
+            match cells[index] {
+                FREE_CELL => {}
+                OBSTACLE_CELL => {
+                    let along =
+                        (x as f64 + 0.5 - ray.u) * ray.cos + (y as f64 + 0.5 - ray.v) * ray.sin;
+                    let entry = (along - 0.5 * (ray.cos.abs() + ray.sin.abs())).max(0.0);
+                    return ((entry * g.resolution()) as f32).min(self.grid.max_range());
+                }
+                _ => break,
             }
         }
         self.grid.max_range()

@@ -1,6 +1,6 @@
 //! The one trait over every range caster, [`RangeCaster`], and the grid they share, [`CastGrid`].
 
-use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2};
+use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2, wrap_angle};
 
 use crate::error::{RaycastError, invalid};
 use crate::scan::ScanGeometry;
@@ -39,10 +39,45 @@ pub struct GridRay {
 #[derive(Clone, Debug)]
 pub struct CastGrid {
     geometry: GridGeometry,
-    obstacles: Vec<u8>,
+    /// (width + 2) x (height + 2) bytes, row-major with a one-cell border: [`FREE_CELL`],
+    /// [`OBSTACLE_CELL`], or [`OUTSIDE_CELL`] on the border, so that walks stop at the map's
+    /// edge without a bounds check per step.
+    padded: Vec<u8>,
+    stride: usize,
     unknown: UnknownCells,
     max_range: f32,
     max_range_cells: f64,
+}
+
+/// A cell rays pass through.
+pub(crate) const FREE_CELL: u8 = 0;
+/// A cell rays stop at.
+pub(crate) const OBSTACLE_CELL: u8 = 1;
+/// The border just outside the map: a ray that reaches it has left the map.
+pub(crate) const OUTSIDE_CELL: u8 = 2;
+
+/// `floor(x)` as an integer without a libm call (plain x86-64 has no rounding instruction).
+#[inline(always)]
+pub(crate) fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - i64::from(x < t as f64)
+}
+
+/// The heading bin (of `bins` over the full circle) nearest to `heading`, for headings in
+/// [-4 pi, 4 pi]; `scale = bins / (2 pi)`. No libm call and no integer division.
+#[inline(always)]
+pub(crate) fn heading_bin(heading: f64, scale: f64, bins: usize) -> usize {
+    let n = bins as f64;
+    let x = heading * scale + 0.5 + 4.0 * n;
+    let x = if x > 0.0 { x } else { 0.0 };
+    let whole = x as usize;
+    let turns = (x * (1.0 / n)) as usize;
+    let b = whole.wrapping_sub(turns * bins);
+    if b >= bins {
+        b.wrapping_sub(bins).min(bins - 1)
+    } else {
+        b
+    }
 }
 
 impl CastGrid {
@@ -64,18 +99,23 @@ impl CastGrid {
                 &format!("at most {MAX_RANGE_CELLS} cells of the map"),
             ));
         }
-        let obstacles = grid
-            .data()
-            .iter()
-            .map(|&v| match CellState::of(v) {
-                CellState::Occupied => 1,
-                CellState::Unknown => u8::from(unknown == UnknownCells::Occupied),
-                CellState::Free => 0,
-            })
-            .collect();
+        let (w, h) = (geometry.width(), geometry.height());
+        let stride = w + 2;
+        let mut padded = vec![OUTSIDE_CELL; stride * (h + 2)];
+        for (row, cells) in grid.data().chunks(w).enumerate() {
+            let start = (row + 1) * stride + 1;
+            for (p, &v) in padded[start..start + w].iter_mut().zip(cells) {
+                *p = match CellState::of(v) {
+                    CellState::Occupied => OBSTACLE_CELL,
+                    CellState::Unknown if unknown == UnknownCells::Occupied => OBSTACLE_CELL,
+                    _ => FREE_CELL,
+                };
+            }
+        }
         Ok(Self {
             geometry,
-            obstacles,
+            padded,
+            stride,
             unknown,
             max_range,
             max_range_cells,
@@ -88,10 +128,23 @@ impl CastGrid {
         &self.geometry
     }
 
-    /// One byte per cell, row-major: 1 where a ray stops.
+    /// True when cell (col, row) stops rays. Panics if the cell is off the grid.
     #[inline]
-    pub fn obstacles(&self) -> &[u8] {
-        &self.obstacles
+    pub fn is_obstacle(&self, col: usize, row: usize) -> bool {
+        assert!(col < self.geometry.width() && row < self.geometry.height());
+        self.padded[self.padded_index(col, row)] == OBSTACLE_CELL
+    }
+
+    /// Index of cell (col, row) in the padded byte grid.
+    #[inline(always)]
+    pub(crate) fn padded_index(&self, col: usize, row: usize) -> usize {
+        (row + 1) * self.stride + col + 1
+    }
+
+    /// The padded byte grid and its row stride.
+    #[inline(always)]
+    pub(crate) fn padded(&self) -> (&[u8], usize) {
+        (&self.padded, self.stride)
     }
 
     /// How unknown cells were resolved.
@@ -117,7 +170,8 @@ impl CastGrid {
     pub fn is_obstacle_at(&self, u: f64, v: f64) -> bool {
         let (w, h) = (self.geometry.width(), self.geometry.height());
         if u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64 {
-            self.obstacles[(v as usize).min(h - 1) * w + (u as usize).min(w - 1)] != 0
+            let i = self.padded_index((u as usize).min(w - 1), (v as usize).min(h - 1));
+            self.padded[i] == OBSTACLE_CELL
         } else {
             false
         }
@@ -127,12 +181,15 @@ impl CastGrid {
     /// grid (every caster then answers max range).
     #[inline]
     pub fn ray(&self, pose: &Pose2) -> Option<GridRay> {
-        if !pose.is_finite() {
-            return None;
-        }
-        let heading = pose.theta - self.geometry.origin().theta;
+        let (u, v, heading) = self.start(pose)?;
         let (sin, cos) = heading.sin_cos();
-        self.ray_with_direction(pose.x, pose.y, cos, sin, heading)
+        Some(GridRay {
+            u,
+            v,
+            cos,
+            sin,
+            heading,
+        })
     }
 
     #[inline]
@@ -160,7 +217,29 @@ impl CastGrid {
 
     /// Heap memory in bytes.
     pub fn memory_bytes(&self) -> usize {
-        self.obstacles.len()
+        self.padded.len()
+    }
+
+    /// The start of a world pose in grid coordinates: (u, v, heading in [-4 pi, 4 pi]), or `None`
+    /// when the pose is not finite or starts off the grid.
+    #[inline]
+    pub fn start(&self, pose: &Pose2) -> Option<(f64, f64, f64)> {
+        if !pose.is_finite() {
+            return None;
+        }
+        let [u, v] = self.geometry.world_to_grid(pose.x, pose.y);
+        let inside = u >= 0.0
+            && v >= 0.0
+            && u < self.geometry.width() as f64
+            && v < self.geometry.height() as f64;
+        let heading = pose.theta - self.geometry.origin().theta;
+        // Casters take headings in [-4 pi, 4 pi]; wrapping (an fmod) only when outside.
+        let heading = if heading.abs() <= 4.0 * std::f64::consts::PI {
+            heading
+        } else {
+            wrap_angle(heading)
+        };
+        inside.then_some((u, v, heading))
     }
 }
 
@@ -196,6 +275,22 @@ pub trait RangeCaster: Send + Sync {
     /// Heap memory in bytes, the shared grid included.
     fn memory_bytes(&self) -> usize;
 
+    /// The range of a ray from grid point (u, v) (on the grid) at `heading` radians in the
+    /// grid's frame, within [-4 pi, 4 pi]. By default it computes the direction and calls
+    /// [`RangeCaster::cast_ray`]; casters that need only the heading (CDDT, LUT) skip the
+    /// `sin_cos`.
+    #[inline]
+    fn cast_heading(&self, u: f64, v: f64, heading: f64) -> f32 {
+        let (sin, cos) = heading.sin_cos();
+        self.cast_ray(&GridRay {
+            u,
+            v,
+            cos,
+            sin,
+            heading,
+        })
+    }
+
     /// The maximum range in metres.
     #[inline]
     fn max_range(&self) -> f32 {
@@ -205,8 +300,8 @@ pub trait RangeCaster: Send + Sync {
     /// The range from a world pose along its heading.
     #[inline]
     fn cast(&self, pose: &Pose2) -> f32 {
-        match self.cast_grid().ray(pose) {
-            Some(ray) => self.cast_ray(&ray),
+        match self.cast_grid().start(pose) {
+            Some((u, v, heading)) => self.cast_heading(u, v, heading),
             None => self.max_range(),
         }
     }
@@ -256,9 +351,10 @@ pub trait RangeCaster: Send + Sync {
             return;
         };
         // Robot-frame directions rotate by the robot's heading, then into the grid's frame.
-        let turn = robot.theta - grid.geometry().origin().theta;
+        let turn = wrap_angle(robot.theta - grid.geometry().origin().theta);
         let (st, ct) = turn.sin_cos();
-        let base = turn + scan.sensor_pose().theta + scan.angle_min();
+        // Within [-4 pi, 4 pi] for any scan of at most a turn (cast_ray's bin range).
+        let base = turn + wrap_angle(scan.sensor_pose().theta + scan.angle_min());
         let directions = scan.directions();
         for (o, &k) in out.iter_mut().zip(beams) {
             let [c, s] = directions[k];
@@ -308,24 +404,4 @@ pub trait RangeCaster: Send + Sync {
             self.expected_scan(r, scan, beams, o);
         }
     }
-}
-
-/// The largest t (cells) at which a ray is still inside the grid box `[0, w] x [0, h]`.
-#[inline]
-pub(crate) fn exit_distance(ray: &GridRay, w: f64, h: f64) -> f64 {
-    let tx = if ray.cos > 0.0 {
-        (w - ray.u) / ray.cos
-    } else if ray.cos < 0.0 {
-        -ray.u / ray.cos
-    } else {
-        f64::INFINITY
-    };
-    let ty = if ray.sin > 0.0 {
-        (h - ray.v) / ray.sin
-    } else if ray.sin < 0.0 {
-        -ray.v / ray.sin
-    } else {
-        f64::INFINITY
-    };
-    tx.min(ty)
 }

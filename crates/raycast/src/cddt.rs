@@ -22,7 +22,9 @@ use std::f64::consts::TAU;
 
 use sensor_models_maps::OccupancyGrid;
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells};
+use crate::caster::{
+    CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, UnknownCells, heading_bin,
+};
 use crate::error::{RaycastError, invalid};
 
 /// One heading direction's lanes.
@@ -49,6 +51,10 @@ pub struct CddtCaster {
     /// Entry and exit x' of each interval, lane after lane, each lane sorted.
     enters: Vec<f32>,
     exits: Vec<f32>,
+    /// bins / (2 pi).
+    scale: f64,
+    /// Metres per cell.
+    resolution: f32,
 }
 
 /// Default heading bins over the full circle (range_libc's benchmark setting).
@@ -73,7 +79,7 @@ impl CddtCaster {
         }
         let cast = CastGrid::new(grid, max_range, unknown)?;
         let (w, h) = (grid.width(), grid.height());
-        let edge = edge_cells(cast.obstacles(), w, h);
+        let edge = edge_cells(&cast);
         let set_count = bins / 2;
         let build_set = |b: usize| build_lane_set(b, bins, w, h, &edge, pruned);
         #[cfg(feature = "parallel")]
@@ -107,6 +113,8 @@ impl CddtCaster {
             offsets,
             enters,
             exits,
+            scale: bins as f64 / TAU,
+            resolution: grid.geometry().resolution() as f32,
         })
     }
 
@@ -150,30 +158,31 @@ impl CddtCaster {
     }
 }
 
-/// 1 for obstacle cells with a non-obstacle 8-neighbour (or the map's edge beside them): the
-/// only cells a ray from free space can enter first.
-fn edge_cells(obstacles: &[u8], w: usize, h: usize) -> Vec<(u32, u32)> {
+/// The obstacle cells with a free 8-neighbour: the only cells a ray from free space can enter
+/// first (the ray comes from the cell it crossed before, through a side or a corner).
+fn edge_cells(grid: &CastGrid) -> Vec<(u32, u32)> {
+    let (cells, stride) = grid.padded();
+    let (w, h) = (grid.geometry().width(), grid.geometry().height());
     let mut out = Vec::new();
     for row in 0..h {
         for col in 0..w {
-            if obstacles[row * w + col] == 0 {
+            let i = grid.padded_index(col, row);
+            if cells[i] != OBSTACLE_CELL {
                 continue;
             }
-            let mut exposed = false;
-            'n: for dr in -1i64..=1 {
-                for dc in -1i64..=1 {
-                    let (r, c) = (row as i64 + dr, col as i64 + dc);
-                    if r >= 0
-                        && c >= 0
-                        && (r as usize) < h
-                        && (c as usize) < w
-                        && obstacles[r as usize * w + c as usize] == 0
-                    {
-                        exposed = true;
-                        break 'n;
-                    }
-                }
-            }
+            // The border holds OUTSIDE_CELL, so every neighbour index exists.
+            let exposed = [
+                i - stride - 1,
+                i - stride,
+                i - stride + 1,
+                i - 1,
+                i + 1,
+                i + stride - 1,
+                i + stride,
+                i + stride + 1,
+            ]
+            .iter()
+            .any(|&n| cells[n] == FREE_CELL);
             if exposed {
                 out.push((col as u32, row as u32));
             }
@@ -281,21 +290,30 @@ impl RangeCaster for CddtCaster {
         &self.grid
     }
 
+    #[inline]
     fn cast_ray(&self, ray: &GridRay) -> f32 {
-        if self.grid.is_obstacle_at(ray.u, ray.v) {
+        self.cast_heading(ray.u, ray.v, ray.heading)
+    }
+
+    #[inline]
+    fn cast_heading(&self, u: f64, v: f64, heading: f64) -> f32 {
+        if self.grid.is_obstacle_at(u, v) {
             return 0.0;
         }
-        let bins = self.bins as f64;
-        let b = ((ray.heading * (bins / TAU)).round().rem_euclid(bins)) as usize % self.bins;
+        let b = heading_bin(heading, self.scale, self.bins);
         let half = self.bins / 2;
         let (set, forward) = if b < half {
             (&self.sets[b], true)
         } else {
             (&self.sets[b - half], false)
         };
-        let x = ray.u * set.cos + ray.v * set.sin;
-        let y = -ray.u * set.sin + ray.v * set.cos - set.y_min;
-        let lane = (y.floor().max(0.0) as usize).min(set.lanes - 1);
+        let x = u * set.cos + v * set.sin;
+        let y = -u * set.sin + v * set.cos - set.y_min;
+        let lane = if y > 0.0 {
+            (y as usize).min(set.lanes - 1)
+        } else {
+            0
+        };
         let x = x as f32;
         let mut range = self.along_lane(set.first_lane + lane, x, forward);
         if range.is_none() {
@@ -310,8 +328,7 @@ impl RangeCaster for CddtCaster {
             }
         }
         let cells = range.unwrap_or(0.0);
-        let metres = f64::from(cells) * self.grid.geometry().resolution();
-        (metres as f32).min(self.grid.max_range())
+        (cells * self.resolution).min(self.grid.max_range())
     }
 
     fn name(&self) -> &'static str {

@@ -1,62 +1,106 @@
 //! The exact grid traversal of Amanatides & Woo (1987): [`ExactCaster`], the reference caster.
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, exit_distance};
+use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster};
+
+/// Per-ray constants of the traversal: index strides and the parameter length of one cell.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Stepper {
+    stride_x: isize,
+    stride_y: isize,
+    /// t per cell along x and y (`1 / |cos|`, `1 / |sin|`; +inf along an axis).
+    delta_x: f64,
+    delta_y: f64,
+}
+
+impl Stepper {
+    #[inline(always)]
+    pub(crate) fn new(ray: &GridRay, stride: usize) -> Self {
+        Self {
+            stride_x: if ray.cos < 0.0 { -1 } else { 1 },
+            stride_y: if ray.sin < 0.0 {
+                -(stride as isize)
+            } else {
+                stride as isize
+            },
+            delta_x: 1.0 / ray.cos.abs(),
+            delta_y: 1.0 / ray.sin.abs(),
+        }
+    }
+}
 
 /// Walks the cells a ray crosses from parameter `t0` to `t_limit` (cells), in order, and returns
 /// the parameter at which it enters the first obstacle cell (`t0` itself when the point at `t0`
 /// is in one), or `None` if it reaches `t_limit` or leaves the grid first.
 ///
 /// Where the ray passes exactly through a cell corner it steps diagonally: the two side cells are
-/// only touched at a point, never entered.
+/// only touched at a point, never entered. The grid's border of outside cells ends the walk
+/// at the map's edge, so the loop has no bounds test of its own.
 #[inline]
-pub(crate) fn traverse(grid: &CastGrid, ray: &GridRay, t0: f64, t_limit: f64) -> Option<f64> {
+pub(crate) fn traverse(
+    grid: &CastGrid,
+    ray: &GridRay,
+    stepper: &Stepper,
+    t0: f64,
+    t_limit: f64,
+) -> Option<f64> {
     let g = grid.geometry();
     let (w, h) = (g.width(), g.height());
-    let obstacles = grid.obstacles();
+    let (cells, _) = grid.padded();
     let pu = ray.u + t0 * ray.cos;
     let pv = ray.v + t0 * ray.sin;
     if !(pu >= 0.0 && pv >= 0.0 && pu < w as f64 && pv < h as f64) {
         return None;
     }
-    let mut cx = (pu as usize).min(w - 1);
-    let mut cy = (pv as usize).min(h - 1);
-    if obstacles[cy * w + cx] != 0 {
+    let cx = (pu as usize).min(w - 1);
+    let cy = (pv as usize).min(h - 1);
+    let mut index = grid.padded_index(cx, cy);
+    if cells[index] == OBSTACLE_CELL {
         return Some(t0);
     }
-    let t_end = t_limit.min(exit_distance(ray, w as f64, h as f64));
-    let (step_x, delta_x, mut next_x) = if ray.cos > 0.0 {
-        (1isize, 1.0 / ray.cos, t0 + (cx as f64 + 1.0 - pu) / ray.cos)
-    } else if ray.cos < 0.0 {
-        (-1, -1.0 / ray.cos, t0 + (pu - cx as f64) / -ray.cos)
+    // Parameter of the next vertical and horizontal cell boundaries.
+    let frac_x = if ray.cos < 0.0 {
+        pu - cx as f64
     } else {
-        (0, f64::INFINITY, f64::INFINITY)
+        cx as f64 + 1.0 - pu
     };
-    let (step_y, delta_y, mut next_y) = if ray.sin > 0.0 {
-        (1isize, 1.0 / ray.sin, t0 + (cy as f64 + 1.0 - pv) / ray.sin)
-    } else if ray.sin < 0.0 {
-        (-1, -1.0 / ray.sin, t0 + (pv - cy as f64) / -ray.sin)
+    let frac_y = if ray.sin < 0.0 {
+        pv - cy as f64
     } else {
-        (0, f64::INFINITY, f64::INFINITY)
+        cy as f64 + 1.0 - pv
+    };
+    let mut next_x = if ray.cos == 0.0 {
+        f64::INFINITY
+    } else {
+        t0 + frac_x * stepper.delta_x
+    };
+    let mut next_y = if ray.sin == 0.0 {
+        f64::INFINITY
+    } else {
+        t0 + frac_y * stepper.delta_y
     };
     loop {
-        let t = next_x.min(next_y);
-        if t >= t_end {
+        let t;
+        if next_x < next_y {
+            t = next_x;
+            next_x += stepper.delta_x;
+            index = index.wrapping_add_signed(stepper.stride_x);
+        } else if next_y < next_x {
+            t = next_y;
+            next_y += stepper.delta_y;
+            index = index.wrapping_add_signed(stepper.stride_y);
+        } else {
+            // Exactly through a corner (or both infinite, which ends the walk below).
+            t = next_x;
+            next_x += stepper.delta_x;
+            next_y += stepper.delta_y;
+            index = index.wrapping_add_signed(stepper.stride_x + stepper.stride_y);
+        }
+        if t >= t_limit {
             return None;
         }
-        if next_x <= next_y {
-            cx = cx.wrapping_add_signed(step_x);
-            next_x += delta_x;
-        }
-        if next_y <= t {
-            cy = cy.wrapping_add_signed(step_y);
-            next_y += delta_y;
-        }
-        // Wrapping below zero makes the index huge: both checks catch leaving the grid.
-        if cx >= w || cy >= h {
-            return None;
-        }
-        if obstacles[cy * w + cx] != 0 {
-            return Some(t);
+        let cell = cells[index];
+        if cell != FREE_CELL {
+            return (cell == OBSTACLE_CELL).then_some(t);
         }
     }
 }
@@ -88,7 +132,8 @@ impl RangeCaster for ExactCaster {
     #[inline]
     fn cast_ray(&self, ray: &GridRay) -> f32 {
         let max_t = self.grid.max_range_cells();
-        match traverse(&self.grid, ray, 0.0, max_t) {
+        let stepper = Stepper::new(ray, self.grid.padded().1);
+        match traverse(&self.grid, ray, &stepper, 0.0, max_t) {
             Some(t) => ((t * self.grid.geometry().resolution()) as f32).min(self.grid.max_range()),
             None => self.grid.max_range(),
         }

@@ -2,9 +2,9 @@
 
 use std::f64::consts::TAU;
 
-use sensor_models_maps::OccupancyGrid;
+use sensor_models_maps::{OccupancyGrid, Pose2};
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells};
+use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells, heading_bin};
 use crate::error::{RaycastError, invalid};
 use crate::marching::MarchingCaster;
 
@@ -25,6 +25,8 @@ pub struct LookupTableCaster {
     /// Ranges, `[cell * bins + bin]`, in units of `quantum` metres.
     table: Vec<u16>,
     quantum: f32,
+    /// bins / (2 pi).
+    scale: f64,
 }
 
 impl LookupTableCaster {
@@ -70,7 +72,7 @@ impl LookupTableCaster {
         let w = grid.width();
         let fill_cell = |cell: usize, out: &mut [u16]| {
             let (col, row) = (cell % w, cell / w);
-            if cast.obstacles()[cell] != 0 {
+            if cast.is_obstacle(col, row) {
                 out.fill(0);
                 return;
             }
@@ -104,6 +106,7 @@ impl LookupTableCaster {
             bins,
             table,
             quantum,
+            scale: bins as f64 / TAU,
         })
     }
 
@@ -121,12 +124,43 @@ impl RangeCaster for LookupTableCaster {
 
     #[inline]
     fn cast_ray(&self, ray: &GridRay) -> f32 {
+        self.cast_heading(ray.u, ray.v, ray.heading)
+    }
+
+    #[inline]
+    fn cast_heading(&self, u: f64, v: f64, heading: f64) -> f32 {
         let g = self.grid.geometry();
         let (w, h) = (g.width(), g.height());
-        let cell = (ray.v as usize).min(h - 1) * w + (ray.u as usize).min(w - 1);
-        let bins = self.bins as f64;
-        let b = ((ray.heading * (bins / TAU)).round().rem_euclid(bins)) as usize % self.bins;
+        let cell = (v as usize).min(h - 1) * w + (u as usize).min(w - 1);
+        let b = heading_bin(heading, self.scale, self.bins);
         (f32::from(self.table[cell * self.bins + b]) * self.quantum).min(self.grid.max_range())
+    }
+
+    /// Two passes per chunk: first every table index, then the reads, which the processor can
+    /// overlap (the table is far larger than the caches, so each read may miss).
+    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
+        assert_eq!(poses.len(), out.len(), "one output per pose");
+        let g = self.grid.geometry();
+        let (w, h) = (g.width(), g.height());
+        let max = self.grid.max_range();
+        let mut index = [usize::MAX; 256];
+        for (p, o) in poses.chunks(256).zip(out.chunks_mut(256)) {
+            for (i, pose) in index.iter_mut().zip(p) {
+                *i = match self.grid.start(pose) {
+                    Some((u, v, heading)) => {
+                        let cell = (v as usize).min(h - 1) * w + (u as usize).min(w - 1);
+                        cell * self.bins + heading_bin(heading, self.scale, self.bins)
+                    }
+                    None => usize::MAX,
+                };
+            }
+            for (o, &i) in o.iter_mut().zip(&index) {
+                *o = match self.table.get(i) {
+                    Some(&q) => (f32::from(q) * self.quantum).min(max),
+                    None => max,
+                };
+            }
+        }
     }
 
     fn name(&self) -> &'static str {

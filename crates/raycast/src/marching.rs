@@ -2,8 +2,8 @@
 
 use sensor_models_maps::{DistanceField, DistanceOptions, OccupancyGrid};
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells, exit_distance};
-use crate::dda::traverse;
+use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells};
+use crate::dda::{Stepper, traverse};
 use crate::error::RaycastError;
 
 /// Leaps shorter than this many cells are not worth it: the exact traversal takes over.
@@ -23,13 +23,13 @@ const CLEARANCE_SLACK: f32 = std::f32::consts::SQRT_2 + 1e-4;
 /// [`crate::ExactCaster`]'s up to rounding: range_libc's ray marching (fixed `0.999 d` steps,
 /// no exact finish) errs by 0.67 cells at the median; this one does not err.
 ///
-/// Memory: the obstacle bytes plus one f32 per cell of clearance.
+/// Memory: the obstacle bytes plus one byte of clearance per cell.
 #[derive(Clone, Debug)]
 pub struct MarchingCaster {
     grid: CastGrid,
-    /// Clearance lower bound in cells per cell: `max(0, d - sqrt(2))`, 0 on obstacles and next
-    /// to them.
-    clearance: Vec<f32>,
+    /// Clearance lower bound per cell in quarter cells, rounded down and capped at 255:
+    /// `floor(4 max(0, d - sqrt(2)))`. One byte a cell keeps the table in cache.
+    clearance: Vec<u8>,
 }
 
 impl MarchingCaster {
@@ -52,9 +52,13 @@ impl MarchingCaster {
             .distances()
             .iter()
             .map(|&d| {
-                let cells = d * inv - CLEARANCE_SLACK;
-                // An obstacle-free map has infinite clearance: leap to the edge.
-                if cells.is_nan() { 0.0 } else { cells.max(0.0) }
+                let quarters = 4.0 * (d * inv - CLEARANCE_SLACK);
+                // An obstacle-free map has infinite clearance: the cap.
+                if quarters.is_nan() {
+                    0
+                } else {
+                    quarters.clamp(0.0, 255.0) as u8
+                }
             })
             .collect();
         Ok(Self {
@@ -73,10 +77,9 @@ impl RangeCaster for MarchingCaster {
     fn cast_ray(&self, ray: &GridRay) -> f32 {
         let g = self.grid.geometry();
         let (w, h) = (g.width(), g.height());
-        let t_end = self
-            .grid
-            .max_range_cells()
-            .min(exit_distance(ray, w as f64, h as f64));
+        let (wf, hf) = (w as f64, h as f64);
+        let t_end = self.grid.max_range_cells();
+        let stepper = Stepper::new(ray, self.grid.padded().1);
         let mut t = 0.0f64;
         let hit = loop {
             if t >= t_end {
@@ -84,17 +87,17 @@ impl RangeCaster for MarchingCaster {
             }
             let pu = ray.u + t * ray.cos;
             let pv = ray.v + t * ray.sin;
-            if !(pu >= 0.0 && pv >= 0.0 && pu < w as f64 && pv < h as f64) {
+            if !(pu >= 0.0 && pv >= 0.0 && pu < wf && pv < hf) {
                 break None;
             }
             let i = (pv as usize).min(h - 1) * w + (pu as usize).min(w - 1);
-            let leap = f64::from(self.clearance[i]);
+            let leap = f64::from(self.clearance[i]) * 0.25;
             if leap >= LEAP_MIN {
                 t += leap;
                 continue;
             }
             let stop = (t + NEAR_STRETCH).min(t_end);
-            if let Some(te) = traverse(&self.grid, ray, t, stop) {
+            if let Some(te) = traverse(&self.grid, ray, &stepper, t, stop) {
                 break Some(te);
             }
             t = stop;
@@ -110,6 +113,6 @@ impl RangeCaster for MarchingCaster {
     }
 
     fn memory_bytes(&self) -> usize {
-        self.grid.memory_bytes() + self.clearance.len() * std::mem::size_of::<f32>()
+        self.grid.memory_bytes() + self.clearance.len()
     }
 }
