@@ -20,12 +20,13 @@
 
 use std::f64::consts::TAU;
 
-use sensor_models_maps::OccupancyGrid;
+use sensor_models_maps::{OccupancyGrid, Pose2, wrap_angle};
 
 use crate::caster::{
     CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, UnknownCells, heading_bin,
 };
 use crate::error::{RaycastError, invalid};
+use crate::scan::ScanGeometry;
 
 /// One heading direction's lanes.
 #[derive(Clone, Debug)]
@@ -48,9 +49,9 @@ pub struct CddtCaster {
     sets: Vec<LaneSet>,
     /// Interval index range of each lane: lane l holds `offsets[l]..offsets[l + 1]`.
     offsets: Vec<u32>,
-    /// Entry and exit x' of each interval, lane after lane, each lane sorted.
-    enters: Vec<f32>,
-    exits: Vec<f32>,
+    /// Entry and exit x' of each interval, lane after lane, each lane sorted; side by side, so
+    /// that a search reads one cache line per probe.
+    intervals: Vec<[f32; 2]>,
     /// bins / (2 pi).
     scale: f64,
     /// Metres per cell.
@@ -91,19 +92,18 @@ impl CddtCaster {
         let built: Vec<BuiltSet> = (0..set_count).map(build_set).collect();
         let mut sets = Vec::with_capacity(set_count);
         let mut offsets = vec![0u32];
-        let (mut enters, mut exits) = (Vec::new(), Vec::new());
+        let mut intervals = Vec::new();
         for (mut set, lane_counts, e, x) in built {
             set.first_lane = offsets.len() - 1;
-            let base = enters.len();
+            let base = intervals.len();
+            if base + e.len() > u32::MAX as usize {
+                return Err(invalid("map", base + e.len(), "too many CDDT intervals"));
+            }
             for c in lane_counts {
                 offsets.push((base + c as usize) as u32);
             }
-            enters.extend_from_slice(&e);
-            exits.extend_from_slice(&x);
+            intervals.extend(e.iter().zip(&x).map(|(&a, &b)| [a, b]));
             sets.push(set);
-        }
-        if enters.len() > u32::MAX as usize {
-            return Err(invalid("map", enters.len(), "too many CDDT intervals"));
         }
         Ok(Self {
             grid: cast,
@@ -111,8 +111,7 @@ impl CddtCaster {
             pruned,
             sets,
             offsets,
-            enters,
-            exits,
+            intervals,
             scale: bins as f64 / TAU,
             resolution: grid.geometry().resolution() as f32,
         })
@@ -125,37 +124,92 @@ impl CddtCaster {
 
     /// Number of stored intervals.
     pub fn intervals(&self) -> usize {
-        self.enters.len()
+        self.intervals.len()
     }
 
-    #[inline]
-    fn lane(&self, lane: usize) -> (&[f32], &[f32]) {
-        let a = self.offsets[lane] as usize;
-        let b = self.offsets[lane + 1] as usize;
-        (&self.enters[a..b], &self.exits[a..b])
+    /// The interval index range of a lane.
+    #[inline(always)]
+    fn lane_bounds(&self, lane: usize) -> (u32, u32) {
+        (self.offsets[lane], self.offsets[lane + 1])
     }
 
-    /// Range in cells along lane `lane` from x' = `x`, forward or backward; `None` when the lane's
-    /// centre line is inside an obstacle at `x`.
-    #[inline]
-    fn along_lane(&self, lane: usize, x: f32, forward: bool) -> Option<f32> {
-        let (enters, exits) = self.lane(lane);
+    /// Where a ray from grid point (u, v) at `heading` runs: its bin's lane and x'.
+    #[inline(always)]
+    fn locate(&self, u: f64, v: f64, heading: f64) -> LaneQuery {
+        let b = heading_bin(heading, self.scale, self.bins);
+        let half = self.bins / 2;
+        let (set, forward) = if b < half {
+            (&self.sets[b], true)
+        } else {
+            (&self.sets[b - half], false)
+        };
+        let x = u * set.cos + v * set.sin;
+        let y = -u * set.sin + v * set.cos - set.y_min;
+        let lane = if y > 0.0 {
+            (y as usize).min(set.lanes - 1)
+        } else {
+            0
+        };
+        // The neighbouring lane on the far side of the start from this lane's centre line.
+        let other = if y - lane as f64 >= 0.5 {
+            lane + 1
+        } else {
+            lane.wrapping_sub(1)
+        };
+        LaneQuery {
+            lane: set.first_lane + lane,
+            other: if other < set.lanes {
+                set.first_lane + other
+            } else {
+                usize::MAX
+            },
+            x: x as f32,
+            forward,
+        }
+    }
+
+    /// The range in metres of a located ray, given its lane's interval bounds.
+    #[inline(always)]
+    fn answer(&self, q: &LaneQuery, bounds: (u32, u32)) -> f32 {
+        let mut range = self.along_lane(bounds, q.x, q.forward);
+        if range.is_none() && q.other != usize::MAX {
+            // The centre line is blocked beside the (free) start: the other side answers.
+            range = self.along_lane(self.lane_bounds(q.other), q.x, q.forward);
+        }
+        (range.unwrap_or(0.0) * self.resolution).min(self.grid.max_range())
+    }
+
+    /// Range in cells along a lane (its interval bounds) from x' = `x`, forward or backward;
+    /// `None` when the lane's centre line is inside an obstacle at `x`.
+    #[inline(always)]
+    fn along_lane(&self, (a, b): (u32, u32), x: f32, forward: bool) -> Option<f32> {
+        let (a, b) = (a as usize, b as usize);
+        let lane = &self.intervals[a..b];
         if forward {
-            let i = exits.partition_point(|&e| e <= x);
-            match enters.get(i) {
+            let i = lane.partition_point(|&[_, exit]| exit <= x);
+            match lane.get(i) {
                 None => Some(f32::INFINITY),
-                Some(&a) if a <= x => None,
-                Some(&a) => Some(a - x),
+                Some(&[enter, _]) if enter <= x => None,
+                Some(&[enter, _]) => Some(enter - x),
             }
         } else {
-            let i = enters.partition_point(|&a| a < x);
+            let i = lane.partition_point(|&[enter, _]| enter < x);
             if i == 0 {
                 return Some(f32::INFINITY);
             }
-            let b = exits[i - 1];
-            if b >= x { None } else { Some(x - b) }
+            let exit = lane[i - 1][1];
+            if exit >= x { None } else { Some(x - exit) }
         }
     }
+}
+
+/// A ray located in the CDDT: its lane (and the fallback lane), x' and direction.
+#[derive(Clone, Copy, Debug, Default)]
+struct LaneQuery {
+    lane: usize,
+    other: usize,
+    x: f32,
+    forward: bool,
 }
 
 /// The obstacle cells with a free 8-neighbour: the only cells a ray from free space can enter
@@ -300,35 +354,40 @@ impl RangeCaster for CddtCaster {
         if self.grid.is_obstacle_at(u, v) {
             return 0.0;
         }
-        let b = heading_bin(heading, self.scale, self.bins);
-        let half = self.bins / 2;
-        let (set, forward) = if b < half {
-            (&self.sets[b], true)
-        } else {
-            (&self.sets[b - half], false)
+        let q = self.locate(u, v, heading);
+        self.answer(&q, self.lane_bounds(q.lane))
+    }
+
+    /// All beams share the sensor's start: its obstacle test runs once, and the beams go in two
+    /// passes (find every lane and its bounds, then search), so that the processor overlaps the
+    /// memory reads of different beams.
+    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
+        assert_eq!(beams.len(), out.len(), "one output per beam");
+        let max = self.grid.max_range();
+        let sensor = scan.sensor_in_world(robot);
+        let Some((u, v, _)) = self.grid.start(&sensor) else {
+            out.fill(max);
+            return;
         };
-        let x = u * set.cos + v * set.sin;
-        let y = -u * set.sin + v * set.cos - set.y_min;
-        let lane = if y > 0.0 {
-            (y as usize).min(set.lanes - 1)
-        } else {
-            0
-        };
-        let x = x as f32;
-        let mut range = self.along_lane(set.first_lane + lane, x, forward);
-        if range.is_none() {
-            // The centre line is blocked beside the (free) start: try the lane on the other side.
-            let other = if y - lane as f64 >= 0.5 {
-                lane + 1
-            } else {
-                lane.wrapping_sub(1)
-            };
-            if other < set.lanes {
-                range = self.along_lane(set.first_lane + other, x, forward);
+        if self.grid.is_obstacle_at(u, v) {
+            out.fill(0.0);
+            return;
+        }
+        let turn = wrap_angle(robot.theta - self.grid.geometry().origin().theta);
+        let base = turn + wrap_angle(scan.sensor_pose().theta + scan.angle_min());
+        let inc = scan.angle_increment();
+        const CHUNK: usize = 64;
+        let mut queries = [LaneQuery::default(); CHUNK];
+        let mut bounds = [(0u32, 0u32); CHUNK];
+        for (bs, os) in beams.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            for ((q, b), &k) in queries.iter_mut().zip(bounds.iter_mut()).zip(bs) {
+                *q = self.locate(u, v, base + k as f64 * inc);
+                *b = self.lane_bounds(q.lane);
+            }
+            for ((o, q), &b) in os.iter_mut().zip(&queries).zip(&bounds) {
+                *o = self.answer(q, b);
             }
         }
-        let cells = range.unwrap_or(0.0);
-        (cells * self.resolution).min(self.grid.max_range())
     }
 
     fn name(&self) -> &'static str {
@@ -338,7 +397,7 @@ impl RangeCaster for CddtCaster {
     fn memory_bytes(&self) -> usize {
         self.grid.memory_bytes()
             + self.offsets.len() * 4
-            + (self.enters.len() + self.exits.len()) * 4
+            + self.intervals.len() * 8
             + self.sets.len() * std::mem::size_of::<LaneSet>()
     }
 }
