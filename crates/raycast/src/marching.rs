@@ -1,10 +1,11 @@
 //! Ray marching (sphere tracing) on the exact distance field: [`MarchingCaster`].
 
-use sensor_models_maps::{DistanceField, DistanceOptions, OccupancyGrid};
+use sensor_models_maps::{DistanceField, DistanceOptions, OccupancyGrid, Pose2, wrap_angle};
 
 use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells};
 use crate::dda::{Stepper, traverse};
 use crate::error::RaycastError;
+use crate::scan::ScanGeometry;
 
 /// Leaps shorter than this many cells are not worth it: the exact traversal takes over.
 const LEAP_MIN: f64 = 1.0;
@@ -68,6 +69,118 @@ impl MarchingCaster {
     }
 }
 
+/// Rays marched side by side.
+const LANES: usize = 4;
+
+/// One ray's march in progress.
+#[derive(Clone, Copy)]
+struct March {
+    ray: GridRay,
+    stepper: Stepper,
+    t: f64,
+    result: f32,
+}
+
+impl March {
+    #[inline(always)]
+    fn new(ray: GridRay, stride: usize) -> Self {
+        Self {
+            stepper: Stepper::new(&ray, stride),
+            ray,
+            t: 0.0,
+            result: f32::NAN,
+        }
+    }
+}
+
+impl MarchingCaster {
+    /// One leap (or one exact stretch near obstacles) of a march; false once it has ended, with
+    /// `m.result` set.
+    #[inline(always)]
+    fn step(&self, m: &mut March) -> bool {
+        let g = self.grid.geometry();
+        let (w, h) = (g.width(), g.height());
+        let t_end = self.grid.max_range_cells();
+        let max = self.grid.max_range();
+        if m.t >= t_end {
+            m.result = max;
+            return false;
+        }
+        let pu = m.ray.u + m.t * m.ray.cos;
+        let pv = m.ray.v + m.t * m.ray.sin;
+        if !(pu >= 0.0 && pv >= 0.0 && pu < w as f64 && pv < h as f64) {
+            m.result = max;
+            return false;
+        }
+        let i = (pv as usize).min(h - 1) * w + (pu as usize).min(w - 1);
+        let leap = f64::from(self.clearance[i]) * 0.25;
+        if leap >= LEAP_MIN {
+            m.t += leap;
+            return true;
+        }
+        let stop = (m.t + NEAR_STRETCH).min(t_end);
+        if let Some(te) = traverse(&self.grid, &m.ray, &m.stepper, m.t, stop) {
+            m.result = ((te * g.resolution()) as f32).min(max);
+            return false;
+        }
+        m.t = stop;
+        true
+    }
+
+    /// Marches rays `ray_of(0..n)` (`None`: max range) into `out`, [`LANES`] at a time.
+    fn march_many(&self, n: usize, ray_of: impl Fn(usize) -> Option<GridRay>, out: &mut [f32]) {
+        let stride = self.grid.padded().1;
+        let max = self.grid.max_range();
+        let mut lanes: [(usize, March); LANES] = [(
+            usize::MAX,
+            March::new(
+                GridRay {
+                    u: 0.0,
+                    v: 0.0,
+                    cos: 1.0,
+                    sin: 0.0,
+                    heading: 0.0,
+                },
+                stride,
+            ),
+        ); LANES];
+        let mut next = 0;
+        // Loads the next ray that has one into a lane; false when none is left.
+        let mut refill = |slot: &mut (usize, March), next: &mut usize, out: &mut [f32]| -> bool {
+            while *next < n {
+                let i = *next;
+                *next += 1;
+                match ray_of(i) {
+                    Some(ray) => {
+                        *slot = (i, March::new(ray, stride));
+                        return true;
+                    }
+                    None => out[i] = max,
+                }
+            }
+            slot.0 = usize::MAX;
+            false
+        };
+        let mut active = 0;
+        for slot in lanes.iter_mut() {
+            if refill(slot, &mut next, out) {
+                active += 1;
+            }
+        }
+        while active > 0 {
+            for slot in lanes.iter_mut() {
+                if slot.0 == usize::MAX || self.step(&mut slot.1) {
+                    continue;
+                }
+                out[slot.0] = slot.1.result;
+                if !refill(slot, &mut next, out) {
+                    active -= 1;
+                }
+            }
+        }
+    }
+}
+
 impl RangeCaster for MarchingCaster {
     #[inline]
     fn cast_grid(&self) -> &CastGrid {
@@ -75,37 +188,42 @@ impl RangeCaster for MarchingCaster {
     }
 
     fn cast_ray(&self, ray: &GridRay) -> f32 {
-        let g = self.grid.geometry();
-        let (w, h) = (g.width(), g.height());
-        let (wf, hf) = (w as f64, h as f64);
-        let t_end = self.grid.max_range_cells();
-        let stepper = Stepper::new(ray, self.grid.padded().1);
-        let mut t = 0.0f64;
-        let hit = loop {
-            if t >= t_end {
-                break None;
-            }
-            let pu = ray.u + t * ray.cos;
-            let pv = ray.v + t * ray.sin;
-            if !(pu >= 0.0 && pv >= 0.0 && pu < wf && pv < hf) {
-                break None;
-            }
-            let i = (pv as usize).min(h - 1) * w + (pu as usize).min(w - 1);
-            let leap = f64::from(self.clearance[i]) * 0.25;
-            if leap >= LEAP_MIN {
-                t += leap;
-                continue;
-            }
-            let stop = (t + NEAR_STRETCH).min(t_end);
-            if let Some(te) = traverse(&self.grid, ray, &stepper, t, stop) {
-                break Some(te);
-            }
-            t = stop;
+        let mut m = March::new(*ray, self.grid.padded().1);
+        while self.step(&mut m) {}
+        m.result
+    }
+
+    /// Marches up to [`LANES`] rays in lockstep, refilling each lane as its ray ends, so that
+    /// the leaps of different rays (each a chain of dependent reads) overlap.
+    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
+        assert_eq!(poses.len(), out.len(), "one output per pose");
+        self.march_many(poses.len(), |i| self.grid.ray(&poses[i]), out);
+    }
+
+    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
+        assert_eq!(beams.len(), out.len(), "one output per beam");
+        let sensor = scan.sensor_in_world(robot);
+        let Some((u, v, _)) = self.grid.start(&sensor) else {
+            out.fill(self.grid.max_range());
+            return;
         };
-        match hit {
-            Some(t) => ((t * g.resolution()) as f32).min(self.grid.max_range()),
-            None => self.grid.max_range(),
-        }
+        let turn = wrap_angle(robot.theta - self.grid.geometry().origin().theta);
+        let (st, ct) = turn.sin_cos();
+        let directions = scan.directions();
+        self.march_many(
+            beams.len(),
+            |i| {
+                let [c, s] = directions[beams[i]];
+                Some(GridRay {
+                    u,
+                    v,
+                    cos: ct * c - st * s,
+                    sin: st * c + ct * s,
+                    heading: 0.0,
+                })
+            },
+            out,
+        );
     }
 
     fn name(&self) -> &'static str {
