@@ -146,7 +146,7 @@ impl MarchingCaster {
         ); LANES];
         let mut next = 0;
         // Loads the next ray that has one into a lane; false when none is left.
-        let mut refill = |slot: &mut (usize, March), next: &mut usize, out: &mut [f32]| -> bool {
+        let refill = |slot: &mut (usize, March), next: &mut usize, out: &mut [f32]| -> bool {
             while *next < n {
                 let i = *next;
                 *next += 1;
