@@ -9,6 +9,9 @@ pub enum CliError {
     /// A map could not be read or written.
     #[error(transparent)]
     Map(#[from] sensor_models::maps::MapError),
+    /// A likelihood field could not be built or learned.
+    #[error(transparent)]
+    LikelihoodField(#[from] sensor_models::likelihood_field::LikelihoodFieldError),
     /// A scan or a caster could not be made.
     #[error(transparent)]
     Raycast(#[from] sensor_models::raycast::RaycastError),

@@ -62,6 +62,9 @@ enum Command {
         #[arg(long, default_value_t = 1024)]
         lut_budget_mib: u64,
     },
+    /// The likelihood field model (Table 6.3): score scans, learn parameters.
+    #[command(subcommand)]
+    LikelihoodField(LikelihoodFieldCommand),
     /// The main job on the built-in office map: writes pictures and prints a summary.
     Demo {
         /// Folder to write into (created if missing).
@@ -97,6 +100,49 @@ enum MapCommand {
     },
 }
 
+#[derive(Subcommand, Debug)]
+enum LikelihoodFieldCommand {
+    /// Log-likelihood of a scan at each of a list of poses.
+    Score {
+        /// The map: a map_server YAML or a map JSON.
+        map: PathBuf,
+        /// Parameters JSON {"z_hit", "z_rand", "sigma_hit", "max_range"[, "distance_cap"]}.
+        #[arg(long)]
+        params: PathBuf,
+        /// The scan JSON.
+        #[arg(long)]
+        scan: PathBuf,
+        /// JSON poses [[x, y, theta], ...].
+        #[arg(long)]
+        poses: PathBuf,
+        /// Use every K-th beam.
+        #[arg(long, default_value_t = 1)]
+        beam_step: usize,
+        /// The scoring rule.
+        #[arg(long, value_enum, default_value = "book")]
+        mode: commands::likelihood_field::ScoreMode,
+        /// Interpolate the distance bilinearly between cell centres.
+        #[arg(long)]
+        bilinear: bool,
+    },
+    /// Learn z_hit, z_rand, sigma_hit by EM from a CARMEN log with corrected poses.
+    Learn {
+        /// The map the log's poses refer to.
+        #[arg(long)]
+        map: PathBuf,
+        /// The CARMEN log (FLASER / ROBOTLASER1; .gz allowed).
+        #[arg(long)]
+        carmen: PathBuf,
+        /// Readings at or beyond this (metres) are max range; default 81.6 (the SICK's
+        /// no-return sentinel is 81.83).
+        #[arg(long)]
+        max_range: Option<f32>,
+        /// Which scans to learn from.
+        #[arg(long, value_enum, default_value = "all")]
+        scans: commands::likelihood_field::ScanSubset,
+    },
+}
+
 fn run(cli: Cli) -> Result<(), CliError> {
     let json = cli.json;
     match cli.command {
@@ -129,6 +175,23 @@ fn run(cli: Cli) -> Result<(), CliError> {
             },
             json,
         ),
+        Command::LikelihoodField(LikelihoodFieldCommand::Score {
+            map,
+            params,
+            scan,
+            poses,
+            beam_step,
+            mode,
+            bilinear,
+        }) => commands::likelihood_field::score(
+            &map, &params, &scan, &poses, beam_step, mode, bilinear, json,
+        ),
+        Command::LikelihoodField(LikelihoodFieldCommand::Learn {
+            map,
+            carmen,
+            max_range,
+            scans,
+        }) => commands::likelihood_field::learn(&map, &carmen, max_range, scans, json),
         Command::Demo { out } => commands::demo::run(&out, json),
     }
 }

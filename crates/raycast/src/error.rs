@@ -35,6 +35,16 @@ pub enum RaycastError {
         /// What a valid value looks like.
         reason: String,
     },
+    /// A line of a CARMEN log is malformed.
+    #[error("{path}:{line}: {message}")]
+    LogLine {
+        /// The log file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// A lookup table would need more memory than the budget allows; nothing was allocated.
     #[error(
         "a lookup table of {width} x {height} cells x {bins} heading bins needs {bytes} bytes, over the budget of {budget} bytes"

@@ -7,6 +7,7 @@
 //! - [`ScanGeometry`], [`RangeScan`], [`Reading`]: sensor_msgs/LaserScan with REP 117's reading
 //!   classes (NaN and `< range_min` invalid, `>= range_max` or `+inf` "no return"), a sensor
 //!   mounting pose, beam angles and endpoints, and DESIGN.md's scan JSON.
+//! - [`read_carmen`]: CARMEN logs (`FLASER`, `ROBOTLASER1`) with corrected poses, gzipped or not.
 //! - [`BeamSelection`]: every k-th beam, or nav2's `max_beams` (guarded where nav2 loops forever).
 //! - [`RangeCaster`]: the one trait (`Send + Sync`) over every caster: one ray, a batch, the
 //!   expected scan of a pose, many poses at once (parallel with the `parallel` feature), max
@@ -41,6 +42,7 @@
 #![deny(missing_docs)]
 
 mod bresenham;
+mod carmen;
 mod caster;
 mod cddt;
 mod dda;
@@ -52,6 +54,7 @@ mod scan;
 mod selection;
 
 pub use bresenham::BresenhamCaster;
+pub use carmen::{CarmenOptions, LoggedScan, parse_carmen, read_carmen};
 pub use caster::{CastGrid, GridRay, MAX_RANGE_CELLS, RangeCaster, UnknownCells};
 pub use cddt::{CddtCaster, DEFAULT_HEADING_BINS};
 pub use dda::ExactCaster;

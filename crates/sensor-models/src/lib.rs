@@ -6,9 +6,10 @@
 //! | feature | crate | what |
 //! |---|---|---|
 //! | `maps` (default) | [`maps`] | poses, ROS grids, occupancy, exact distance fields, landmark maps, map_server I/O |
-//! | `raycast` (default) | [`raycast`] | laser scans (REP 117), six range casters behind one trait |
+//! | `raycast` (default) | [`raycast`] | laser scans (REP 117), CARMEN logs, six range casters behind one trait |
+//! | `likelihood-field` (default) | [`likelihood_field`] | Table 6.3 at a table lookup per beam, nav2 compatibility, EM |
 //!
-//! The beam model, the likelihood field and the feature models join as their crates land. `parallel` turns on rayon in every crate that has a parallel path.
+//! The beam model and the feature models join as their crates land. `parallel` turns on rayon in every crate that has a parallel path.
 //!
 //! ## Example
 //! ```
@@ -20,6 +21,8 @@
 //! ```
 #![deny(missing_docs)]
 
+#[cfg(feature = "likelihood-field")]
+pub use sensor_models_likelihood_field as likelihood_field;
 #[cfg(feature = "maps")]
 pub use sensor_models_maps as maps;
 #[cfg(feature = "raycast")]
@@ -27,6 +30,10 @@ pub use sensor_models_raycast as raycast;
 
 /// The types most programs use, in one import.
 pub mod prelude {
+    #[cfg(feature = "likelihood-field")]
+    pub use sensor_models_likelihood_field::{
+        FieldOptions, LikelihoodField, LikelihoodFieldParams, UnknownSpace,
+    };
     #[cfg(feature = "maps")]
     pub use sensor_models_maps::{
         CellState, DistanceField, DistanceOptions, GridGeometry, Landmark, LandmarkMap,

@@ -1,0 +1,167 @@
+//! `sensor-models likelihood-field score | learn`.
+
+use std::path::Path;
+
+use serde_json::json;
+
+use sensor_models::likelihood_field::{
+    AmclLikelihoodField, EndpointLookup, FieldOptions, LearnOptions, LikelihoodField,
+    LikelihoodFieldParams, UnknownSpace, learn_from_scans,
+};
+use sensor_models::maps::{LoadOptions, Pose2, load_map};
+use sensor_models::raycast::{BeamSelection, CarmenOptions, RangeScan, read_carmen};
+
+use crate::error::CliError;
+use crate::input::read_poses;
+
+/// The scoring rule of `likelihood-field score --mode`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ScoreMode {
+    /// Table 6.3 with the book's unknown-space rule: sum of ln q.
+    Book,
+    /// Table 6.3 with AMCL's unknown space (unknown is free, off-map at the cap).
+    AmclUnknown,
+    /// nav2's LikelihoodFieldModel: ln(1 + sum pz^3), unnormalized Gaussian.
+    AmclCube,
+    /// nav2's LikelihoodFieldModelProb: sum of ln pz, unnormalized Gaussian.
+    AmclProb,
+}
+
+/// Which scans of a log to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ScanSubset {
+    /// Every scan.
+    All,
+    /// Scans 0, 2, 4, ...
+    Even,
+    /// Scans 1, 3, 5, ...
+    Odd,
+}
+
+impl ScanSubset {
+    /// Whether scan `i` (0-based, in log order) belongs to the subset.
+    pub fn keeps(&self, i: usize) -> bool {
+        match self {
+            ScanSubset::All => true,
+            ScanSubset::Even => i.is_multiple_of(2),
+            ScanSubset::Odd => !i.is_multiple_of(2),
+        }
+    }
+}
+
+/// `likelihood-field score`.
+#[allow(clippy::too_many_arguments)]
+pub fn score(
+    map: &Path,
+    params: &Path,
+    scan: &Path,
+    poses: &Path,
+    beam_step: usize,
+    mode: ScoreMode,
+    bilinear: bool,
+    json: bool,
+) -> Result<(), CliError> {
+    let grid = load_map(map, LoadOptions::default())?;
+    let params = LikelihoodFieldParams::read(params)?;
+    let scan = RangeScan::read(scan)?;
+    let poses: Vec<Pose2> = read_poses(poses)?;
+    let beams = BeamSelection::Every(beam_step).indices(scan.geometry().beam_count());
+    let lls: Vec<f64> = match mode {
+        ScoreMode::Book | ScoreMode::AmclUnknown => {
+            let options = FieldOptions {
+                unknown: if mode == ScoreMode::Book {
+                    UnknownSpace::Book
+                } else {
+                    UnknownSpace::Amcl
+                },
+                lookup: if bilinear {
+                    EndpointLookup::Bilinear
+                } else {
+                    EndpointLookup::Cell
+                },
+            };
+            let field = LikelihoodField::new(&grid, params, options)?;
+            let mut out = vec![0.0; poses.len()];
+            field.scan_log_likelihoods(&scan, &beams, &poses, &mut out);
+            out
+        }
+        ScoreMode::AmclCube => AmclLikelihoodField::new(&grid, params)?
+            .cube_sum_weights(&scan, &beams, &poses)
+            .into_iter()
+            .map(f64::ln)
+            .collect(),
+        ScoreMode::AmclProb => AmclLikelihoodField::new(&grid, params)?
+            .prob_log_weights(&scan, &beams, &poses, None, false),
+    };
+    // JSON has no NaN: a non-finite pose scores null.
+    let values: Vec<Option<f64>> = lls.iter().map(|v| v.is_finite().then_some(*v)).collect();
+    if json {
+        println!("{}", json!({ "log_likelihoods": values }));
+    } else {
+        println!(
+            "{} beams of {} used, mode {mode:?}",
+            beams.len(),
+            scan.geometry().beam_count()
+        );
+        for (p, v) in poses.iter().zip(&values) {
+            match v {
+                Some(v) => println!("({:.3}, {:.3}, {:.4})  {v:.4}", p.x, p.y, p.theta),
+                None => println!("({:.3}, {:.3}, {:.4})  -", p.x, p.y, p.theta),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `likelihood-field learn --map MAP --carmen LOG`.
+pub fn learn(
+    map: &Path,
+    carmen: &Path,
+    max_range: Option<f32>,
+    scans: ScanSubset,
+    json: bool,
+) -> Result<(), CliError> {
+    let grid = load_map(map, LoadOptions::default())?;
+    let mut options = CarmenOptions::default();
+    if let Some(r) = max_range {
+        options.range_max = r;
+    }
+    let logged = read_carmen(carmen, options)?;
+    let pairs: Vec<(Pose2, RangeScan)> = logged
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| scans.keeps(*i))
+        .map(|(_, s)| (s.pose, s.scan))
+        .collect();
+    let learned = learn_from_scans(
+        &grid,
+        &pairs,
+        f64::from(options.range_max),
+        LearnOptions::default(),
+    )?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string(&learned.params).unwrap_or_default()
+        );
+    } else {
+        let p = learned.params;
+        println!(
+            "learned from {} endpoints of {} scans in {} EM iterations (mean log-likelihood {:.4})",
+            learned.readings,
+            pairs.len(),
+            learned.iterations,
+            learned
+                .log_likelihood_trace
+                .last()
+                .copied()
+                .unwrap_or(f64::NAN)
+        );
+        println!(
+            "  z_hit {:.4}  z_rand {:.4}  sigma_hit {:.4} m  max_range {} m",
+            p.z_hit, p.z_rand, p.sigma_hit, p.max_range
+        );
+        println!("{}", p.to_json_string());
+    }
+    Ok(())
+}

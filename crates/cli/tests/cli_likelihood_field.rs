@@ -1,0 +1,211 @@
+//! `sensor-models likelihood-field score | learn`: equal to the library, learn from a CARMEN log
+//! the test writes, bad input exits 2 with one line.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
+use sensor_models::maps::{Pose2, office, save_map};
+use sensor_models::raycast::{
+    BeamSelection, CastGrid, ExactCaster, RangeCaster, RangeScan, ScanGeometry, UnknownCells,
+};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sensor-models"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sm-cli-lf-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn simulated(truth: &Pose2) -> RangeScan {
+    let map = office();
+    let geometry = ScanGeometry::new(-1.5, 0.05, 61, 0.05, 8.0, Pose2::new(0.1, 0.0, 0.0)).unwrap();
+    let caster = ExactCaster::new(CastGrid::new(&map.grid, 8.0, UnknownCells::Free).unwrap());
+    let beams = BeamSelection::All.indices(61);
+    let mut ranges = vec![0.0; 61];
+    caster.expected_scan(truth, &geometry, &beams, &mut ranges);
+    RangeScan::new(geometry, ranges).unwrap()
+}
+
+#[test]
+fn score_equals_the_library_and_learn_reads_a_log() {
+    let dir = tmp("score");
+    let map = office();
+    let map_path = dir.join("office.yaml");
+    save_map(&map.grid, &map_path).unwrap();
+    let truth = Pose2::new(6.5, 7.5, 0.2);
+    let scan = simulated(&truth);
+    let scan_path = dir.join("scan.json");
+    std::fs::write(&scan_path, scan.to_json_string()).unwrap();
+    let params = LikelihoodFieldParams {
+        z_hit: 0.9,
+        z_rand: 0.1,
+        sigma_hit: 0.1,
+        max_range: 8.0,
+        distance_cap: None,
+    };
+    let params_path = dir.join("params.json");
+    std::fs::write(&params_path, params.to_json_string()).unwrap();
+    let poses_path = dir.join("poses.json");
+    std::fs::write(&poses_path, "[[6.5, 7.5, 0.2], [6.7, 7.4, 0.25]]").unwrap();
+    let out = run(&[
+        "likelihood-field",
+        "score",
+        map_path.to_str().unwrap(),
+        "--params",
+        params_path.to_str().unwrap(),
+        "--scan",
+        scan_path.to_str().unwrap(),
+        "--poses",
+        poses_path.to_str().unwrap(),
+        "--beam-step",
+        "2",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let got: Vec<f64> = serde_json::from_value(v["log_likelihoods"].clone()).unwrap();
+    let field = LikelihoodField::new(&map.grid, params, FieldOptions::default()).unwrap();
+    let reread = RangeScan::parse(&scan.to_json_string()).unwrap();
+    let beams = BeamSelection::Every(2).indices(61);
+    for (p, g) in [truth, Pose2::new(6.7, 7.4, 0.25)].iter().zip(&got) {
+        let want = field.scan_log_likelihood(&reread, &beams, p);
+        assert!(
+            (want - g).abs() < 1e-9 * want.abs().max(1.0),
+            "{want} vs {g}"
+        );
+    }
+    assert!(got[0] > got[1]);
+    for mode in ["amcl-unknown", "amcl-cube", "amcl-prob"] {
+        let out = run(&[
+            "likelihood-field",
+            "score",
+            map_path.to_str().unwrap(),
+            "--params",
+            params_path.to_str().unwrap(),
+            "--scan",
+            scan_path.to_str().unwrap(),
+            "--poses",
+            poses_path.to_str().unwrap(),
+            "--mode",
+            mode,
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{mode}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    // A CARMEN log of simulated scans along the corridor.
+    let mut log = String::from("PARAM robot_frontlaser_offset 0.0 nohost 0\n");
+    for i in 0..20 {
+        let pose = Pose2::new(3.0 + 0.5 * i as f64, 7.5, 0.05 * i as f64);
+        let geometry = ScanGeometry::new(
+            -std::f64::consts::FRAC_PI_2,
+            std::f64::consts::PI / 180.0,
+            180,
+            0.0,
+            30.0,
+            Pose2::IDENTITY,
+        )
+        .unwrap();
+        let caster = ExactCaster::new(CastGrid::new(&map.grid, 30.0, UnknownCells::Free).unwrap());
+        let mut ranges = vec![0.0; 180];
+        caster.expected_scan(
+            &pose,
+            &geometry,
+            &BeamSelection::All.indices(180),
+            &mut ranges,
+        );
+        let rs: Vec<String> = ranges.iter().map(|r| format!("{r:.3}")).collect();
+        log.push_str(&format!(
+            "FLASER 180 {} {} {} {} {} {} {} {} host {}\n",
+            rs.join(" "),
+            pose.x,
+            pose.y,
+            pose.theta,
+            pose.x,
+            pose.y,
+            pose.theta,
+            i,
+            i
+        ));
+    }
+    let log_path = dir.join("sim.log");
+    std::fs::write(&log_path, log).unwrap();
+    let out = run(&[
+        "likelihood-field",
+        "learn",
+        "--map",
+        map_path.to_str().unwrap(),
+        "--carmen",
+        log_path.to_str().unwrap(),
+        "--max-range",
+        "30",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let learned =
+        LikelihoodFieldParams::from_json_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
+    // Perfect scans: nearly every endpoint is a hit, within a cell of a wall.
+    assert!(
+        learned.z_hit > 0.95 && learned.sigma_hit < 0.05,
+        "{learned:?}"
+    );
+    // A bad log line: exit 2 with the line number.
+    let bad_log = dir.join("bad.log");
+    std::fs::write(&bad_log, "ODOM 0 0 0\nFLASER 3 1 2\n").unwrap();
+    let out = run(&[
+        "likelihood-field",
+        "learn",
+        "--map",
+        map_path.to_str().unwrap(),
+        "--carmen",
+        bad_log.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr.contains("bad.log:2:") && stderr.trim_end().lines().count() == 1,
+        "{stderr}"
+    );
+    // Bad parameters: exit 2 naming the field.
+    std::fs::write(
+        &params_path,
+        r#"{"z_hit": 0.9, "z_rand": 0.1, "sigma_hit": -1, "max_range": 8}"#,
+    )
+    .unwrap();
+    let out = run(&[
+        "likelihood-field",
+        "score",
+        map_path.to_str().unwrap(),
+        "--params",
+        params_path.to_str().unwrap(),
+        "--scan",
+        scan_path.to_str().unwrap(),
+        "--poses",
+        poses_path.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr.contains("sigma_hit") && stderr.contains("params.json"),
+        "{stderr}"
+    );
+}

@@ -1,0 +1,299 @@
+//! Table 6.3 of *Probabilistic Robotics* with a precomputed per-cell table: [`LikelihoodField`].
+
+use sensor_models_maps::{
+    CellState, DistanceField, DistanceOptions, GridGeometry, OccupancyGrid, Pose2,
+};
+use sensor_models_raycast::{RangeScan, Reading};
+
+use crate::error::LikelihoodFieldError;
+use crate::params::LikelihoodFieldParams;
+
+/// What an endpoint in unknown space, or off the map, scores.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum UnknownSpace {
+    /// The book's rule (Table 6.3 discussion): an endpoint off the map or in an unknown cell gets
+    /// `q = 1 / max_range`, "no information".
+    #[default]
+    Book,
+    /// nav2_amcl's: unknown cells are free space (their distance to the nearest obstacle counts),
+    /// and an endpoint off the map scores as if at the distance cap (nav2's
+    /// `laser_likelihood_max_dist`; 2 m when the parameters set no cap).
+    Amcl,
+}
+
+/// How an endpoint reads the distance field.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EndpointLookup {
+    /// The cell that contains the endpoint (one table read per beam).
+    #[default]
+    Cell,
+    /// The distance interpolated bilinearly between the four nearest cell centres, then the
+    /// formula (an `exp` and a `ln` per beam): sub-cell accuracy, about 10x slower.
+    Bilinear,
+}
+
+/// Options of a [`LikelihoodField`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FieldOptions {
+    /// Unknown space and off-map endpoints.
+    pub unknown: UnknownSpace,
+    /// Endpoint lookup.
+    pub lookup: EndpointLookup,
+}
+
+/// The distance cap nav2 uses when none is given (its `laser_likelihood_max_dist` default).
+pub const AMCL_DEFAULT_DISTANCE_CAP: f64 = 2.0;
+
+/// The likelihood field model (Table 6.3) of one map, in log space.
+///
+/// Built once per map: the exact distance field of the map's obstacles (the maps crate), then a
+/// table of `ln q` per cell, `q = z_hit N(d; 0, sigma_hit^2) + z_rand / max_range` (f32). A beam
+/// then costs one endpoint transform, one table read and one add; a scan's log-likelihood is the
+/// sum over its valid readings (max-range and invalid readings are skipped, per DESIGN.md and
+/// REP 117).
+///
+/// ```
+/// use sensor_models_maps::{office, Pose2};
+/// use sensor_models_likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
+/// use sensor_models_raycast::{RangeScan, ScanGeometry};
+///
+/// let map = office();
+/// let params = LikelihoodFieldParams { z_hit: 0.9, z_rand: 0.1, sigma_hit: 0.1, max_range: 10.0, distance_cap: None };
+/// let field = LikelihoodField::new(&map.grid, params, FieldOptions::default()).unwrap();
+/// // One beam straight ahead from the corridor, seeing the wall 0.9 m to the left.
+/// let geometry = ScanGeometry::new(std::f64::consts::FRAC_PI_2, 0.1, 1, 0.05, 10.0, Pose2::IDENTITY).unwrap();
+/// let scan = RangeScan::new(geometry, vec![0.85]).unwrap();
+/// let at_truth = field.scan_log_likelihood(&scan, &[0], &Pose2::new(6.5, 7.5, 0.0));
+/// let too_far = field.scan_log_likelihood(&scan, &[0], &Pose2::new(6.5, 7.0, 0.0));
+/// assert!(at_truth > too_far);
+/// ```
+#[derive(Clone, Debug)]
+pub struct LikelihoodField {
+    params: LikelihoodFieldParams,
+    options: FieldOptions,
+    geometry: GridGeometry,
+    /// ln q per cell, row-major.
+    log_q: Vec<f32>,
+    /// ln q of an endpoint off the map.
+    off_map: f64,
+    /// For bilinear lookup: the (capped) distances and which cells are unknown.
+    bilinear: Option<(DistanceField, Vec<bool>)>,
+}
+
+impl LikelihoodField {
+    /// Builds the field of a grid: validates the parameters, computes the exact distance field
+    /// (capped if the parameters say so) and the table.
+    pub fn new(
+        grid: &OccupancyGrid,
+        params: LikelihoodFieldParams,
+        options: FieldOptions,
+    ) -> Result<Self, LikelihoodFieldError> {
+        params.validate()?;
+        let cap = match options.unknown {
+            UnknownSpace::Book => params.distance_cap,
+            UnknownSpace::Amcl => Some(params.distance_cap.unwrap_or(AMCL_DEFAULT_DISTANCE_CAP)),
+        };
+        let field = DistanceField::with_options(
+            grid,
+            DistanceOptions {
+                cap,
+                unknown_is_occupied: false,
+            },
+        );
+        let no_info = (1.0 / params.max_range).ln();
+        let book = options.unknown == UnknownSpace::Book;
+        let log_q: Vec<f32> = grid
+            .data()
+            .iter()
+            .zip(field.distances())
+            .map(|(&v, &d)| {
+                if book && CellState::of(v) == CellState::Unknown {
+                    no_info as f32
+                } else {
+                    params.q(f64::from(d)).ln() as f32
+                }
+            })
+            .collect();
+        let off_map = match options.unknown {
+            UnknownSpace::Book => no_info,
+            UnknownSpace::Amcl => params.q(cap.unwrap_or(AMCL_DEFAULT_DISTANCE_CAP)).ln(),
+        };
+        let bilinear = (options.lookup == EndpointLookup::Bilinear).then(|| {
+            let unknown = grid
+                .data()
+                .iter()
+                .map(|&v| book && CellState::of(v) == CellState::Unknown)
+                .collect();
+            (field, unknown)
+        });
+        Ok(Self {
+            params,
+            options,
+            geometry: *grid.geometry(),
+            log_q,
+            off_map,
+            bilinear,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &LikelihoodFieldParams {
+        &self.params
+    }
+
+    /// The options.
+    pub fn options(&self) -> &FieldOptions {
+        &self.options
+    }
+
+    /// The table: ln q per cell, row-major, row 0 at the bottom.
+    pub fn table(&self) -> &[f32] {
+        &self.log_q
+    }
+
+    /// ln q of an endpoint off the map.
+    pub fn off_map_log_q(&self) -> f64 {
+        self.off_map
+    }
+
+    /// Heap memory in bytes.
+    pub fn memory_bytes(&self) -> usize {
+        self.log_q.len() * 4
+            + self
+                .bilinear
+                .as_ref()
+                .map_or(0, |(f, u)| f.memory_bytes() + u.len())
+    }
+
+    /// ln q of a beam endpoint at world point (x, y).
+    pub fn log_q_at(&self, x: f64, y: f64) -> f64 {
+        let [u, v] = self.geometry.world_to_grid(x, y);
+        self.log_q_grid(u, v)
+    }
+
+    #[inline(always)]
+    fn log_q_grid(&self, u: f64, v: f64) -> f64 {
+        let (w, h) = (self.geometry.width(), self.geometry.height());
+        if !(u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64) {
+            return self.off_map;
+        }
+        let (col, row) = ((u as usize).min(w - 1), (v as usize).min(h - 1));
+        match &self.bilinear {
+            None => f64::from(self.log_q[row * w + col]),
+            Some((field, unknown)) => {
+                if unknown[row * w + col] {
+                    return f64::from(self.log_q[row * w + col]);
+                }
+                self.params.q(bilinear(field, u, v)).ln()
+            }
+        }
+    }
+
+    /// The endpoints (in the robot frame, in cells) of the beams that count: valid readings
+    /// below `max_range`.
+    fn endpoints(&self, scan: &RangeScan, beams: &[usize]) -> Vec<[f64; 2]> {
+        let g = scan.geometry();
+        let mount = g.sensor_pose();
+        let inv = 1.0 / self.geometry.resolution();
+        beams
+            .iter()
+            .filter_map(|&k| match scan.reading(k) {
+                Reading::Valid(z) if f64::from(z) < self.params.max_range => {
+                    let a = g.beam_angle(k);
+                    let z = f64::from(z);
+                    let [x, y] = mount.transform_point([z * a.cos(), z * a.sin()]);
+                    Some([x * inv, y * inv])
+                }
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[inline]
+    fn score(&self, endpoints: &[[f64; 2]], pose: &Pose2) -> f64 {
+        if !pose.is_finite() {
+            return f64::NAN;
+        }
+        let [pu, pv] = self.geometry.world_to_grid(pose.x, pose.y);
+        let (s, c) = (pose.theta - self.geometry.origin().theta).sin_cos();
+        let (w, h) = (self.geometry.width(), self.geometry.height());
+        let (wf, hf) = (w as f64, h as f64);
+        let mut total = 0.0f64;
+        if self.bilinear.is_some() {
+            for &[ex, ey] in endpoints {
+                total += self.log_q_grid(pu + c * ex - s * ey, pv + s * ex + c * ey);
+            }
+            return total;
+        }
+        for &[ex, ey] in endpoints {
+            let u = pu + c * ex - s * ey;
+            let v = pv + s * ex + c * ey;
+            total += if u >= 0.0 && v >= 0.0 && u < wf && v < hf {
+                f64::from(self.log_q[(v as usize) * w + u as usize])
+            } else {
+                self.off_map
+            };
+        }
+        total
+    }
+
+    /// The log-likelihood `sum ln q` of the beams `beams` of a scan taken from robot pose
+    /// `pose` (the scan's sensor mounting pose applied). Max-range and invalid readings are
+    /// skipped; a non-finite pose gives NaN.
+    pub fn scan_log_likelihood(&self, scan: &RangeScan, beams: &[usize], pose: &Pose2) -> f64 {
+        self.score(&self.endpoints(scan, beams), pose)
+    }
+
+    /// The log-likelihood of one scan for each pose of a particle cloud, into `out` (same
+    /// length); in parallel with the `parallel` feature.
+    ///
+    /// # Panics
+    /// If `out` and `poses` differ in length.
+    pub fn scan_log_likelihoods(
+        &self,
+        scan: &RangeScan,
+        beams: &[usize],
+        poses: &[Pose2],
+        out: &mut [f64],
+    ) {
+        assert_eq!(poses.len(), out.len(), "one output per pose");
+        let endpoints = self.endpoints(scan, beams);
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            if poses.len() >= 256 {
+                out.par_chunks_mut(128)
+                    .zip(poses.par_chunks(128))
+                    .for_each(|(o, p)| {
+                        for (o, p) in o.iter_mut().zip(p) {
+                            *o = self.score(&endpoints, p);
+                        }
+                    });
+                return;
+            }
+        }
+        for (o, p) in out.iter_mut().zip(poses) {
+            *o = self.score(&endpoints, p);
+        }
+    }
+}
+
+/// The distance at grid point (u, v), interpolated between the centres of the four nearest
+/// cells (clamped at the map's edge).
+pub(crate) fn bilinear(field: &DistanceField, u: f64, v: f64) -> f64 {
+    let g = field.geometry();
+    let (w, h) = (g.width() as f64, g.height() as f64);
+    let x = (u - 0.5).clamp(0.0, w - 1.0);
+    let y = (v - 0.5).clamp(0.0, h - 1.0);
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let (c0, r0) = (x0 as usize, y0 as usize);
+    let c1 = (c0 + 1).min(g.width() - 1);
+    let r1 = (r0 + 1).min(g.height() - 1);
+    let d = |c: usize, r: usize| f64::from(field.get(c, r));
+    let (a, b, cc, dd) = (d(c0, r0), d(c1, r0), d(c0, r1), d(c1, r1));
+    if !(a.is_finite() && b.is_finite() && cc.is_finite() && dd.is_finite()) {
+        return f64::INFINITY;
+    }
+    (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (cc * (1.0 - fx) + dd * fx) * fy
+}

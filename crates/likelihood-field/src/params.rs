@@ -1,0 +1,140 @@
+//! The parameters of the likelihood field: [`LikelihoodFieldParams`].
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::LikelihoodFieldError;
+
+/// The likelihood field's parameters, with nav2_amcl's names (Table 6.3: z_hit, z_rand,
+/// sigma_hit; z_max is not needed because max-range readings are skipped).
+///
+/// JSON: `{"z_hit", "z_rand", "sigma_hit", "max_range"}` and optionally `"distance_cap"`
+/// (metres; nav2's `laser_likelihood_max_dist`).
+///
+/// ```
+/// use sensor_models_likelihood_field::LikelihoodFieldParams;
+/// let p = LikelihoodFieldParams::from_json_str(
+///     r#"{"z_hit": 0.9, "z_rand": 0.1, "sigma_hit": 0.2, "max_range": 12.0}"#).unwrap();
+/// assert_eq!(p.distance_cap, None);
+/// assert!(LikelihoodFieldParams { sigma_hit: 0.0, ..p }.validate().is_err());
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LikelihoodFieldParams {
+    /// Weight of the Gaussian around the nearest obstacle.
+    pub z_hit: f64,
+    /// Weight of random readings, uniform over [0, max_range).
+    pub z_rand: f64,
+    /// Standard deviation of the Gaussian, metres.
+    pub sigma_hit: f64,
+    /// The sensor's maximum range, metres: readings at or beyond it are skipped.
+    pub max_range: f64,
+    /// Distances above this are read as this (metres). `None`: exact distances.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance_cap: Option<f64>,
+}
+
+impl Default for LikelihoodFieldParams {
+    /// nav2_amcl's defaults for z_hit, z_rand, sigma_hit (0.5, 0.5, 0.2), max range 12 m,
+    /// no cap.
+    fn default() -> Self {
+        Self {
+            z_hit: 0.5,
+            z_rand: 0.5,
+            sigma_hit: 0.2,
+            max_range: 12.0,
+            distance_cap: None,
+        }
+    }
+}
+
+fn bad(field: &'static str, value: f64, reason: &str) -> LikelihoodFieldError {
+    LikelihoodFieldError::InvalidParameter {
+        path: PathBuf::from("<input>"),
+        field,
+        value: value.to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+impl LikelihoodFieldParams {
+    /// Checks every field: weights finite and >= 0 with `0 < z_hit + z_rand <= 1`,
+    /// `sigma_hit > 0`, `max_range > 0`, a cap (if any) >= 0, all finite.
+    pub fn validate(&self) -> Result<(), LikelihoodFieldError> {
+        for (field, v) in [("z_hit", self.z_hit), ("z_rand", self.z_rand)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(field, v, "must be finite and >= 0"));
+            }
+        }
+        let sum = self.z_hit + self.z_rand;
+        if !(sum > 0.0 && sum <= 1.0 + 1e-6) {
+            return Err(bad(
+                "z_rand",
+                self.z_rand,
+                &format!("z_hit + z_rand = {sum} must lie in (0, 1]"),
+            ));
+        }
+        if !(self.sigma_hit.is_finite() && self.sigma_hit > 0.0) {
+            return Err(bad("sigma_hit", self.sigma_hit, "must be finite and > 0"));
+        }
+        if !(self.max_range.is_finite() && self.max_range > 0.0) {
+            return Err(bad("max_range", self.max_range, "must be finite and > 0"));
+        }
+        if let Some(c) = self.distance_cap
+            && !(c.is_finite() && c >= 0.0)
+        {
+            return Err(bad("distance_cap", c, "must be finite and >= 0"));
+        }
+        Ok(())
+    }
+
+    /// Parses and validates the parameters JSON.
+    pub fn from_json_str(text: &str) -> Result<Self, LikelihoodFieldError> {
+        Self::parse(text, Path::new("<input>"))
+    }
+
+    fn parse(text: &str, path: &Path) -> Result<Self, LikelihoodFieldError> {
+        let p: Self = serde_json::from_str(text).map_err(|e| LikelihoodFieldError::Json {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        p.validate().map_err(|e| match e {
+            LikelihoodFieldError::InvalidParameter {
+                field,
+                value,
+                reason,
+                ..
+            } => LikelihoodFieldError::InvalidParameter {
+                path: path.to_path_buf(),
+                field,
+                value,
+                reason,
+            },
+            other => other,
+        })?;
+        Ok(p)
+    }
+
+    /// Reads and validates a parameters JSON file.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, LikelihoodFieldError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| LikelihoodFieldError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// The parameters JSON.
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// `q(d) = z_hit N(d; 0, sigma_hit^2) + z_rand / max_range`, Table 6.3's per-beam factor.
+    #[inline]
+    pub fn q(&self, distance: f64) -> f64 {
+        let s = self.sigma_hit;
+        let n = (-0.5 * (distance / s).powi(2)).exp() / (s * (2.0 * std::f64::consts::PI).sqrt());
+        self.z_hit * n + self.z_rand / self.max_range
+    }
+}

@@ -1,0 +1,261 @@
+//! CARMEN laser logs with corrected poses: `FLASER` and `ROBOTLASER1` lines ([`read_carmen`]).
+//!
+//! - `FLASER n r_1 .. r_n x y theta odom_x odom_y odom_theta ipc_timestamp host logger_timestamp`:
+//!   a front laser of 180 degrees starting at -pi/2 (beam i at `-pi/2 + i pi / n` for even n,
+//!   `-pi/2 + i pi / (n - 1)` for odd n, CARMEN's convention), `x y theta` the robot's (corrected)
+//!   pose, the laser mounted `PARAM robot_frontlaser_offset` metres ahead of the robot.
+//! - `ROBOTLASER1 type start_angle fov resolution max_range accuracy remission_mode n r_1 .. r_n
+//!   m e_1 .. e_m laser_x laser_y laser_theta robot_x robot_y robot_theta tv rv fwd side turn
+//!   ipc_timestamp host logger_timestamp`: geometry from the line itself; the mounting pose is
+//!   the laser's pose relative to the robot's.
+//!
+//! Other lines (ODOM, PARAM, comments) are skipped; a malformed FLASER or ROBOTLASER1 line is an
+//! error naming the file and the line number.
+
+use std::io::Read;
+use std::path::Path;
+
+use sensor_models_maps::Pose2;
+
+use crate::error::RaycastError;
+use crate::scan::{RangeScan, ScanGeometry};
+
+/// How to read a CARMEN log.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarmenOptions {
+    /// Readings at or beyond this are "no return" (FLASER lines; ROBOTLASER1 lines carry their
+    /// own `max_range`, and the smaller of the two is used). The SICK's no-return sentinel is
+    /// 81.83 m, so the default is 81.6 m.
+    pub range_max: f32,
+    /// Readings below this are invalid.
+    pub range_min: f32,
+}
+
+impl Default for CarmenOptions {
+    fn default() -> Self {
+        Self {
+            range_max: 81.6,
+            range_min: 0.0,
+        }
+    }
+}
+
+/// One laser scan of a log, with the pose it was taken from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoggedScan {
+    /// 1-based line number in the log.
+    pub line: usize,
+    /// The robot's (corrected) pose.
+    pub pose: Pose2,
+    /// The scan, its geometry including the laser's mounting pose on the robot.
+    pub scan: RangeScan,
+    /// The logger's timestamp, seconds.
+    pub timestamp: f64,
+}
+
+/// Reads a CARMEN log (plain text, or gzip when the name ends in `.gz`).
+pub fn read_carmen(
+    path: impl AsRef<Path>,
+    options: CarmenOptions,
+) -> Result<Vec<LoggedScan>, RaycastError> {
+    let path = path.as_ref();
+    let io = |source| RaycastError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let bytes = std::fs::read(path).map_err(io)?;
+    let text = if path.extension().is_some_and(|e| e == "gz") {
+        let mut out = String::new();
+        flate2::read::GzDecoder::new(&bytes[..])
+            .read_to_string(&mut out)
+            .map_err(io)?;
+        out
+    } else {
+        String::from_utf8(bytes).map_err(|e| RaycastError::LogLine {
+            path: path.to_path_buf(),
+            line: 0,
+            message: format!("not UTF-8 text: {e}"),
+        })?
+    };
+    parse_carmen(&text, path, options)
+}
+
+/// Parses CARMEN log text; `path` names the source in errors.
+pub fn parse_carmen(
+    text: &str,
+    path: &Path,
+    options: CarmenOptions,
+) -> Result<Vec<LoggedScan>, RaycastError> {
+    let mut offset = 0.0;
+    let mut scans = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let number = i + 1;
+        let bad = |message: String| RaycastError::LogLine {
+            path: path.to_path_buf(),
+            line: number,
+            message,
+        };
+        let mut fields = line.split_whitespace();
+        match fields.next() {
+            Some("PARAM") if fields.next() == Some("robot_frontlaser_offset") => {
+                let v = fields.next().unwrap_or("");
+                offset = v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| bad(format!("robot_frontlaser_offset `{v}` is not a number")))?;
+            }
+            Some("FLASER") => {
+                let values = numbers(fields, &bad)?;
+                scans.push(flaser(&values, offset, options, number).map_err(bad)?);
+            }
+            Some("ROBOTLASER1") => {
+                let values = numbers(fields, &bad)?;
+                scans.push(robotlaser(&values, options, number).map_err(bad)?);
+            }
+            _ => {}
+        }
+    }
+    Ok(scans)
+}
+
+/// The numeric fields of a line; the host name (the one word that is not a number) reads as NaN.
+fn numbers<'a>(
+    fields: impl Iterator<Item = &'a str>,
+    bad: &dyn Fn(String) -> RaycastError,
+) -> Result<Vec<f64>, RaycastError> {
+    let mut out = Vec::new();
+    let mut words = 0;
+    for f in fields {
+        match f.parse::<f64>() {
+            Ok(v) => out.push(v),
+            Err(_) => {
+                words += 1;
+                if words > 1 {
+                    return Err(bad(format!("`{f}` is not a number")));
+                }
+                out.push(f64::NAN);
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn count(values: &[f64], at: usize, what: &str) -> Result<usize, String> {
+    match values.get(at) {
+        Some(&n)
+            if n.is_finite()
+                && n >= 0.0
+                && n.fract() == 0.0
+                && n <= crate::scan::MAX_BEAMS as f64 =>
+        {
+            Ok(n as usize)
+        }
+        Some(n) => Err(format!("{what} {n} is not a valid count")),
+        None => Err(format!("missing {what}")),
+    }
+}
+
+fn finite(values: &[f64], at: usize, what: &str) -> Result<f64, String> {
+    match values.get(at) {
+        Some(&v) if v.is_finite() => Ok(v),
+        Some(v) => Err(format!("{what} `{v}` is not a finite number")),
+        None => Err(format!("the line ends before {what}")),
+    }
+}
+
+fn flaser(
+    values: &[f64],
+    offset: f64,
+    options: CarmenOptions,
+    line: usize,
+) -> Result<LoggedScan, String> {
+    let n = count(values, 0, "reading count")?;
+    if n == 0 {
+        return Err("a scan of 0 readings".into());
+    }
+    let ranges = &values
+        .get(1..=n)
+        .ok_or("the line ends inside the readings")?;
+    let pose = Pose2::new(
+        finite(values, n + 1, "x")?,
+        finite(values, n + 2, "y")?,
+        finite(values, n + 3, "theta")?,
+    );
+    let timestamp = values
+        .get(n + 9)
+        .copied()
+        .filter(|t| t.is_finite())
+        .unwrap_or(0.0);
+    let span = if n % 2 == 1 && n > 1 { n - 1 } else { n };
+    let increment = std::f64::consts::PI / span as f64;
+    let geometry = ScanGeometry::new(
+        -std::f64::consts::FRAC_PI_2,
+        increment,
+        n,
+        options.range_min,
+        options.range_max,
+        Pose2::new(offset, 0.0, 0.0),
+    )
+    .map_err(|e| e.to_string())?;
+    let scan = RangeScan::new(geometry, ranges.iter().map(|&r| r as f32).collect())
+        .map_err(|e| e.to_string())?;
+    Ok(LoggedScan {
+        line,
+        pose,
+        scan,
+        timestamp,
+    })
+}
+
+fn robotlaser(values: &[f64], options: CarmenOptions, line: usize) -> Result<LoggedScan, String> {
+    let start = finite(values, 1, "start_angle")?;
+    let resolution = finite(values, 3, "angular_resolution")?;
+    let max_range = finite(values, 4, "maximum_range")? as f32;
+    let n = count(values, 7, "reading count")?;
+    if n == 0 {
+        return Err("a scan of 0 readings".into());
+    }
+    let ranges = values
+        .get(8..8 + n)
+        .ok_or("the line ends inside the readings")?;
+    let m = count(values, 8 + n, "remission count")?;
+    let base = 9 + n + m;
+    let laser = Pose2::new(
+        finite(values, base, "laser_x")?,
+        finite(values, base + 1, "laser_y")?,
+        finite(values, base + 2, "laser_theta")?,
+    );
+    let pose = Pose2::new(
+        finite(values, base + 3, "robot_x")?,
+        finite(values, base + 4, "robot_y")?,
+        finite(values, base + 5, "robot_theta")?,
+    );
+    let timestamp = values
+        .get(base + 11)
+        .copied()
+        .filter(|t| t.is_finite())
+        .unwrap_or(0.0);
+    let range_max = if max_range > 0.0 {
+        max_range.min(options.range_max)
+    } else {
+        options.range_max
+    };
+    let geometry = ScanGeometry::new(
+        start,
+        resolution,
+        n,
+        options.range_min,
+        range_max,
+        pose.inverse() * laser,
+    )
+    .map_err(|e| e.to_string())?;
+    let scan = RangeScan::new(geometry, ranges.iter().map(|&r| r as f32).collect())
+        .map_err(|e| e.to_string())?;
+    Ok(LoggedScan {
+        line,
+        pose,
+        scan,
+        timestamp,
+    })
+}

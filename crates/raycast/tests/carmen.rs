@@ -1,0 +1,88 @@
+//! The CARMEN reader on logs the test writes itself.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::path::Path;
+
+use sensor_models_maps::Pose2;
+use sensor_models_raycast::{CarmenOptions, Reading, parse_carmen, read_carmen};
+
+const LOG: &str = "\
+# message formats defined: PARAM SYNC ODOM FLASER
+PARAM robot_frontlaser_offset 0.1 nohost 0
+ODOM 0 0 0 0 0 0 0.1 host 0.1
+FLASER 4 1.0 2.0 81.83 3.5 1.5 -2.0 0.25 1.5 -2.0 0.25 12.5 pippo 12.6
+FLASER 3 1.0 2.0 3.0 0 0 0 0 0 0 13.0 pippo 13.0
+ROBOTLASER1 0 -1.5 3.0 1.0 50.0 0.01 0 4 1.0 2.0 3.0 60.0 0 1.2 0.5 0.3 1.0 0.5 0.3 0 0 0 0 0 14.0 host 14.0
+";
+
+#[test]
+fn flaser_and_robotlaser1() {
+    let scans = parse_carmen(LOG, Path::new("t.log"), CarmenOptions::default()).unwrap();
+    assert_eq!(scans.len(), 3);
+    let a = &scans[0];
+    assert_eq!(a.line, 4);
+    assert_eq!(a.pose, Pose2::new(1.5, -2.0, 0.25));
+    let g = a.scan.geometry();
+    assert_eq!(g.beam_count(), 4);
+    assert!((g.angle_min() + FRAC_PI_2).abs() < 1e-12);
+    assert!((g.angle_increment() - PI / 4.0).abs() < 1e-12);
+    assert_eq!(g.sensor_pose(), Pose2::new(0.1, 0.0, 0.0));
+    assert_eq!(a.scan.reading(2), Reading::MaxRange);
+    assert_eq!(a.scan.reading(3), Reading::Valid(3.5));
+    assert_eq!(a.timestamp, 12.6);
+    // Odd counts span pi over n - 1 steps.
+    assert!((scans[1].scan.geometry().angle_increment() - PI / 2.0).abs() < 1e-12);
+    let r = &scans[2];
+    let g = r.scan.geometry();
+    assert_eq!(
+        (g.angle_min(), g.angle_increment(), g.beam_count()),
+        (-1.5, 1.0, 4)
+    );
+    assert_eq!(g.range_max(), 50.0);
+    assert_eq!(r.pose, Pose2::new(1.0, 0.5, 0.3));
+    // The laser at (1.2, 0.5, 0.3) on a robot at (1.0, 0.5, 0.3): robot ⊕ mount = laser, and
+    // the mount is 0.2 m away from the robot, level with it.
+    let mount = g.sensor_pose();
+    let laser = r.pose * mount;
+    assert!((laser.x - 1.2).abs() < 1e-12 && (laser.y - 0.5).abs() < 1e-12);
+    assert!((laser.theta - 0.3).abs() < 1e-12 && mount.theta.abs() < 1e-12);
+    assert!((mount.x.hypot(mount.y) - 0.2).abs() < 1e-12);
+    assert_eq!(r.scan.reading(3), Reading::MaxRange);
+}
+
+#[test]
+fn bad_lines_name_their_number() {
+    let p = Path::new("bad.log");
+    let cases = [
+        ("FLASER 3 1.0 2.0\n", "bad.log:1:"),
+        ("ODOM 0 0 0\nFLASER x 1 2 3\n", "bad.log:2:"),
+        ("\n\nFLASER 2 1.0 oops 0 0 0 0 0 0 1 host 1\n", "bad.log:3:"),
+        ("FLASER 2 1.0 1.0 nan 0 0 0 0 0 1 host 1\n", "bad.log:1: x"),
+        (
+            "ROBOTLASER1 0 -1.5 3.0 1.0 50.0 0.01 0 2 1.0\n",
+            "bad.log:1:",
+        ),
+        ("PARAM robot_frontlaser_offset abc\n", "bad.log:1:"),
+    ];
+    for (text, needle) in cases {
+        let e = parse_carmen(text, p, CarmenOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(needle), "{needle}: {e}");
+    }
+}
+
+#[test]
+fn gzipped_logs_read_too() {
+    use std::io::Write;
+    let dir = std::env::temp_dir().join(format!("sm-carmen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("t.log.gz");
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    gz.write_all(LOG.as_bytes()).unwrap();
+    std::fs::write(&path, gz.finish().unwrap()).unwrap();
+    let scans = read_carmen(&path, CarmenOptions::default()).unwrap();
+    assert_eq!(scans.len(), 3);
+    let e = read_carmen(dir.join("missing.log"), CarmenOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("missing.log"), "{e}");
+}
