@@ -102,18 +102,7 @@ impl LikelihoodField {
         );
         let no_info = (1.0 / params.max_range).ln();
         let book = options.unknown == UnknownSpace::Book;
-        let log_q: Vec<f32> = grid
-            .data()
-            .iter()
-            .zip(field.distances())
-            .map(|(&v, &d)| {
-                if book && CellState::of(v) == CellState::Unknown {
-                    no_info as f32
-                } else {
-                    params.q(f64::from(d)).ln() as f32
-                }
-            })
-            .collect();
+        let log_q = log_q_table(grid, &field, &params, book, no_info);
         let off_map = match options.unknown {
             UnknownSpace::Book => no_info,
             UnknownSpace::Amcl => params.q(cap.unwrap_or(AMCL_DEFAULT_DISTANCE_CAP)).ln(),
@@ -216,8 +205,7 @@ impl LikelihoodField {
         }
         let [pu, pv] = self.geometry.world_to_grid(pose.x, pose.y);
         let (s, c) = (pose.theta - self.geometry.origin().theta).sin_cos();
-        let (w, h) = (self.geometry.width(), self.geometry.height());
-        let (wf, hf) = (w as f64, h as f64);
+        let w = self.geometry.width();
         let mut total = 0.0f64;
         if self.bilinear.is_some() {
             for &[ex, ey] in endpoints {
@@ -225,16 +213,29 @@ impl LikelihoodField {
             }
             return total;
         }
-        for &[ex, ey] in endpoints {
-            let u = pu + c * ex - s * ey;
-            let v = pv + s * ex + c * ey;
-            total += if u >= 0.0 && v >= 0.0 && u < wf && v < hf {
-                f64::from(self.log_q[(v as usize) * w + u as usize])
-            } else {
-                self.off_map
-            };
+        // Shift by one cell so that truncation toward zero floors every point that matters:
+        // a point left of (or below) the map truncates to a negative index, caught by one
+        // unsigned comparison. Four sums shorten the chain of dependent additions.
+        let (pu1, pv1) = (pu + 1.0, pv + 1.0);
+        let lookup = |&[ex, ey]: &[f64; 2]| -> f64 {
+            let col = (pu1 + c * ex - s * ey) as i64 - 1;
+            let row = (pv1 + s * ex + c * ey) as i64 - 1;
+            // A negative row wraps to a huge index, which `get` refuses.
+            let index = (row as usize).wrapping_mul(w).wrapping_add(col as usize);
+            match self.log_q.get(index) {
+                Some(&q) if (col as u64) < w as u64 => f64::from(q),
+                _ => self.off_map,
+            }
+        };
+        let mut sums = [0.0f64; 4];
+        let mut quads = endpoints.chunks_exact(4);
+        for quad in &mut quads {
+            for (sum, e) in sums.iter_mut().zip(quad) {
+                *sum += lookup(e);
+            }
         }
-        total
+        let rest: f64 = quads.remainder().iter().map(lookup).sum();
+        total + (sums[0] + sums[1]) + (sums[2] + sums[3]) + rest
     }
 
     /// The log-likelihood `sum ln q` of the beams `beams` of a scan taken from robot pose
@@ -276,6 +277,52 @@ impl LikelihoodField {
             *o = self.score(&endpoints, p);
         }
     }
+}
+
+/// ln q per cell. Below the cap, distances are whole numbers of cells squared
+/// (`k = (d / r)^2`), far fewer distinct than cells, so ln q is computed once per distinct `k`
+/// (an `exp` and a `ln`), cached in a dense array, and read for each cell. Capped cells share the
+/// cap's value, and beyond 40 sigma (where the Gaussian is 0 in f64) every cell shares
+/// `ln(z_rand / max_range)`.
+fn log_q_table(
+    grid: &OccupancyGrid,
+    field: &DistanceField,
+    params: &LikelihoodFieldParams,
+    book: bool,
+    no_info: f64,
+) -> Vec<f32> {
+    let res = grid.geometry().resolution();
+    let inv = 1.0 / res;
+    let far = 40.0 * params.sigma_hit * inv;
+    let k_far = (far * far).ceil().min(1e8) as usize;
+    let far_value = (params.z_rand / params.max_range).ln() as f32;
+    let cap = field.cap().unwrap_or(f32::INFINITY);
+    let cap_value = params.q(f64::from(cap)).ln() as f32;
+    let mut cache = vec![f32::NAN; k_far];
+    grid.data()
+        .iter()
+        .zip(field.distances())
+        .map(|(&v, &d)| {
+            if book && CellState::of(v) == CellState::Unknown {
+                return no_info as f32;
+            }
+            if d >= cap {
+                return cap_value;
+            }
+            let cells = f64::from(d) * inv;
+            // Whole numbers: rounding by truncation of k + 0.5 (no libm call).
+            let k = (cells * cells + 0.5) as usize;
+            match cache.get_mut(k) {
+                Some(slot) => {
+                    if slot.is_nan() {
+                        *slot = params.q((k as f64).sqrt() * res).ln() as f32;
+                    }
+                    *slot
+                }
+                None => far_value,
+            }
+        })
+        .collect()
 }
 
 /// The distance at grid point (u, v), interpolated between the centres of the four nearest
