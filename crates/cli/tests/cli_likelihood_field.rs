@@ -1,28 +1,14 @@
 //! `sensor-models likelihood-field score | learn`: equal to the library, learn from a CARMEN log
 //! the test writes, bad input exits 2 with one line.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
 use sensor_models::maps::{Pose2, office, save_map};
 use sensor_models::raycast::{
     BeamSelection, CastGrid, ExactCaster, RangeCaster, RangeScan, ScanGeometry, UnknownCells,
 };
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sensor-models"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sm-cli-lf-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+mod common;
+use common::{assert_bad_input, json_of, run, tmp};
 
 fn simulated(truth: &Pose2) -> RangeScan {
     let map = office();
@@ -55,26 +41,24 @@ fn score_equals_the_library_and_learn_reads_a_log() {
     std::fs::write(&params_path, params.to_json_string()).unwrap();
     let poses_path = dir.join("poses.json");
     std::fs::write(&poses_path, "[[6.5, 7.5, 0.2], [6.7, 7.4, 0.25]]").unwrap();
-    let out = run(&[
-        "likelihood-field",
-        "score",
-        map_path.to_str().unwrap(),
-        "--params",
-        params_path.to_str().unwrap(),
-        "--scan",
-        scan_path.to_str().unwrap(),
-        "--poses",
-        poses_path.to_str().unwrap(),
-        "--beam-step",
-        "2",
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let files = [&map_path, &params_path, &scan_path, &poses_path].map(|p| p.to_str().unwrap());
+    let score = |extra: &[&str]| {
+        let [m, params, scan, poses] = files;
+        let mut args = vec![
+            "likelihood-field",
+            "score",
+            m,
+            "--params",
+            params,
+            "--scan",
+            scan,
+            "--poses",
+            poses,
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let v = json_of(&score(&["--beam-step", "2", "--json"]));
     let got: Vec<f64> = serde_json::from_value(v["log_likelihoods"].clone()).unwrap();
     let field = LikelihoodField::new(&map.grid, params, FieldOptions::default()).unwrap();
     let reread = RangeScan::parse(&scan.to_json_string()).unwrap();
@@ -88,25 +72,7 @@ fn score_equals_the_library_and_learn_reads_a_log() {
     }
     assert!(got[0] > got[1]);
     for mode in ["amcl-unknown", "amcl-cube", "amcl-prob"] {
-        let out = run(&[
-            "likelihood-field",
-            "score",
-            map_path.to_str().unwrap(),
-            "--params",
-            params_path.to_str().unwrap(),
-            "--scan",
-            scan_path.to_str().unwrap(),
-            "--poses",
-            poses_path.to_str().unwrap(),
-            "--mode",
-            mode,
-            "--json",
-        ]);
-        assert!(
-            out.status.success(),
-            "{mode}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        json_of(&score(&["--mode", mode, "--json"]));
     }
     // A CARMEN log of simulated scans along the corridor.
     let mut log = String::from("PARAM robot_frontlaser_offset 0.0 nohost 0\n");
@@ -145,22 +111,20 @@ fn score_equals_the_library_and_learn_reads_a_log() {
     }
     let log_path = dir.join("sim.log");
     std::fs::write(&log_path, log).unwrap();
-    let out = run(&[
-        "likelihood-field",
-        "learn",
-        "--map",
-        map_path.to_str().unwrap(),
-        "--carmen",
-        log_path.to_str().unwrap(),
-        "--max-range",
-        "30",
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let learn = |log: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "likelihood-field",
+            "learn",
+            "--map",
+            files[0],
+            "--carmen",
+            log.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let out = learn(&log_path, &["--max-range", "30", "--json"]);
+    json_of(&out);
     let learned =
         LikelihoodFieldParams::from_json_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
     // Perfect scans: nearly every endpoint is a hit, within a cell of a wall.
@@ -171,41 +135,14 @@ fn score_equals_the_library_and_learn_reads_a_log() {
     // A bad log line: exit 2 with the line number.
     let bad_log = dir.join("bad.log");
     std::fs::write(&bad_log, "ODOM 0 0 0\nFLASER 3 1 2\n").unwrap();
-    let out = run(&[
-        "likelihood-field",
-        "learn",
-        "--map",
-        map_path.to_str().unwrap(),
-        "--carmen",
-        bad_log.to_str().unwrap(),
-    ]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        stderr.contains("bad.log:2:") && stderr.trim_end().lines().count() == 1,
-        "{stderr}"
-    );
+    assert_bad_input(&learn(&bad_log, &[]), "bad.log:2:");
     // Bad parameters: exit 2 naming the field.
     std::fs::write(
         &params_path,
         r#"{"z_hit": 0.9, "z_rand": 0.1, "sigma_hit": -1, "max_range": 8}"#,
     )
     .unwrap();
-    let out = run(&[
-        "likelihood-field",
-        "score",
-        map_path.to_str().unwrap(),
-        "--params",
-        params_path.to_str().unwrap(),
-        "--scan",
-        scan_path.to_str().unwrap(),
-        "--poses",
-        poses_path.to_str().unwrap(),
-    ]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        stderr.contains("sigma_hit") && stderr.contains("params.json"),
-        "{stderr}"
-    );
+    let out = score(&[]);
+    assert_bad_input(&out, "params.json");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("sigma_hit"));
 }

@@ -1,25 +1,11 @@
 //! `sensor-models raycast`: the CLI's ranges equal the library's, for every method; bad input
 //! exits 2 with one line.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
 use sensor_models::maps::{Pose2, office, save_map};
 use sensor_models::raycast::{CasterKind, CasterOptions, build_caster};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sensor-models"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sm-cli-rc-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+mod common;
+use common::{assert_bad_input, json_of, run, tmp};
 
 #[test]
 fn ranges_equal_the_library() {
@@ -58,12 +44,7 @@ fn ranges_equal_the_library() {
                 unknown,
                 "--json",
             ]);
-            assert!(
-                out.status.success(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-            let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let v = json_of(&out);
             let got: Vec<f32> = serde_json::from_value(v["ranges"].clone()).unwrap();
             let options = CasterOptions {
                 unknown: if unknown == "free" {
@@ -162,11 +143,7 @@ fn bad_raycast_input() {
             "/nonexistent.json",
         ),
     ] {
-        let out = run(&args);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-        assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-        assert!(stderr.contains(needle), "{needle} in {stderr}");
+        assert_bad_input(&run(&args), needle);
     }
     let out = run(&[
         "raycast",

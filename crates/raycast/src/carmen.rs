@@ -196,8 +196,19 @@ fn flaser(
         options.range_min,
         options.range_max,
         Pose2::new(offset, 0.0, 0.0),
-    )
-    .map_err(|e| e.to_string())?;
+    );
+    logged(line, pose, timestamp, geometry, ranges)
+}
+
+/// The scan of a log line from its geometry and readings.
+fn logged(
+    line: usize,
+    pose: Pose2,
+    timestamp: f64,
+    geometry: Result<ScanGeometry, RaycastError>,
+    ranges: &[f64],
+) -> Result<LoggedScan, String> {
+    let geometry = geometry.map_err(|e| e.to_string())?;
     let scan = RangeScan::new(geometry, ranges.iter().map(|&r| r as f32).collect())
         .map_err(|e| e.to_string())?;
     Ok(LoggedScan {
@@ -248,14 +259,6 @@ fn robotlaser(values: &[f64], options: CarmenOptions, line: usize) -> Result<Log
         options.range_min,
         range_max,
         pose.inverse() * laser,
-    )
-    .map_err(|e| e.to_string())?;
-    let scan = RangeScan::new(geometry, ranges.iter().map(|&r| r as f32).collect())
-        .map_err(|e| e.to_string())?;
-    Ok(LoggedScan {
-        line,
-        pose,
-        scan,
-        timestamp,
-    })
+    );
+    logged(line, pose, timestamp, geometry, ranges)
 }
