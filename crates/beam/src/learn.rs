@@ -1,0 +1,242 @@
+//! Learning the beam model's parameters by EM (Table 6.2, done right): [`learn`].
+
+use crate::density::{BeamModel, phi_cdf, phi_pdf};
+use crate::error::BeamError;
+use crate::params::BeamParams;
+
+/// Which E-step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EmVariant {
+    /// True EM: each component's responsibility includes its current mixing weight, and the
+    /// M-step accounts for the truncation of p_hit and p_short.
+    #[default]
+    Exact,
+    /// The book's listing (Table 6.2) as printed: responsibilities without the mixing weights,
+    /// sigma and lambda by the untruncated formulas. Biased; kept to show the bias
+    /// (docs/models.md).
+    Book,
+}
+
+/// Options of the EM iteration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmOptions {
+    /// The E-step.
+    pub variant: EmVariant,
+    /// Stop when the mean log-likelihood per pair changes by less than this.
+    pub tolerance: f64,
+    /// Stop after this many iterations.
+    pub max_iterations: usize,
+}
+
+impl Default for EmOptions {
+    fn default() -> Self {
+        Self {
+            variant: EmVariant::Exact,
+            tolerance: 1e-9,
+            max_iterations: 300,
+        }
+    }
+}
+
+/// What EM found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BeamLearned {
+    /// The learned parameters.
+    pub params: BeamParams,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Mean log-likelihood per pair after each iteration (under the mixed measure: densities
+    /// for readings below max range, probabilities for max-range readings).
+    pub log_likelihood_trace: Vec<f64>,
+    /// Pairs used.
+    pub pairs: usize,
+}
+
+/// EM over pairs `(z, z*)` for a sensor of range `max_range`, from `start` (whose weights,
+/// sigma_hit and lambda_short seed the iteration).
+///
+/// E-step (exact variant): for a reading below max range, the responsibilities of hit, short and
+/// rand are `z_k p_k(z | z*)` normalized; a reading at or beyond max range belongs to the
+/// max-range event alone (the continuous components put no mass there). M-step: each weight is
+/// its mean responsibility; lambda_short solves its exact likelihood equation
+/// `sum r (1/l - z - z* / (e^(l z*) - 1)) = 0` (safeguarded Newton); sigma_hit solves
+/// `sigma^2 = sum r (z - z*)^2 / sum r (1 + (a phi(a) - b phi(b)) / (Phi(b) - Phi(a)))`,
+/// `a = -z*/sigma`, `b = (max - z*)/sigma`, by fixed-point iteration (the truncated Gaussian's
+/// likelihood equation).
+pub fn learn(
+    pairs: &[[f64; 2]],
+    max_range: f64,
+    start: BeamParams,
+    options: EmOptions,
+) -> Result<BeamLearned, BeamError> {
+    let data: Vec<[f64; 2]> = pairs
+        .iter()
+        .copied()
+        .filter(|[z, zs]| z.is_finite() && zs.is_finite() && *z >= 0.0)
+        .map(|[z, zs]| [z.min(max_range), zs.clamp(0.0, max_range)])
+        .collect();
+    if data.len() < 20 {
+        return Err(BeamError::TooFewPairs {
+            needed: 20,
+            found: data.len(),
+        });
+    }
+    let mut params = BeamParams { max_range, ..start }.renormalized();
+    params.validate()?;
+    let n = data.len() as f64;
+    let mut trace = Vec::new();
+    let mut iterations = 0;
+    let mut r_hit = vec![0.0; data.len()];
+    let mut r_short = vec![0.0; data.len()];
+    for _ in 0..options.max_iterations {
+        iterations += 1;
+        let model = BeamModel::new(params)?;
+        let (mut s_hit, mut s_short, mut s_max, mut s_rand, mut ll) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (i, &[z, zs]) in data.iter().enumerate() {
+            if z >= max_range {
+                s_max += 1.0;
+                r_hit[i] = 0.0;
+                r_short[i] = 0.0;
+                ll += params.z_max.max(f64::MIN_POSITIVE).ln();
+                continue;
+            }
+            let (h, s, r) = match options.variant {
+                EmVariant::Exact => {
+                    let c = model.components(z, zs);
+                    ll += c.total().max(f64::MIN_POSITIVE).ln();
+                    (c.hit, c.short, c.rand)
+                }
+                EmVariant::Book => {
+                    ll += model.density(z, zs).max(f64::MIN_POSITIVE).ln();
+                    (model.p_hit(z, zs), model.p_short(z, zs), 1.0 / max_range)
+                }
+            };
+            let total = h + s + r;
+            let (h, s, r) = if total > 0.0 {
+                (h / total, s / total, r / total)
+            } else {
+                (0.0, 0.0, 1.0)
+            };
+            r_hit[i] = h;
+            r_short[i] = s;
+            s_hit += h;
+            s_short += s;
+            s_rand += r;
+        }
+        trace.push(ll / n);
+        params.z_hit = s_hit / n;
+        params.z_short = s_short / n;
+        params.z_max = s_max / n;
+        params.z_rand = s_rand / n;
+        match options.variant {
+            EmVariant::Exact => {
+                params.sigma_hit = truncated_sigma(&data, &r_hit, params.sigma_hit, max_range);
+                params.lambda_short = truncated_lambda(&data, &r_short, params.lambda_short);
+            }
+            EmVariant::Book => {
+                let (mut num, mut den, mut sz) = (0.0, 0.0, 0.0);
+                for (i, &[z, zs]) in data.iter().enumerate() {
+                    num += r_hit[i] * (z - zs) * (z - zs);
+                    den += r_hit[i];
+                    sz += r_short[i] * z;
+                }
+                if den > 0.0 {
+                    params.sigma_hit = (num / den).sqrt().max(1e-6);
+                }
+                if sz > 0.0 {
+                    params.lambda_short = s_short / sz;
+                }
+            }
+        }
+        params = params.renormalized();
+        if let [.., prev, last] = trace[..]
+            && (last - prev).abs() < options.tolerance
+        {
+            break;
+        }
+    }
+    params.validate()?;
+    Ok(BeamLearned {
+        params,
+        iterations,
+        log_likelihood_trace: trace,
+        pairs: data.len(),
+    })
+}
+
+/// The truncated Gaussian's M-step for sigma: a few fixed-point steps from the current value.
+fn truncated_sigma(data: &[[f64; 2]], r: &[f64], sigma: f64, max_range: f64) -> f64 {
+    let mut s = sigma;
+    for _ in 0..5 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for (&[z, zs], &w) in data.iter().zip(r) {
+            if w <= 0.0 {
+                continue;
+            }
+            let a = -zs / s;
+            let b = (max_range - zs) / s;
+            let mass = phi_cdf(b) - phi_cdf(a);
+            let correction = if mass > 0.0 {
+                (a * phi_pdf(a) - b * phi_pdf(b)) / mass
+            } else {
+                0.0
+            };
+            num += w * (z - zs) * (z - zs);
+            den += w * (1.0 + correction);
+        }
+        if !(num > 0.0 && den > 0.0) {
+            return s;
+        }
+        let next = (num / den).sqrt().max(1e-6);
+        let done = (next - s).abs() < 1e-10 * s;
+        s = next;
+        if done {
+            break;
+        }
+    }
+    s
+}
+
+/// The truncated exponential's M-step for lambda: the root of
+/// `g(l) = sum r (1/l - z - z* / (e^(l z*) - 1))`, by Newton steps kept inside a bracket.
+fn truncated_lambda(data: &[[f64; 2]], r: &[f64], lambda: f64) -> f64 {
+    let g = |l: f64| -> (f64, f64) {
+        let (mut value, mut slope) = (0.0, 0.0);
+        for (&[z, zs], &w) in data.iter().zip(r) {
+            if w <= 0.0 || zs <= 0.0 {
+                continue;
+            }
+            let e = (l * zs).exp_m1(); // e^(l z*) - 1
+            value += w * (1.0 / l - z - zs / e);
+            slope += w * (-1.0 / (l * l) + zs * zs * (e + 1.0) / (e * e));
+        }
+        (value, slope)
+    };
+    // g decreases in l: g > 0 below the root, < 0 above. Bracket it.
+    let (mut lo, mut hi) = (1e-6, 1e4);
+    if g(lo).0 <= 0.0 {
+        return lo;
+    }
+    if g(hi).0 >= 0.0 {
+        return hi;
+    }
+    let mut l = lambda.clamp(lo, hi);
+    for _ in 0..60 {
+        let (v, d) = g(l);
+        if v > 0.0 {
+            lo = l
+        } else {
+            hi = l
+        }
+        let newton = l - v / d;
+        l = if d < 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (hi - lo) < 1e-12 * l || v.abs() < 1e-12 {
+            break;
+        }
+    }
+    l
+}

@@ -1,0 +1,154 @@
+//! The beam model's parameters: [`BeamParams`].
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::BeamError;
+
+/// The intrinsic parameters of the beam model (Table 6.1), with the book's and nav2's names;
+/// `max_range` is the sensor's range (the book's `z_max` as a distance).
+///
+/// JSON: `{"z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short", "max_range"}`.
+///
+/// ```
+/// use sensor_models_beam::BeamParams;
+/// // nav2's defaults sum to 1.1: refused until renormalized on purpose.
+/// let nav2 = BeamParams { z_hit: 0.5, z_short: 0.05, z_max: 0.05, z_rand: 0.5,
+///                         sigma_hit: 0.2, lambda_short: 0.1, max_range: 12.0 };
+/// assert!(nav2.validate().is_err());
+/// let fixed = nav2.renormalized();
+/// assert!(fixed.validate().is_ok());
+/// assert!((fixed.z_hit - 0.5 / 1.1).abs() < 1e-12);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BeamParams {
+    /// Weight of the correct range with local noise.
+    pub z_hit: f64,
+    /// Weight of unexpected objects (short readings).
+    pub z_short: f64,
+    /// Weight of max-range failures.
+    pub z_max: f64,
+    /// Weight of random measurements.
+    pub z_rand: f64,
+    /// Standard deviation of the hit Gaussian, metres.
+    pub sigma_hit: f64,
+    /// Rate of the short exponential, 1/metres.
+    pub lambda_short: f64,
+    /// The sensor's maximum range, metres.
+    pub max_range: f64,
+}
+
+impl Default for BeamParams {
+    /// Typical laser weights (as in the book's Fig. 6.3 discussion), 10 m range.
+    fn default() -> Self {
+        Self {
+            z_hit: 0.8,
+            z_short: 0.1,
+            z_max: 0.05,
+            z_rand: 0.05,
+            sigma_hit: 0.1,
+            lambda_short: 1.0,
+            max_range: 10.0,
+        }
+    }
+}
+
+fn bad(field: &'static str, value: f64, reason: &str) -> BeamError {
+    BeamError::InvalidParameter {
+        path: PathBuf::from("<input>"),
+        field,
+        value: value.to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+impl BeamParams {
+    /// The four mixing weights in order hit, short, max, rand.
+    pub fn weights(&self) -> [f64; 4] {
+        [self.z_hit, self.z_short, self.z_max, self.z_rand]
+    }
+
+    /// Checks every field: weights finite, >= 0 and summing to 1 within 1e-6; sigma_hit,
+    /// lambda_short and max_range finite and > 0.
+    pub fn validate(&self) -> Result<(), BeamError> {
+        let names = ["z_hit", "z_short", "z_max", "z_rand"];
+        for (name, w) in names.into_iter().zip(self.weights()) {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(bad(name, w, "must be finite and >= 0"));
+            }
+        }
+        let sum: f64 = self.weights().iter().sum();
+        if (sum - 1.0).abs() > 1e-6 {
+            return Err(bad(
+                "z_rand",
+                self.z_rand,
+                &format!("the four weights sum to {sum}, not 1 (renormalize them on purpose)"),
+            ));
+        }
+        for (name, v) in [
+            ("sigma_hit", self.sigma_hit),
+            ("lambda_short", self.lambda_short),
+            ("max_range", self.max_range),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(name, v, "must be finite and > 0"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The same parameters with the four weights divided by their sum (nav2's defaults sum to
+    /// 1.1). Call it on purpose; [`BeamParams::validate`] refuses weights that do not sum to 1.
+    pub fn renormalized(&self) -> Self {
+        let sum: f64 = self.weights().iter().sum();
+        if !(sum > 0.0 && sum.is_finite()) {
+            return *self;
+        }
+        Self {
+            z_hit: self.z_hit / sum,
+            z_short: self.z_short / sum,
+            z_max: self.z_max / sum,
+            z_rand: self.z_rand / sum,
+            ..*self
+        }
+    }
+
+    /// Parses and validates the parameters JSON; `path` names the source in errors.
+    pub fn from_json_str(text: &str, path: &Path) -> Result<Self, BeamError> {
+        let p: Self = serde_json::from_str(text).map_err(|e| BeamError::Json {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        p.validate().map_err(|e| match e {
+            BeamError::InvalidParameter {
+                field,
+                value,
+                reason,
+                ..
+            } => BeamError::InvalidParameter {
+                path: path.to_path_buf(),
+                field,
+                value,
+                reason,
+            },
+            other => other,
+        })?;
+        Ok(p)
+    }
+
+    /// Reads and validates a parameters JSON file.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, BeamError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| BeamError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json_str(&text, path)
+    }
+
+    /// The parameters JSON.
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+}
