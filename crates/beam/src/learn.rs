@@ -240,3 +240,30 @@ fn truncated_lambda(data: &[[f64; 2]], r: &[f64], lambda: f64) -> f64 {
     }
     l
 }
+
+/// The `(z, z*)` pairs of scans taken at known poses: `z*` from `caster` for every beam, `z` the
+/// reading (a max-range reading as `max_range`); invalid readings are left out. Feed them to
+/// [`learn`].
+pub fn pairs_from_scans(
+    caster: &dyn sensor_models_raycast::RangeCaster,
+    scans: &[(sensor_models_maps::Pose2, sensor_models_raycast::RangeScan)],
+    max_range: f64,
+) -> Vec<[f64; 2]> {
+    use sensor_models_raycast::{BeamSelection, Reading};
+    let mut pairs = Vec::new();
+    for (pose, scan) in scans {
+        let g = scan.geometry();
+        let beams = BeamSelection::All.indices(g.beam_count());
+        let mut expected = vec![0.0f32; beams.len()];
+        caster.expected_scan(pose, g, &beams, &mut expected);
+        for (&k, &zs) in beams.iter().zip(&expected) {
+            let z = match scan.reading(k) {
+                Reading::Valid(z) => f64::from(z).min(max_range),
+                Reading::MaxRange => max_range,
+                Reading::Invalid => continue,
+            };
+            pairs.push([z, f64::from(zs).min(max_range)]);
+        }
+    }
+    pairs
+}

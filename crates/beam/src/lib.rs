@@ -9,6 +9,8 @@
 //! - [`BeamModel`]: each component and the mixture exactly (the truncated Gaussian's normalizer
 //!   from erf, p_short's `1 / (1 - e^(-lambda z*))`, the max-range event, p_rand), and exact
 //!   sampling of readings and whole scans.
+//! - [`BeamScorer`]: the scan log-likelihood for a pose and for a particle cloud against any
+//!   ray caster, exactly or through the precomputed (z*, z) table [`BeamTable`].
 //! - [`learn`]: EM (Table 6.2) with the mixing weights in the E-step and a truncation-aware
 //!   M-step; the book's printed variant for comparison ([`EmVariant::Book`]).
 //!
@@ -36,8 +38,12 @@ mod error;
 mod learn;
 mod params;
 mod sample;
+mod score;
+mod table;
 
 pub use density::{BeamModel, Components};
 pub use error::BeamError;
-pub use learn::{BeamLearned, EmOptions, EmVariant, learn};
+pub use learn::{BeamLearned, EmOptions, EmVariant, learn, pairs_from_scans};
 pub use params::BeamParams;
+pub use score::{BeamScorer, Evaluation};
+pub use table::{BeamTable, MAX_TABLE_ENTRIES};
