@@ -9,6 +9,17 @@ pub enum CliError {
     /// A map could not be read or written.
     #[error(transparent)]
     Map(#[from] sensor_models::maps::MapError),
+    /// A beam model could not be built or learned.
+    #[error(transparent)]
+    Beam(#[from] sensor_models::beam::BeamError),
+    /// An argument's value is wrong.
+    #[error("{flag}: {message}")]
+    Argument {
+        /// The flag, e.g. `--pose`.
+        flag: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A likelihood field could not be built or learned.
     #[error(transparent)]
     LikelihoodField(#[from] sensor_models::likelihood_field::LikelihoodFieldError),

@@ -62,6 +62,9 @@ enum Command {
         #[arg(long, default_value_t = 1024)]
         lut_budget_mib: u64,
     },
+    /// The beam model (Table 6.1): density, score, sample, learn (Table 6.2).
+    #[command(subcommand)]
+    Beam(BeamCommand),
     /// The likelihood field model (Table 6.3): score scans, learn parameters.
     #[command(subcommand)]
     LikelihoodField(LikelihoodFieldCommand),
@@ -97,6 +100,86 @@ enum MapCommand {
         /// Count unknown cells as obstacles.
         #[arg(long)]
         unknown_occupied: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum BeamCommand {
+    /// The density p(z | z*) and its weighted components at readings z.
+    Density {
+        /// Parameters JSON {"z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short", "max_range"}.
+        #[arg(long)]
+        params: PathBuf,
+        /// The expected range z*, metres.
+        #[arg(long, allow_hyphen_values = true)]
+        z_star: f64,
+        /// Readings: comma-separated (1,2.5,3) or start:stop:count (0:10:101).
+        #[arg(long)]
+        z: String,
+        /// Also draw the density and its components (SVG).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+    /// Log-likelihood of a scan at each of a list of poses (z* from a ray caster).
+    Score {
+        /// The map: a map_server YAML or a map JSON.
+        map: PathBuf,
+        /// Parameters JSON.
+        #[arg(long)]
+        params: PathBuf,
+        /// The scan JSON.
+        #[arg(long)]
+        scan: PathBuf,
+        /// JSON poses [[x, y, theta], ...].
+        #[arg(long)]
+        poses: PathBuf,
+        /// The caster for z*.
+        #[arg(long, default_value = "dda", value_parser = parse_method)]
+        method: CasterKind,
+        /// Use every K-th beam.
+        #[arg(long, default_value_t = 1)]
+        beam_step: usize,
+        /// Evaluate the exact density per beam instead of the (z*, z) table.
+        #[arg(long)]
+        exact: bool,
+    },
+    /// A scan sampled from the model at a pose (the scan JSON S gives the geometry).
+    Sample {
+        /// The map.
+        map: PathBuf,
+        /// Parameters JSON.
+        #[arg(long)]
+        params: PathBuf,
+        /// A scan JSON whose geometry (angles, range limits, sensor pose) to use.
+        #[arg(long)]
+        scan: PathBuf,
+        /// The robot pose x,y,theta.
+        #[arg(long, allow_hyphen_values = true)]
+        pose: String,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The caster for z*.
+        #[arg(long, default_value = "dda", value_parser = parse_method)]
+        method: CasterKind,
+    },
+    /// Learn the parameters by EM from (z, z*) pairs, or from a map and a CARMEN log.
+    Learn {
+        /// JSON pairs [[z, z_star], ...].
+        #[arg(long, conflicts_with_all = ["map", "carmen"], required_unless_present = "carmen")]
+        pairs: Option<PathBuf>,
+        /// The sensor's maximum range (required with --pairs; default 81.6 with --carmen).
+        #[arg(long)]
+        max_range: Option<f64>,
+        /// The map the log's poses refer to.
+        #[arg(long, requires = "carmen")]
+        map: Option<PathBuf>,
+        /// A CARMEN log with corrected poses.
+        #[arg(long, requires = "map")]
+        carmen: Option<PathBuf>,
+        /// Which scans of the log.
+        #[arg(long, value_enum, default_value = "all")]
+        scans: commands::likelihood_field::ScanSubset,
     },
 }
 
@@ -192,6 +275,63 @@ fn run(cli: Cli) -> Result<(), CliError> {
             max_range,
             scans,
         }) => commands::likelihood_field::learn(&map, &carmen, max_range, scans, json),
+        Command::Beam(BeamCommand::Density {
+            params,
+            z_star,
+            z,
+            plot,
+        }) => commands::beam::density(&params, z_star, &z, plot.as_deref(), json),
+        Command::Beam(BeamCommand::Score {
+            map,
+            params,
+            scan,
+            poses,
+            method,
+            beam_step,
+            exact,
+        }) => commands::beam::score(
+            &commands::beam::ScoreArgs {
+                map: &map,
+                params: &params,
+                scan: &scan,
+                poses: &poses,
+                method,
+                beam_step,
+                exact,
+            },
+            json,
+        ),
+        Command::Beam(BeamCommand::Sample {
+            map,
+            params,
+            scan,
+            pose,
+            seed,
+            method,
+        }) => commands::beam::sample(&map, &params, &scan, &pose, seed, method),
+        Command::Beam(BeamCommand::Learn {
+            pairs,
+            max_range,
+            map,
+            carmen,
+            scans,
+        }) => {
+            let source = match (&pairs, &map, &carmen) {
+                (Some(p), _, _) => commands::beam::LearnSource::Pairs(p),
+                (None, Some(m), Some(c)) => commands::beam::LearnSource::Log {
+                    map: m,
+                    carmen: c,
+                    scans,
+                },
+                _ => {
+                    return Err(CliError::Argument {
+                        flag: "--pairs".into(),
+                        message: "give --pairs F, or --map MAP with --carmen LOG".into(),
+                    });
+                }
+            };
+            commands::beam::learn_params(source, max_range, json)
+        }
         Command::Demo { out } => commands::demo::run(&out, json),
     }
 }

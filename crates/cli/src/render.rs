@@ -68,3 +68,97 @@ pub fn save_distance_png(field: &DistanceField, path: &Path) -> Result<(), CliEr
     });
     save(&img, path)
 }
+
+/// The picture of chapter 6's beam model demo (Fig. 6.3 style): the mixture density over
+/// `z in [0, max_range)` with `z*` marked, each weighted component, and the max-range
+/// probability as a spike at `max_range`, as an SVG.
+pub fn plot_beam_density(
+    model: &sensor_models::beam::BeamModel,
+    z_star: f64,
+    path: &Path,
+) -> Result<(), CliError> {
+    use plotters::prelude::*;
+    let err = |e: &dyn std::fmt::Display| CliError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let p = *model.params();
+    let n = 2000;
+    let zs: Vec<f64> = (0..n).map(|i| p.max_range * i as f64 / n as f64).collect();
+    let comps: Vec<_> = zs.iter().map(|&z| model.components(z, z_star)).collect();
+    let top = comps
+        .iter()
+        .map(|c| c.total())
+        .fold(0.0f64, f64::max)
+        .max(p.z_max)
+        * 1.1;
+    let root = SVGBackend::new(path, (800, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "beam model: z* = {z_star} m, z_hit {} z_short {} z_max {} z_rand {}",
+                p.z_hit, p.z_short, p.z_max, p.z_rand
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..p.max_range * 1.02, 0.0..top)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("measurement z (m)")
+        .y_desc("p(z | z*)")
+        .draw()
+        .map_err(|e| err(&e))?;
+    type Pick = fn(&sensor_models::beam::Components) -> f64;
+    let series: [(&str, RGBColor, Pick); 4] = [
+        ("z_hit p_hit", RGBColor(31, 119, 180), |c| c.hit),
+        ("z_short p_short", RGBColor(255, 127, 14), |c| c.short),
+        ("z_rand p_rand", RGBColor(44, 160, 44), |c| c.rand),
+        ("mixture", BLACK, |c| c.total()),
+    ];
+    for (name, colour, f) in series {
+        let style = if name == "mixture" {
+            colour.stroke_width(2)
+        } else {
+            colour.stroke_width(1)
+        };
+        chart
+            .draw_series(LineSeries::new(
+                zs.iter().zip(&comps).map(|(&z, c)| (z, f(c))),
+                style,
+            ))
+            .map_err(|e| err(&e))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour));
+    }
+    let red = RGBColor(214, 39, 40);
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(p.max_range, 0.0), (p.max_range, p.z_max)],
+            red.stroke_width(3),
+        )))
+        .map_err(|e| err(&e))?
+        .label(format!("P(z = max_range) = z_max = {}", p.z_max))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red));
+    let grey = RGBColor(120, 120, 120);
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(z_star, 0.0), (z_star, top)],
+            grey.stroke_width(1),
+        )))
+        .map_err(|e| err(&e))?
+        .label("z*")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}

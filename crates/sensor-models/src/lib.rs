@@ -7,9 +7,10 @@
 //! |---|---|---|
 //! | `maps` (default) | [`maps`] | poses, ROS grids, occupancy, exact distance fields, landmark maps, map_server I/O |
 //! | `raycast` (default) | [`raycast`] | laser scans (REP 117), CARMEN logs, six range casters behind one trait |
+//! | `beam` (default) | [`beam`] | Table 6.1 exactly, sampling, EM (Table 6.2 with the mixing weights), (z*, z) tables |
 //! | `likelihood-field` (default) | [`likelihood_field`] | Table 6.3 at a table lookup per beam, nav2 compatibility, EM |
 //!
-//! The beam model and the feature models join as their crates land. `parallel` turns on rayon in every crate that has a parallel path.
+//! The feature models join when their crate lands. `parallel` turns on rayon in every crate that has a parallel path.
 //!
 //! ## Example
 //! ```
@@ -21,6 +22,8 @@
 //! ```
 #![deny(missing_docs)]
 
+#[cfg(feature = "beam")]
+pub use sensor_models_beam as beam;
 #[cfg(feature = "likelihood-field")]
 pub use sensor_models_likelihood_field as likelihood_field;
 #[cfg(feature = "maps")]
@@ -30,6 +33,8 @@ pub use sensor_models_raycast as raycast;
 
 /// The types most programs use, in one import.
 pub mod prelude {
+    #[cfg(feature = "beam")]
+    pub use sensor_models_beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
     #[cfg(feature = "likelihood-field")]
     pub use sensor_models_likelihood_field::{
         FieldOptions, LikelihoodField, LikelihoodFieldParams, UnknownSpace,

@@ -1,5 +1,6 @@
 //! One module per command group.
 
+pub mod beam;
 pub mod demo;
 pub mod likelihood_field;
 pub mod map;
