@@ -180,6 +180,12 @@ enum BeamCommand {
         /// Which scans of the log.
         #[arg(long, value_enum, default_value = "all")]
         scans: commands::likelihood_field::ScanSubset,
+        /// Draw the learned density over a histogram of the readings near --plot-z-star (SVG).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// The expected range the plot shows (metres).
+        #[arg(long, default_value_t = 3.0)]
+        plot_z_star: f64,
     },
 }
 
@@ -315,6 +321,8 @@ fn run(cli: Cli) -> Result<(), CliError> {
             map,
             carmen,
             scans,
+            plot,
+            plot_z_star,
         }) => {
             let source = match (&pairs, &map, &carmen) {
                 (Some(p), _, _) => commands::beam::LearnSource::Pairs(p),
@@ -330,7 +338,11 @@ fn run(cli: Cli) -> Result<(), CliError> {
                     });
                 }
             };
-            commands::beam::learn_params(source, max_range, json)
+            let plot = plot.as_deref().map(|path| commands::beam::FitPlot {
+                path,
+                z_star: plot_z_star,
+            });
+            commands::beam::learn_params(source, max_range, plot, json)
         }
         Command::Demo { out } => commands::demo::run(&out, json),
     }

@@ -162,3 +162,116 @@ pub fn plot_beam_density(
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// The book's Fig. 6.4 picture: a histogram (as a density) of the readings whose expected range
+/// lies within `window` metres of `z_star`, each shifted by `z_star - z*` so that they share one
+/// expected range, with the learned density at `z_star` over it, and the share of max-range
+/// readings as a spike at max range.
+pub fn plot_beam_fit(
+    model: &sensor_models::beam::BeamModel,
+    pairs: &[[f64; 2]],
+    z_star: f64,
+    window: f64,
+    path: &Path,
+) -> Result<usize, CliError> {
+    use plotters::prelude::*;
+    let err = |e: &dyn std::fmt::Display| CliError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let p = *model.params();
+    let chosen: Vec<f64> = pairs
+        .iter()
+        .filter(|[_, zs]| (zs - z_star).abs() <= window)
+        .map(|&[z, zs]| {
+            if z >= p.max_range {
+                z
+            } else {
+                (z - zs + z_star).clamp(0.0, p.max_range * (1.0 - 1e-12))
+            }
+        })
+        .collect();
+    let bins = 400usize;
+    let width = p.max_range / bins as f64;
+    let mut counts = vec![0usize; bins];
+    let mut at_max = 0usize;
+    for &z in &chosen {
+        if z >= p.max_range {
+            at_max += 1;
+        } else {
+            counts[((z / width) as usize).min(bins - 1)] += 1;
+        }
+    }
+    let total = chosen.len().max(1) as f64;
+    let heights: Vec<f64> = counts.iter().map(|&c| c as f64 / (total * width)).collect();
+    let n = 2000;
+    let curve: Vec<(f64, f64)> = (0..n)
+        .map(|i| {
+            let z = p.max_range * i as f64 / n as f64;
+            (z, model.density(z, z_star))
+        })
+        .collect();
+    let top = heights
+        .iter()
+        .copied()
+        .chain(curve.iter().map(|c| c.1))
+        .fold(0.0f64, f64::max)
+        * 1.1;
+    let root = SVGBackend::new(path, (800, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "{} readings with z* in {:.2} +- {window} m (shifted to z*), learned density at z* = {z_star}",
+                chosen.len(),
+                z_star
+            ),
+            ("sans-serif", 17),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..p.max_range * 1.02, 0.0..top.max(1e-9))
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("measurement z (m)")
+        .y_desc("density")
+        .draw()
+        .map_err(|e| err(&e))?;
+    let bar = RGBColor(158, 202, 225);
+    chart
+        .draw_series(heights.iter().enumerate().map(|(i, &hgt)| {
+            let x0 = i as f64 * width;
+            Rectangle::new([(x0, 0.0), (x0 + width, hgt)], bar.filled())
+        }))
+        .map_err(|e| err(&e))?
+        .label("measured readings (histogram)")
+        .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 18, y + 4)], bar.filled()));
+    chart
+        .draw_series(LineSeries::new(curve, BLACK.stroke_width(2)))
+        .map_err(|e| err(&e))?
+        .label("learned p(z | z*)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+    let red = RGBColor(214, 39, 40);
+    let share = at_max as f64 / total;
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(p.max_range, 0.0), (p.max_range, share.min(top))],
+            red.stroke_width(3),
+        )))
+        .map_err(|e| err(&e))?
+        .label(format!(
+            "max-range share {share:.3} (learned z_max {:.3})",
+            p.z_max
+        ))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(chosen.len())
+}

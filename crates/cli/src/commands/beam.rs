@@ -239,10 +239,19 @@ pub enum LearnSource<'a> {
     },
 }
 
+/// The Fig. 6.4 plot `beam learn --plot` draws: where, and around which z*.
+pub struct FitPlot<'a> {
+    /// The SVG file.
+    pub path: &'a Path,
+    /// The expected range to show.
+    pub z_star: f64,
+}
+
 /// `beam learn`.
 pub fn learn_params(
     source: LearnSource<'_>,
     max_range: Option<f64>,
+    plot: Option<FitPlot<'_>>,
     json: bool,
 ) -> Result<(), CliError> {
     let (pairs, max_range) = match source {
@@ -290,6 +299,11 @@ pub fn learn_params(
         ..BeamParams::default()
     };
     let learned = learn(&pairs, max_range, start, EmOptions::default())?;
+    if let Some(plot) = &plot {
+        let model = BeamModel::new(learned.params)?;
+        let window = (0.02 * max_range).max(0.05);
+        crate::render::plot_beam_fit(&model, &pairs, plot.z_star, window, plot.path)?;
+    }
     if json {
         println!(
             "{}",

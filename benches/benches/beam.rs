@@ -1,0 +1,111 @@
+//! The beam model on W3 (2000 particles x 60 beams, 30 m, every caster) and W2 (4000 x 61,
+//! 10 m) of `shared/bench/README.md`: expected ranges plus one (z*, z) table read per beam.
+
+use std::time::Duration;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use sensor_models::beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
+use sensor_models::maps::Pose2;
+use sensor_models::raycast::{
+    BeamSelection, CasterKind, CasterOptions, RangeScan, ScanGeometry, UnknownCells, build_caster,
+};
+use sensor_models_benches::{basement, w2_particles, w2_scan, w3_cloud, w3_map};
+
+fn params(max_range: f64) -> BeamParams {
+    BeamParams {
+        z_hit: 0.8,
+        z_short: 0.1,
+        z_max: 0.05,
+        z_rand: 0.05,
+        sigma_hit: 0.2,
+        lambda_short: 0.1,
+        max_range,
+    }
+}
+
+fn options(bins: usize) -> CasterOptions {
+    CasterOptions {
+        unknown: UnknownCells::Free,
+        heading_bins: bins,
+        lut_budget: 1 << 30,
+    }
+}
+
+fn w3(c: &mut Criterion) {
+    let (Some(grid), Some((particles, angles, ranges))) = (w3_map(), w3_cloud()) else {
+        eprintln!("W3 files not found; skipping");
+        return;
+    };
+    let n = ranges.len();
+    let geometry = ScanGeometry::new(
+        angles[0],
+        angles[1] - angles[0],
+        n,
+        0.0,
+        30.0,
+        Pose2::IDENTITY,
+    )
+    .expect("W3 geometry");
+    let scan = RangeScan::new(geometry, ranges).expect("W3 scan");
+    let beams = BeamSelection::All.indices(n);
+    let scorer = BeamScorer::new(
+        BeamModel::new(params(30.0)).expect("valid"),
+        Evaluation::Table,
+    );
+    let mut group = c.benchmark_group("w3_beam");
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_millis(500));
+    group.measurement_time(Duration::from_secs(3));
+    group.throughput(Throughput::Elements((particles.len() * n) as u64));
+    for kind in CasterKind::ALL {
+        let caster = build_caster(kind, &grid, 30.0, options(108)).expect("caster");
+        let mut out = vec![0.0; particles.len()];
+        group.bench_function(kind.name(), |b| {
+            b.iter(|| {
+                scorer.scan_log_likelihoods(caster.as_ref(), &scan, &beams, &particles, &mut out)
+            })
+        });
+    }
+    group.finish();
+}
+
+fn w2(c: &mut Criterion) {
+    let Some((grid, white)) = basement() else {
+        eprintln!("basement map not found; skipping W2");
+        return;
+    };
+    let particles = w2_particles(&grid, &white, 4000, 2);
+    let geometry = w2_scan();
+    let beams = BeamSelection::Every(18).indices(geometry.beam_count());
+    let exact = build_caster(CasterKind::Dda, &grid, 10.0, options(112)).expect("dda");
+    let mut expected = vec![0.0f32; geometry.beam_count()];
+    exact.expected_scan(
+        &particles[0],
+        &geometry,
+        &BeamSelection::All.indices(geometry.beam_count()),
+        &mut expected,
+    );
+    let scan = RangeScan::new(geometry, expected).expect("scan");
+    let scorer = BeamScorer::new(
+        BeamModel::new(params(10.0)).expect("valid"),
+        Evaluation::Table,
+    );
+    let mut group = c.benchmark_group("w2_beam");
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_millis(500));
+    group.measurement_time(Duration::from_secs(3));
+    group.throughput(Throughput::Elements((particles.len() * beams.len()) as u64));
+    for kind in [CasterKind::PrunedCddt, CasterKind::Lut] {
+        let caster = build_caster(kind, &grid, 10.0, options(112)).expect("caster");
+        let mut out = vec![0.0; particles.len()];
+        group.bench_function(kind.name(), |b| {
+            b.iter(|| {
+                scorer.scan_log_likelihoods(caster.as_ref(), &scan, &beams, &particles, &mut out)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, w3, w2);
+criterion_main!(benches);
