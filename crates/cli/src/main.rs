@@ -179,7 +179,7 @@ enum BeamCommand {
         carmen: Option<PathBuf>,
         /// Which scans of the log.
         #[arg(long, value_enum, default_value = "all")]
-        scans: commands::likelihood_field::ScanSubset,
+        scans: commands::shared::ScanSubset,
         /// Draw the learned density over a histogram of the readings near --plot-z-star (SVG).
         #[arg(long)]
         plot: Option<PathBuf>,
@@ -228,7 +228,7 @@ enum LikelihoodFieldCommand {
         max_range: Option<f32>,
         /// Which scans to learn from.
         #[arg(long, value_enum, default_value = "all")]
-        scans: commands::likelihood_field::ScanSubset,
+        scans: commands::shared::ScanSubset,
     },
 }
 

@@ -9,11 +9,9 @@ use sensor_models::beam::{
     BeamModel, BeamParams, BeamScorer, EmOptions, Evaluation, learn, pairs_from_scans,
 };
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
-use sensor_models::raycast::{
-    BeamSelection, CarmenOptions, CasterKind, CasterOptions, RangeScan, build_caster, read_carmen,
-};
+use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, RangeScan, build_caster};
 
-use crate::commands::likelihood_field::ScanSubset;
+use crate::commands::shared::{ScanSubset, log_scans, print_log_likelihoods};
 use crate::error::CliError;
 use crate::input::{read_json, read_poses};
 use crate::render::plot_beam_density;
@@ -178,23 +176,13 @@ pub fn score(args: &ScoreArgs<'_>, json: bool) -> Result<(), CliError> {
     let beams = BeamSelection::Every(args.beam_step).indices(scan.geometry().beam_count());
     let mut out = vec![0.0; poses.len()];
     scorer.scan_log_likelihoods(caster.as_ref(), &scan, &beams, &poses, &mut out);
-    let values: Vec<Option<f64>> = out.iter().map(|v| v.is_finite().then_some(*v)).collect();
-    if json {
-        println!("{}", json!({ "log_likelihoods": values }));
-    } else {
-        println!(
-            "{} of {} beams, caster {}, {evaluation:?}",
-            beams.len(),
-            scan.geometry().beam_count(),
-            caster.name()
-        );
-        for (p, v) in poses.iter().zip(&values) {
-            match v {
-                Some(v) => println!("({:.3}, {:.3}, {:.4})  {v:.4}", p.x, p.y, p.theta),
-                None => println!("({:.3}, {:.3}, {:.4})  -", p.x, p.y, p.theta),
-            }
-        }
-    }
+    let header = format!(
+        "{} of {} beams, caster {}, {evaluation:?}",
+        beams.len(),
+        scan.geometry().beam_count(),
+        caster.name()
+    );
+    print_log_likelihoods(&poses, &out, &header, json);
     Ok(())
 }
 
@@ -265,24 +253,9 @@ pub fn learn_params(
         }
         LearnSource::Log { map, carmen, scans } => {
             let grid = load_map(map, LoadOptions::default())?;
-            let mut options = CarmenOptions::default();
-            if let Some(r) = max_range {
-                options.range_max = r as f32;
-            }
-            let logged = read_carmen(carmen, options)?;
-            let scans: Vec<(Pose2, RangeScan)> = logged
-                .into_iter()
-                .enumerate()
-                .filter(|(i, _)| scans.keeps(*i))
-                .map(|(_, s)| (s.pose, s.scan))
-                .collect();
-            let r = f64::from(options.range_max);
-            let caster = build_caster(
-                CasterKind::Dda,
-                &grid,
-                options.range_max,
-                CasterOptions::default(),
-            )?;
+            let (scans, range) = log_scans(carmen, max_range.map(|r| r as f32), scans)?;
+            let r = f64::from(range);
+            let caster = build_caster(CasterKind::Dda, &grid, range, CasterOptions::default())?;
             (pairs_from_scans(caster.as_ref(), &scans, r), r)
         }
     };

@@ -2,15 +2,14 @@
 
 use std::path::Path;
 
-use serde_json::json;
-
 use sensor_models::likelihood_field::{
     AmclLikelihoodField, EndpointLookup, FieldOptions, LearnOptions, LikelihoodField,
     LikelihoodFieldParams, UnknownSpace, learn_from_scans,
 };
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
-use sensor_models::raycast::{BeamSelection, CarmenOptions, RangeScan, read_carmen};
+use sensor_models::raycast::{BeamSelection, RangeScan};
 
+use crate::commands::shared::{ScanSubset, log_scans, print_log_likelihoods};
 use crate::error::CliError;
 use crate::input::read_poses;
 
@@ -25,28 +24,6 @@ pub enum ScoreMode {
     AmclCube,
     /// nav2's LikelihoodFieldModelProb: sum of ln pz, unnormalized Gaussian.
     AmclProb,
-}
-
-/// Which scans of a log to use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum ScanSubset {
-    /// Every scan.
-    All,
-    /// Scans 0, 2, 4, ...
-    Even,
-    /// Scans 1, 3, 5, ...
-    Odd,
-}
-
-impl ScanSubset {
-    /// Whether scan `i` (0-based, in log order) belongs to the subset.
-    pub fn keeps(&self, i: usize) -> bool {
-        match self {
-            ScanSubset::All => true,
-            ScanSubset::Even => i.is_multiple_of(2),
-            ScanSubset::Odd => !i.is_multiple_of(2),
-        }
-    }
 }
 
 /// `likelihood-field score`.
@@ -93,23 +70,12 @@ pub fn score(
         ScoreMode::AmclProb => AmclLikelihoodField::new(&grid, params)?
             .prob_log_weights(&scan, &beams, &poses, None, false),
     };
-    // JSON has no NaN: a non-finite pose scores null.
-    let values: Vec<Option<f64>> = lls.iter().map(|v| v.is_finite().then_some(*v)).collect();
-    if json {
-        println!("{}", json!({ "log_likelihoods": values }));
-    } else {
-        println!(
-            "{} beams of {} used, mode {mode:?}",
-            beams.len(),
-            scan.geometry().beam_count()
-        );
-        for (p, v) in poses.iter().zip(&values) {
-            match v {
-                Some(v) => println!("({:.3}, {:.3}, {:.4})  {v:.4}", p.x, p.y, p.theta),
-                None => println!("({:.3}, {:.3}, {:.4})  -", p.x, p.y, p.theta),
-            }
-        }
-    }
+    let header = format!(
+        "{} beams of {} used, mode {mode:?}",
+        beams.len(),
+        scan.geometry().beam_count()
+    );
+    print_log_likelihoods(&poses, &lls, &header, json);
     Ok(())
 }
 
@@ -122,23 +88,8 @@ pub fn learn(
     json: bool,
 ) -> Result<(), CliError> {
     let grid = load_map(map, LoadOptions::default())?;
-    let mut options = CarmenOptions::default();
-    if let Some(r) = max_range {
-        options.range_max = r;
-    }
-    let logged = read_carmen(carmen, options)?;
-    let pairs: Vec<(Pose2, RangeScan)> = logged
-        .into_iter()
-        .enumerate()
-        .filter(|(i, _)| scans.keeps(*i))
-        .map(|(_, s)| (s.pose, s.scan))
-        .collect();
-    let learned = learn_from_scans(
-        &grid,
-        &pairs,
-        f64::from(options.range_max),
-        LearnOptions::default(),
-    )?;
+    let (pairs, range_max) = log_scans(carmen, max_range, scans)?;
+    let learned = learn_from_scans(&grid, &pairs, f64::from(range_max), LearnOptions::default())?;
     if json {
         println!(
             "{}",

@@ -5,3 +5,4 @@ pub mod demo;
 pub mod likelihood_field;
 pub mod map;
 pub mod raycast;
+pub mod shared;
