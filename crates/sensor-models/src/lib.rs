@@ -9,8 +9,7 @@
 //! | `raycast` (default) | [`raycast`] | laser scans (REP 117), CARMEN logs, six range casters behind one trait |
 //! | `beam` (default) | [`beam`] | Table 6.1 exactly, sampling, EM (Table 6.2 with the mixing weights), (z*, z) tables |
 //! | `likelihood-field` (default) | [`likelihood_field`] | Table 6.3 at a table lookup per beam, nav2 compatibility, EM |
-//!
-//! The feature models join when their crate lands. `parallel` turns on rayon in every crate that has a parallel path.
+//! | `features` (default) | [`features`] | landmarks (Tables 6.4, 6.5), Jacobians, data association (ML, NN, GNN, JCBB) | `parallel` turns on rayon in every crate that has a parallel path.
 //!
 //! ## Example
 //! ```
@@ -24,6 +23,8 @@
 
 #[cfg(feature = "beam")]
 pub use sensor_models_beam as beam;
+#[cfg(feature = "features")]
+pub use sensor_models_features as features;
 #[cfg(feature = "likelihood-field")]
 pub use sensor_models_likelihood_field as likelihood_field;
 #[cfg(feature = "maps")]
@@ -35,6 +36,10 @@ pub use sensor_models_raycast as raycast;
 pub mod prelude {
     #[cfg(feature = "beam")]
     pub use sensor_models_beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
+    #[cfg(feature = "features")]
+    pub use sensor_models_features::{
+        AssociationMethod, AssociationOptions, FeatureModel, LandmarkParams, Measurement, associate,
+    };
     #[cfg(feature = "likelihood-field")]
     pub use sensor_models_likelihood_field::{
         FieldOptions, LikelihoodField, LikelihoodFieldParams, UnknownSpace,

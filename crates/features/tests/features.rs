@@ -1,0 +1,495 @@
+//! The landmark model against independent references: hand-computed likelihoods, finite
+//! differences for the Jacobians, Table 6.5's samples reproducing their measurement, known
+//! chi-square quantiles, brute-force assignment, and association on simulated scenes with
+//! known truth (bearings across +-pi included).
+
+use std::f64::consts::PI;
+
+use nalgebra::{Matrix3, Vector3};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use sensor_models_features::{
+    AssociationMethod, AssociationOptions, FeatureModel, LandmarkParams, Measurement, associate,
+    chi_square_quantile, mahalanobis_squared,
+};
+use sensor_models_maps::{Landmark, LandmarkMap, Pose2, wrap_angle};
+
+fn params() -> LandmarkParams {
+    LandmarkParams {
+        sigma_range: 0.1,
+        sigma_bearing: 0.05,
+        sigma_signature: 0.2,
+    }
+}
+
+#[test]
+fn likelihood_by_hand() {
+    let model = FeatureModel::new(params(), Pose2::IDENTITY).unwrap();
+    let m = Landmark {
+        id: 3,
+        x: 4.0,
+        y: 3.0,
+        signature: 1.0,
+    };
+    let pose = Pose2::new(1.0, -1.0, 0.5);
+    // r_hat = |(3, 4)| = 5, phi_hat = atan2(4, 3) - 0.5.
+    let phi_hat = 4f64.atan2(3.0) - 0.5;
+    let z = Measurement {
+        range: 5.1,
+        bearing: phi_hat - 0.05,
+        signature: 1.2,
+    };
+    let n = |e: f64, s: f64| (-0.5 * (e / s).powi(2)).exp() / (s * (2.0 * PI).sqrt());
+    let want = n(0.1, 0.1) * n(-0.05, 0.05) * n(0.2, 0.2);
+    let got = model.likelihood(&z, &pose, &m);
+    assert!((got / want - 1.0).abs() < 1e-12, "{got} vs {want}");
+    assert!((model.log_likelihood(&z, &pose, &m) - want.ln()).abs() < 1e-12);
+    // A bearing across +-pi: phi = pi - 0.01 against phi_hat = -pi + 0.01 differs by 0.02.
+    let behind = Landmark {
+        id: 4,
+        x: -3.0,
+        y: -0.0001,
+        signature: 0.0,
+    };
+    let e = model.expected(&Pose2::IDENTITY, &behind);
+    assert!((e.bearing + PI).abs() < 1e-3);
+    let z = Measurement {
+        range: e.range,
+        bearing: PI - 0.01,
+        signature: 0.0,
+    };
+    let v = model.innovation(&z, &e);
+    assert!(v[1].abs() < 0.02, "{v}");
+}
+
+#[test]
+fn jacobians_match_finite_differences_with_a_sensor_offset() {
+    let mount = Pose2::new(0.3, -0.1, 0.4);
+    let model = FeatureModel::new(params(), mount).unwrap();
+    let mut rng = StdRng::seed_from_u64(1);
+    for _ in 0..50 {
+        let pose = Pose2::new(
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-PI..PI),
+        );
+        let m = Landmark {
+            id: 0,
+            x: rng.random_range(-8.0..8.0),
+            y: rng.random_range(-8.0..8.0),
+            signature: 0.5,
+        };
+        let f = |p: &Pose2, l: &Landmark| {
+            let e = model.expected(p, l);
+            Vector3::new(e.range, e.bearing, e.signature)
+        };
+        let base = f(&pose, &m);
+        if base[0] < 0.5 {
+            continue;
+        }
+        let h = model.jacobian_pose(&pose, &m);
+        let eps = 1e-6;
+        for c in 0..3 {
+            let mut p1 = pose;
+            let mut p0 = pose;
+            match c {
+                0 => {
+                    p1.x += eps;
+                    p0.x -= eps;
+                }
+                1 => {
+                    p1.y += eps;
+                    p0.y -= eps;
+                }
+                _ => {
+                    p1.theta += eps;
+                    p0.theta -= eps;
+                }
+            }
+            let mut d = (f(&p1, &m) - f(&p0, &m)) / (2.0 * eps);
+            d[1] = wrap_angle(f(&p1, &m)[1] - f(&p0, &m)[1]) / (2.0 * eps);
+            for r in 0..3 {
+                assert!(
+                    (h[(r, c)] - d[r]).abs() < 1e-6,
+                    "pose d[{r}]/d[{c}]: {} vs {}",
+                    h[(r, c)],
+                    d[r]
+                );
+            }
+        }
+        let hl = model.jacobian_landmark(&pose, &m);
+        for c in 0..2 {
+            let mut l1 = m;
+            let mut l0 = m;
+            if c == 0 {
+                l1.x += eps;
+                l0.x -= eps;
+            } else {
+                l1.y += eps;
+                l0.y -= eps;
+            }
+            let mut d = (f(&pose, &l1) - f(&pose, &l0)) / (2.0 * eps);
+            d[1] = wrap_angle(f(&pose, &l1)[1] - f(&pose, &l0)[1]) / (2.0 * eps);
+            for r in 0..3 {
+                assert!((hl[(r, c)] - d[r]).abs() < 1e-6, "landmark d[{r}]/d[{c}]");
+            }
+        }
+    }
+}
+
+#[test]
+fn sampled_poses_reproduce_their_measurement() {
+    let mount = Pose2::new(0.2, 0.05, -0.3);
+    let mut rng = StdRng::seed_from_u64(2);
+    let m = Landmark {
+        id: 1,
+        x: 2.0,
+        y: -1.0,
+        signature: 0.4,
+    };
+    let z = Measurement {
+        range: 3.0,
+        bearing: 0.7,
+        signature: 0.4,
+    };
+    // With (almost) no noise every sample sees exactly z.
+    let exact = FeatureModel::new(
+        LandmarkParams {
+            sigma_range: 1e-12,
+            sigma_bearing: 1e-12,
+            sigma_signature: 1e-12,
+        },
+        mount,
+    )
+    .unwrap();
+    for _ in 0..200 {
+        let p = exact.sample_pose(&z, &m, &mut rng);
+        let e = exact.expected(&p, &m);
+        assert!(
+            (e.range - 3.0).abs() < 1e-9 && wrap_angle(e.bearing - 0.7).abs() < 1e-9,
+            "{e:?}"
+        );
+    }
+    // With noise the reproduced measurements scatter as the model says.
+    let model = FeatureModel::new(params(), mount).unwrap();
+    let (mut sr, mut sr2, mut sb) = (0.0, 0.0, 0.0);
+    let n = 20_000;
+    for _ in 0..n {
+        let p = model.sample_pose(&z, &m, &mut rng);
+        let e = model.expected(&p, &m);
+        sr += e.range;
+        sr2 += (e.range - 3.0).powi(2);
+        sb += wrap_angle(e.bearing - 0.7);
+    }
+    let n = n as f64;
+    assert!((sr / n - 3.0).abs() < 0.005);
+    assert!(((sr2 / n).sqrt() / 0.1 - 1.0).abs() < 0.05);
+    assert!((sb / n).abs() < 0.002);
+    // A measurement so short that noisy ranges go negative: every sample still has r_hat > 0.
+    let near = Measurement {
+        range: 0.05,
+        bearing: 0.0,
+        signature: 0.4,
+    };
+    for _ in 0..1000 {
+        let p = model.sample_pose(&near, &m, &mut rng);
+        let s = p * mount;
+        assert!((s.x - m.x).hypot(s.y - m.y) > 0.0);
+    }
+}
+
+#[test]
+fn chi_square_quantiles() {
+    for (p, dof, want) in [
+        (0.95, 1, 3.841_458_820_694_124),
+        (0.95, 2, 5.991_464_547_107_979),
+        (0.95, 3, 7.814_727_903_251_178),
+        (0.99, 3, 11.344_866_730_144_373),
+        (0.95, 6, 12.591_587_243_743_977),
+        (0.95, 30, 43.772_971_825_742_19),
+    ] {
+        let got = chi_square_quantile(p, dof);
+        assert!(
+            (got - want).abs() < 1e-7 * want,
+            "{p} {dof}: {got} vs {want}"
+        );
+    }
+}
+
+fn field(spacing: f64, rng: &mut StdRng) -> LandmarkMap {
+    let mut ls = Vec::new();
+    let mut id = 0;
+    for i in 0..8 {
+        for j in 0..8 {
+            ls.push(Landmark {
+                id,
+                x: i as f64 * spacing + rng.random_range(-0.5..0.5),
+                y: j as f64 * spacing + rng.random_range(-0.5..0.5),
+                signature: 0.0,
+            });
+            id += 1;
+        }
+    }
+    LandmarkMap::new(ls).unwrap()
+}
+
+#[test]
+fn association_on_simulated_scenes() {
+    let mut rng = StdRng::seed_from_u64(3);
+    let p = LandmarkParams {
+        sigma_range: 0.1,
+        sigma_bearing: 0.02,
+        sigma_signature: 1.0,
+    };
+    let model = FeatureModel::new(p, Pose2::IDENTITY).unwrap();
+    let (sxy, st) = (0.3, 3f64.to_radians());
+    let cov = Matrix3::from_diagonal(&Vector3::new(sxy * sxy, sxy * sxy, st * st));
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    // Per method: pairings to the wrong landmark, and true pairings left out.
+    let mut wrong = [0usize; 4];
+    let mut missed = [0usize; 4];
+    let mut total = 0usize;
+    let methods = [
+        AssociationMethod::MaximumLikelihood,
+        AssociationMethod::NearestNeighbor,
+        AssociationMethod::GlobalNearestNeighbor,
+        AssociationMethod::Jcbb,
+    ];
+    for _ in 0..30 {
+        let map = field(6.0, &mut rng);
+        let truth = Pose2::new(
+            rng.random_range(10.0..32.0),
+            rng.random_range(10.0..32.0),
+            rng.random_range(-PI..PI),
+        );
+        let seen = model.sample_measurements(&map, &truth, 2.0 * PI, 10.0, &mut rng);
+        // The filter's estimate: the truth plus noise drawn from the covariance it reports.
+        let estimate = Pose2::new(
+            truth.x + sxy * normal.sample(&mut rng),
+            truth.y + sxy * normal.sample(&mut rng),
+            truth.theta + st * normal.sample(&mut rng),
+        );
+        let z: Vec<Measurement> = seen.iter().map(|(_, z)| *z).collect();
+        total += z.len();
+        for (k, &method) in methods.iter().enumerate() {
+            let options = AssociationOptions {
+                method,
+                pose_covariance: cov,
+                ..Default::default()
+            };
+            let a = associate(&model, &map, &estimate, &z, &options);
+            assert_eq!(a.correspondences.len(), z.len());
+            for ((id, _), got) in seen.iter().zip(&a.correspondences) {
+                match got {
+                    Some(g) if g != id => wrong[k] += 1,
+                    None => missed[k] += 1,
+                    _ => {}
+                }
+            }
+            if method != AssociationMethod::MaximumLikelihood
+                && method != AssociationMethod::NearestNeighbor
+            {
+                // One-to-one.
+                let mut used: Vec<u32> = a.correspondences.iter().flatten().copied().collect();
+                let before = used.len();
+                used.sort_unstable();
+                used.dedup();
+                assert_eq!(used.len(), before, "{method:?} reused a landmark");
+            }
+        }
+    }
+    let rate = |c: usize| c as f64 / total as f64;
+    eprintln!(
+        "wrong: ml {:.3} nn {:.3} gnn {:.3} jcbb {:.3}; missed: nn {:.3} gnn {:.3} jcbb {:.3} (of {total})",
+        rate(wrong[0]),
+        rate(wrong[1]),
+        rate(wrong[2]),
+        rate(wrong[3]),
+        rate(missed[1]),
+        rate(missed[2]),
+        rate(missed[3])
+    );
+    // 6 m spacing and a 0.3 m / 3 degree pose: pairings are rarely wrong; the 95% gates leave
+    // out about 5% (individual tests) to 10% (JCBB's joint tests) of the true pairings.
+    for k in 0..4 {
+        assert!(
+            rate(wrong[k]) < 0.02,
+            "{:?} wrong {}",
+            methods[k],
+            rate(wrong[k])
+        );
+    }
+    assert_eq!(missed[0], 0, "ML never refuses");
+    for k in 1..4 {
+        assert!(
+            rate(missed[k]) < 0.12,
+            "{:?} missed {}",
+            methods[k],
+            rate(missed[k])
+        );
+    }
+}
+
+#[test]
+fn jcbb_rejects_what_is_individually_but_not_jointly_compatible() {
+    // Two landmarks 1 m apart side by side ahead, observed with a small bearing noise; the pose
+    // estimate is 1 m off sideways, with a large lateral uncertainty. Individually each
+    // measurement could take either landmark; jointly only the true pairing is consistent.
+    let p = LandmarkParams {
+        sigma_range: 0.05,
+        sigma_bearing: 0.01,
+        sigma_signature: 1.0,
+    };
+    let model = FeatureModel::new(p, Pose2::IDENTITY).unwrap();
+    let map = LandmarkMap::new(vec![
+        Landmark {
+            id: 10,
+            x: 5.0,
+            y: 0.5,
+            signature: 0.0,
+        },
+        Landmark {
+            id: 11,
+            x: 5.0,
+            y: -0.5,
+            signature: 0.0,
+        },
+        Landmark {
+            id: 12,
+            x: 9.0,
+            y: 3.0,
+            signature: 0.0,
+        },
+    ])
+    .unwrap();
+    let truth = Pose2::IDENTITY;
+    let z: Vec<Measurement> = map.iter().map(|l| model.expected(&truth, l)).collect();
+    let estimate = Pose2::new(0.0, 1.0, 0.0);
+    let cov = Matrix3::from_diagonal(&Vector3::new(0.01, 0.3, 0.001));
+    let options = AssociationOptions {
+        method: AssociationMethod::Jcbb,
+        pose_covariance: cov,
+        ..Default::default()
+    };
+    let a = associate(&model, &map, &estimate, &z, &options);
+    assert_eq!(
+        a.correspondences,
+        vec![Some(10), Some(11), Some(12)],
+        "{a:?}"
+    );
+    assert!(a.nodes > 0 && !a.fell_back);
+    let nn = associate(
+        &model,
+        &map,
+        &estimate,
+        &z,
+        &AssociationOptions {
+            method: AssociationMethod::NearestNeighbor,
+            ..options
+        },
+    );
+    assert_ne!(
+        nn.correspondences, a.correspondences,
+        "the nearest neighbour is fooled here"
+    );
+    // A tiny budget falls back to the global nearest neighbour.
+    let tiny = associate(
+        &model,
+        &map,
+        &estimate,
+        &z,
+        &AssociationOptions {
+            node_budget: 1,
+            ..options
+        },
+    );
+    assert!(tiny.fell_back);
+}
+
+#[test]
+fn global_nearest_neighbour_equals_brute_force() {
+    let mut rng = StdRng::seed_from_u64(4);
+    let p = LandmarkParams {
+        sigma_range: 0.3,
+        sigma_bearing: 0.1,
+        sigma_signature: 1.0,
+    };
+    let model = FeatureModel::new(p, Pose2::IDENTITY).unwrap();
+    let gate = chi_square_quantile(0.95, 3);
+    for _ in 0..40 {
+        let map = LandmarkMap::new(
+            (0..5)
+                .map(|id| Landmark {
+                    id,
+                    x: rng.random_range(1.0..5.0),
+                    y: rng.random_range(-2.0..2.0),
+                    signature: 0.0,
+                })
+                .collect(),
+        )
+        .unwrap();
+        let z: Vec<Measurement> = (0..4)
+            .map(|_| Measurement {
+                range: rng.random_range(1.0..5.0),
+                bearing: rng.random_range(-0.8..0.8),
+                signature: 0.0,
+            })
+            .collect();
+        let pose = Pose2::IDENTITY;
+        let d2 = |i: usize, j: usize| {
+            let l = &map.landmarks()[j];
+            let s = model.innovation_covariance(&pose, l, &Matrix3::zeros());
+            mahalanobis_squared(&model.innovation(&z[i], &model.expected(&pose, l)), &s).unwrap()
+        };
+        // Brute force over every one-to-one assignment (each measurement: a landmark or none).
+        fn search(
+            i: usize,
+            used: &mut Vec<bool>,
+            cost: f64,
+            best: &mut f64,
+            d2: &dyn Fn(usize, usize) -> f64,
+            gate: f64,
+            n: usize,
+        ) {
+            if i == n {
+                *best = best.min(cost);
+                return;
+            }
+            search(i + 1, used, cost + gate, best, d2, gate, n);
+            for j in 0..used.len() {
+                let d = d2(i, j);
+                if !used[j] && d <= gate {
+                    used[j] = true;
+                    search(i + 1, used, cost + d, best, d2, gate, n);
+                    used[j] = false;
+                }
+            }
+        }
+        let mut best = f64::INFINITY;
+        search(0, &mut vec![false; 5], 0.0, &mut best, &d2, gate, 4);
+        let a = associate(
+            &model,
+            &map,
+            &pose,
+            &z,
+            &AssociationOptions {
+                method: AssociationMethod::GlobalNearestNeighbor,
+                ..Default::default()
+            },
+        );
+        let cost: f64 = a
+            .correspondences
+            .iter()
+            .enumerate()
+            .map(|(i, c)| match c {
+                Some(id) => d2(i, map.landmarks().iter().position(|l| l.id == *id).unwrap()),
+                None => gate,
+            })
+            .sum();
+        assert!(
+            (cost - best).abs() < 1e-9,
+            "hungarian {cost} vs brute force {best}"
+        );
+    }
+}
