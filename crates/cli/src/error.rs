@@ -9,6 +9,9 @@ pub enum CliError {
     /// A map could not be read or written.
     #[error(transparent)]
     Map(#[from] sensor_models::maps::MapError),
+    /// A landmark model could not be built.
+    #[error(transparent)]
+    Features(#[from] sensor_models::features::FeatureError),
     /// A beam model could not be built or learned.
     #[error(transparent)]
     Beam(#[from] sensor_models::beam::BeamError),

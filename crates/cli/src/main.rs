@@ -65,6 +65,9 @@ enum Command {
     /// The beam model (Table 6.1): density, score, sample, learn (Table 6.2).
     #[command(subcommand)]
     Beam(BeamCommand),
+    /// Landmark models (Tables 6.4, 6.5): likelihood, data association, pose sampling.
+    #[command(subcommand)]
+    Features(FeaturesCommand),
     /// The likelihood field model (Table 6.3): score scans, learn parameters.
     #[command(subcommand)]
     LikelihoodField(LikelihoodFieldCommand),
@@ -186,6 +189,70 @@ enum BeamCommand {
         /// The expected range the plot shows (metres).
         #[arg(long, default_value_t = 3.0)]
         plot_z_star: f64,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum FeaturesCommand {
+    /// The likelihood of measurements of given landmarks from a pose (Table 6.4).
+    Likelihood {
+        /// Landmarks JSON {"landmarks": [{"id", "x", "y", "signature"}]}.
+        #[arg(long)]
+        landmarks: PathBuf,
+        /// Measurements JSON [{"range", "bearing", "signature"}].
+        #[arg(long)]
+        measurements: PathBuf,
+        /// The robot pose x,y,theta.
+        #[arg(long, allow_hyphen_values = true)]
+        pose: String,
+        /// Parameters JSON {"sigma_range", "sigma_bearing", "sigma_signature"}.
+        #[arg(long)]
+        params: PathBuf,
+        /// The landmark id of each measurement: j1,j2,...
+        #[arg(long)]
+        correspondences: String,
+    },
+    /// Which landmark each measurement saw.
+    Associate {
+        /// Landmarks JSON.
+        #[arg(long)]
+        landmarks: PathBuf,
+        /// Measurements JSON.
+        #[arg(long)]
+        measurements: PathBuf,
+        /// The robot pose x,y,theta.
+        #[arg(long, allow_hyphen_values = true)]
+        pose: String,
+        /// Parameters JSON.
+        #[arg(long)]
+        params: PathBuf,
+        /// ml, nn, gnn or jcbb.
+        #[arg(long, default_value = "jcbb")]
+        method: sensor_models::features::AssociationMethod,
+        /// The pose covariance, nine numbers row-major (default 0: a known pose).
+        #[arg(long, allow_hyphen_values = true)]
+        pose_cov: Option<String>,
+    },
+    /// Robot poses consistent with one measurement of a known landmark (Table 6.5).
+    SamplePose {
+        /// Landmarks JSON.
+        #[arg(long)]
+        landmarks: PathBuf,
+        /// The measurement r,phi,s.
+        #[arg(long, allow_hyphen_values = true)]
+        measurement: String,
+        /// The id of the landmark measured.
+        #[arg(long)]
+        landmark: u32,
+        /// Parameters JSON.
+        #[arg(long)]
+        params: PathBuf,
+        /// How many poses.
+        #[arg(long, default_value_t = 100)]
+        count: usize,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
     },
 }
 
@@ -344,6 +411,51 @@ fn run(cli: Cli) -> Result<(), CliError> {
             });
             commands::beam::learn_params(source, max_range, plot, json)
         }
+        Command::Features(FeaturesCommand::Likelihood {
+            landmarks,
+            measurements,
+            pose,
+            params,
+            correspondences,
+        }) => commands::features::likelihood(
+            &landmarks,
+            &measurements,
+            &pose,
+            &params,
+            &correspondences,
+            json,
+        ),
+        Command::Features(FeaturesCommand::Associate {
+            landmarks,
+            measurements,
+            pose,
+            params,
+            method,
+            pose_cov,
+        }) => commands::features::associate_cmd(
+            &landmarks,
+            &measurements,
+            &pose,
+            &params,
+            method,
+            pose_cov.as_deref(),
+            json,
+        ),
+        Command::Features(FeaturesCommand::SamplePose {
+            landmarks,
+            measurement,
+            landmark,
+            params,
+            count,
+            seed,
+        }) => commands::features::sample_pose(
+            &landmarks,
+            &measurement,
+            landmark,
+            &params,
+            count,
+            seed,
+        ),
         Command::Demo { out } => commands::demo::run(&out, json),
     }
 }

@@ -2,6 +2,7 @@
 
 pub mod beam;
 pub mod demo;
+pub mod features;
 pub mod likelihood_field;
 pub mod map;
 pub mod raycast;

@@ -1,0 +1,212 @@
+//! `sensor-models features likelihood | associate | sample-pose`.
+
+use std::path::Path;
+
+use rand::SeedableRng;
+use serde_json::json;
+
+use sensor_models::features::{
+    AssociationMethod, AssociationOptions, FeatureModel, LandmarkParams, Measurement, associate,
+};
+use sensor_models::maps::{LandmarkMap, Pose2};
+
+use crate::commands::beam::parse_pose;
+use crate::error::CliError;
+use crate::input::read_json;
+
+fn numbers(flag: &str, text: &str) -> Result<Vec<f64>, CliError> {
+    text.split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| CliError::Argument {
+                    flag: flag.into(),
+                    message: format!("`{v}` is not a finite number"),
+                })
+        })
+        .collect()
+}
+
+fn model_of(params: &Path) -> Result<FeatureModel, CliError> {
+    Ok(FeatureModel::new(
+        LandmarkParams::read(params)?,
+        Pose2::IDENTITY,
+    )?)
+}
+
+fn measurements_of(path: &Path) -> Result<Vec<Measurement>, CliError> {
+    let z: Vec<Measurement> = read_json(path)?;
+    if let Some(i) = z
+        .iter()
+        .position(|m| !(m.range.is_finite() && m.bearing.is_finite() && m.signature.is_finite()))
+    {
+        return Err(CliError::Json {
+            path: path.to_path_buf(),
+            message: format!("measurement {i} is not finite"),
+        });
+    }
+    Ok(z)
+}
+
+/// `features likelihood`.
+pub fn likelihood(
+    landmarks: &Path,
+    measurements: &Path,
+    pose: &str,
+    params: &Path,
+    correspondences: &str,
+    json: bool,
+) -> Result<(), CliError> {
+    let map = LandmarkMap::read(landmarks)?;
+    let z = measurements_of(measurements)?;
+    let pose = parse_pose(pose)?;
+    let model = model_of(params)?;
+    let ids: Vec<u32> = correspondences
+        .split(',')
+        .map(|v| {
+            v.trim().parse::<u32>().map_err(|_| CliError::Argument {
+                flag: "--correspondences".into(),
+                message: format!("`{v}` is not a landmark id"),
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    if ids.len() != z.len() {
+        return Err(CliError::Argument {
+            flag: "--correspondences".into(),
+            message: format!("{} ids for {} measurements", ids.len(), z.len()),
+        });
+    }
+    let mut logs = Vec::with_capacity(z.len());
+    for (m, id) in z.iter().zip(&ids) {
+        let landmark = map.get(*id).ok_or_else(|| CliError::Argument {
+            flag: "--correspondences".into(),
+            message: format!("landmark {id} is not in {}", landmarks.display()),
+        })?;
+        logs.push(model.log_likelihood(m, &pose, landmark));
+    }
+    let total: f64 = logs.iter().sum();
+    let likelihoods: Vec<f64> = logs.iter().map(|l| l.exp()).collect();
+    if json {
+        println!(
+            "{}",
+            json!({ "likelihoods": likelihoods, "log_likelihood": total })
+        );
+    } else {
+        for ((m, id), p) in z.iter().zip(&ids).zip(&likelihoods) {
+            println!(
+                "landmark {id:>4}: range {:.3} bearing {:.4}  p = {p:.6e}",
+                m.range, m.bearing
+            );
+        }
+        println!("log-likelihood {total:.6}");
+    }
+    Ok(())
+}
+
+/// `features associate`.
+pub fn associate_cmd(
+    landmarks: &Path,
+    measurements: &Path,
+    pose: &str,
+    params: &Path,
+    method: AssociationMethod,
+    pose_cov: Option<&str>,
+    json: bool,
+) -> Result<(), CliError> {
+    let map = LandmarkMap::read(landmarks)?;
+    let z = measurements_of(measurements)?;
+    let pose = parse_pose(pose)?;
+    let model = model_of(params)?;
+    let mut options = AssociationOptions {
+        method,
+        ..AssociationOptions::default()
+    };
+    if let Some(text) = pose_cov {
+        let v = numbers("--pose-cov", text)?;
+        if v.len() != 9 {
+            return Err(CliError::Argument {
+                flag: "--pose-cov".into(),
+                message: format!("{} numbers, want 9 (row-major 3 x 3)", v.len()),
+            });
+        }
+        let p = nalgebra::Matrix3::from_row_slice(&v);
+        if (p - p.transpose()).abs().max() > 1e-9 * p.abs().max().max(1.0)
+            || p.symmetric_eigenvalues().iter().any(|&e| e < -1e-12)
+        {
+            return Err(CliError::Argument {
+                flag: "--pose-cov".into(),
+                message: "not a symmetric positive semi-definite matrix".into(),
+            });
+        }
+        options.pose_covariance = p;
+    }
+    let a = associate(&model, &map, &pose, &z, &options);
+    if json {
+        println!(
+            "{}",
+            json!({ "correspondences": a.correspondences, "nodes": a.nodes, "fell_back": a.fell_back })
+        );
+    } else {
+        for (i, c) in a.correspondences.iter().enumerate() {
+            match c {
+                Some(id) => println!("measurement {i:>3} -> landmark {id}"),
+                None => println!("measurement {i:>3} -> none"),
+            }
+        }
+        if a.nodes > 0 {
+            println!(
+                "JCBB visited {} nodes{}",
+                a.nodes,
+                if a.fell_back {
+                    " (fell back to GNN)"
+                } else {
+                    ""
+                }
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `features sample-pose`.
+pub fn sample_pose(
+    landmarks: &Path,
+    measurement: &str,
+    landmark: u32,
+    params: &Path,
+    count: usize,
+    seed: u64,
+) -> Result<(), CliError> {
+    let map = LandmarkMap::read(landmarks)?;
+    let v = numbers("--measurement", measurement)?;
+    let [range, bearing, signature] = v[..] else {
+        return Err(CliError::Argument {
+            flag: "--measurement".into(),
+            message: format!("`{measurement}` is not r,phi,s"),
+        });
+    };
+    let m = map.get(landmark).ok_or_else(|| CliError::Argument {
+        flag: "--landmark".into(),
+        message: format!("landmark {landmark} is not in {}", landmarks.display()),
+    })?;
+    if count > 10_000_000 {
+        return Err(CliError::Argument {
+            flag: "--count".into(),
+            message: format!("{count} is more than 10000000 poses"),
+        });
+    }
+    let model = model_of(params)?;
+    let z = Measurement {
+        range,
+        bearing,
+        signature,
+    };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let poses: Vec<[f64; 3]> = (0..count)
+        .map(|_| model.sample_pose(&z, m, &mut rng).into())
+        .collect();
+    println!("{}", json!({ "poses": poses }));
+    Ok(())
+}
