@@ -1,0 +1,232 @@
+//! The landmark model on real data: UTIAS MRCLAM data set 7, robot 3, first 300 s
+//! (`shared/data/landmarks/mrclam/`). Learns sigma_range and sigma_bearing from the residuals
+//! against Vicon ground truth, measures how often each association method pairs correctly, and
+//! how well the model's likelihood is calibrated:
+//! `cargo run --release -p sensor-models-benches --bin mrclam_report [DIR]`.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use nalgebra::{Matrix3, Vector3};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Normal};
+use sensor_models::features::{
+    AssociationMethod, AssociationOptions, FeatureModel, LandmarkParams, Measurement, associate,
+    chi_square_quantile, mahalanobis_squared,
+};
+use sensor_models::maps::{Landmark, LandmarkMap, Pose2, wrap_angle};
+
+/// The measurements taken at one time: the robot's true pose, and (subject or clutter, z).
+type Group = (Pose2, Vec<(Option<u32>, Measurement)>);
+
+fn rows(path: &PathBuf) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
+        eprintln!("{}: {e}", path.display());
+        std::process::exit(2)
+    });
+    text.lines()
+        .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            l.split_whitespace()
+                .filter_map(|v| v.parse().ok())
+                .collect()
+        })
+        .collect()
+}
+
+fn main() {
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            sensor_models_benches::data_dir()
+                .join("landmarks/mrclam/MRCLAM_Dataset7_Robot3_first300s")
+        });
+    let barcodes: HashMap<i64, i64> = rows(&dir.join("Barcodes.dat"))
+        .into_iter()
+        .map(|r| (r[1] as i64, r[0] as i64))
+        .collect();
+    let map = LandmarkMap::new(
+        rows(&dir.join("Landmark_Groundtruth.dat"))
+            .into_iter()
+            .map(|r| Landmark {
+                id: r[0] as u32,
+                x: r[1],
+                y: r[2],
+                signature: 0.0,
+            })
+            .collect(),
+    )
+    .expect("unique landmark ids");
+    let truth: Vec<Vec<f64>> = rows(&dir.join("Robot3_Groundtruth.dat"));
+    let pose_at = |t: f64| -> Option<Pose2> {
+        let i = truth.partition_point(|r| r[0] < t);
+        if i == 0 || i >= truth.len() {
+            return None;
+        }
+        let (a, b) = (&truth[i - 1], &truth[i]);
+        let f = (t - a[0]) / (b[0] - a[0]).max(1e-9);
+        Some(Pose2::new(
+            a[1] + f * (b[1] - a[1]),
+            a[2] + f * (b[2] - a[2]),
+            wrap_angle(a[3] + f * wrap_angle(b[3] - a[3])),
+        ))
+    };
+    // Measurements grouped by time: (pose, [(subject or None, measurement)]).
+    let mut groups: Vec<Group> = Vec::new();
+    let mut last_t = f64::NAN;
+    let (mut robots, mut unknown) = (0, 0);
+    for r in rows(&dir.join("Robot3_Measurement.dat")) {
+        let (t, code, range, bearing) = (r[0], r[1] as i64, r[2], r[3]);
+        let subject = barcodes.get(&code).copied();
+        let id = match subject {
+            Some(s) if (6..=20).contains(&s) => Some(s as u32),
+            Some(_) => {
+                robots += 1;
+                continue; // other robots are not landmarks
+            }
+            None => {
+                unknown += 1;
+                None // unknown barcode: clutter
+            }
+        };
+        let Some(pose) = pose_at(t) else { continue };
+        let z = Measurement {
+            range,
+            bearing,
+            signature: 0.0,
+        };
+        if t == last_t {
+            if let Some(g) = groups.last_mut() {
+                g.1.push((id, z));
+            }
+        } else {
+            groups.push((pose, vec![(id, z)]));
+            last_t = t;
+        }
+    }
+    // Residuals against ground truth.
+    let unit = FeatureModel::new(
+        LandmarkParams {
+            sigma_range: 1.0,
+            sigma_bearing: 1.0,
+            sigma_signature: 1.0,
+        },
+        Pose2::IDENTITY,
+    )
+    .expect("valid");
+    let mut dr = Vec::new();
+    let mut db = Vec::new();
+    for (pose, zs) in &groups {
+        for (id, z) in zs {
+            if let Some(l) = id.and_then(|i| map.get(i)) {
+                let v = unit.innovation(z, &unit.expected(pose, l));
+                if v[0].abs() < 0.5 && v[1].abs() < 0.3 {
+                    dr.push(v[0]);
+                    db.push(v[1]);
+                }
+            }
+        }
+    }
+    let known: usize = groups
+        .iter()
+        .map(|(_, z)| z.iter().filter(|(i, _)| i.is_some()).count())
+        .sum();
+    let stats = |v: &[f64]| {
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        (
+            mean,
+            (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt(),
+        )
+    };
+    let (bias_r, sigma_r) = stats(&dr);
+    let (bias_b, sigma_b) = stats(&db);
+    println!(
+        "MRCLAM 7 / robot 3, first 300 s: {} measurement times, {known} of known landmarks, {unknown} of unknown barcodes (clutter), {robots} of other robots (dropped)",
+        groups.len()
+    );
+    println!(
+        "inliers (|dr| < 0.5 m, |db| < 0.3 rad): {} of {known}",
+        dr.len()
+    );
+    println!(
+        "learned: sigma_range {sigma_r:.4} m (bias {bias_r:+.4}), sigma_bearing {sigma_b:.4} rad (bias {bias_b:+.4})"
+    );
+    let params = LandmarkParams {
+        sigma_range: sigma_r,
+        sigma_bearing: sigma_b,
+        sigma_signature: 1.0,
+    };
+    let model = FeatureModel::new(params, Pose2::IDENTITY).expect("valid");
+    // Calibration: the share of true pairings inside the 2-D chi-square regions.
+    let q = Matrix3::from_diagonal(&Vector3::new(sigma_r * sigma_r, sigma_b * sigma_b, 1.0));
+    let mut d2s = Vec::new();
+    for (pose, zs) in &groups {
+        for (id, z) in zs {
+            if let Some(l) = id.and_then(|i| map.get(i)) {
+                let v = model.innovation(z, &model.expected(pose, l));
+                let v2 = Vector3::new(v[0], v[1], 0.0);
+                d2s.push(mahalanobis_squared(&v2, &q).unwrap_or(f64::INFINITY));
+            }
+        }
+    }
+    for p in [0.5, 0.9, 0.95, 0.99] {
+        let g = chi_square_quantile(p, 2);
+        let share = d2s.iter().filter(|&&d| d <= g).count() as f64 / d2s.len() as f64;
+        println!(
+            "calibration: {:.1}% of true pairings inside the {:.0}% region (ideal {:.0}%)",
+            100.0 * share,
+            100.0 * p,
+            100.0 * p
+        );
+    }
+    // Association.
+    let normal = Normal::new(0.0, 1.0).expect("valid");
+    println!("| pose | ml | nn | gnn | jcbb |");
+    println!("|---|---|---|---|---|");
+    for (name, sxy, deg) in [
+        ("ground truth, P = 0", 0.0, 0.0),
+        ("truth + noise, 0.3 m / 5 deg, P known", 0.3, 5.0),
+    ] {
+        let st = f64::to_radians(deg);
+        let cov = Matrix3::from_diagonal(&Vector3::new(sxy * sxy, sxy * sxy, st * st));
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut shares = Vec::new();
+        for method in [
+            AssociationMethod::MaximumLikelihood,
+            AssociationMethod::NearestNeighbor,
+            AssociationMethod::GlobalNearestNeighbor,
+            AssociationMethod::Jcbb,
+        ] {
+            let (mut right, mut total) = (0usize, 0usize);
+            for (pose, zs) in &groups {
+                let estimate = Pose2::new(
+                    pose.x + sxy * normal.sample(&mut rng),
+                    pose.y + sxy * normal.sample(&mut rng),
+                    pose.theta + st * normal.sample(&mut rng),
+                );
+                let z: Vec<Measurement> = zs.iter().map(|(_, z)| *z).collect();
+                let options = AssociationOptions {
+                    method,
+                    pose_covariance: cov,
+                    ..Default::default()
+                };
+                let a = associate(&model, &map, &estimate, &z, &options);
+                for ((id, _), got) in zs.iter().zip(&a.correspondences) {
+                    total += 1;
+                    // Clutter is right when left out; a landmark when paired with itself.
+                    if *id == *got {
+                        right += 1;
+                    }
+                }
+            }
+            shares.push(100.0 * right as f64 / total as f64);
+        }
+        println!(
+            "| {name} | {:.1}% | {:.1}% | {:.1}% | {:.1}% |",
+            shares[0], shares[1], shares[2], shares[3]
+        );
+    }
+}
