@@ -233,6 +233,15 @@ enum FeaturesCommand {
         #[arg(long, allow_hyphen_values = true)]
         pose_cov: Option<String>,
     },
+    /// Round landmarks (with their diameters) and line segments found in a scan.
+    Extract {
+        /// The scan JSON.
+        #[arg(long)]
+        scan: PathBuf,
+        /// The sensor's range noise, metres (breakpoints and covariances).
+        #[arg(long, default_value_t = 0.01)]
+        sigma_range: f64,
+    },
     /// Robot poses consistent with one measurement of a known landmark (Table 6.5).
     SamplePose {
         /// Landmarks JSON.
@@ -441,6 +450,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
             pose_cov.as_deref(),
             json,
         ),
+        Command::Features(FeaturesCommand::Extract { scan, sigma_range }) => {
+            commands::features::extract_cmd(&scan, sigma_range, json)
+        }
         Command::Features(FeaturesCommand::SamplePose {
             landmarks,
             measurement,

@@ -149,3 +149,55 @@ fn likelihood_associate_and_sample_pose() {
         "sigma_range",
     );
 }
+
+#[test]
+fn extract_finds_the_corridor_pillars() {
+    use sensor_models::raycast::{
+        BeamSelection, CastGrid, ExactCaster, RangeCaster, RangeScan, ScanGeometry, UnknownCells,
+    };
+    let dir = tmp("extract");
+    let map = office();
+    let caster = ExactCaster::new(CastGrid::new(&map.grid, 12.0, UnknownCells::Free).unwrap());
+    let geometry = ScanGeometry::new(
+        -std::f64::consts::PI,
+        std::f64::consts::TAU / 1440.0,
+        1440,
+        0.05,
+        12.0,
+        Pose2::IDENTITY,
+    )
+    .unwrap();
+    let mut ranges = vec![0.0f32; 1440];
+    let pose = Pose2::new(6.5, 7.5, 0.0);
+    caster.expected_scan(
+        &pose,
+        &geometry,
+        &BeamSelection::All.indices(1440),
+        &mut ranges,
+    );
+    let scan_path = dir.join("scan.json");
+    std::fs::write(
+        &scan_path,
+        RangeScan::new(geometry, ranges).unwrap().to_json_string(),
+    )
+    .unwrap();
+    let v = json_of(&run(&[
+        "features",
+        "extract",
+        "--scan",
+        scan_path.to_str().unwrap(),
+        "--json",
+    ]));
+    let found = v["landmarks"].as_array().unwrap();
+    for (px, py) in [(4.0, 7.5), (9.0, 7.5)] {
+        assert!(
+            found.iter().any(|c| {
+                let (r, b) = (c["range"].as_f64().unwrap(), c["bearing"].as_f64().unwrap());
+                let [x, y] = pose.transform_point([r * b.cos(), r * b.sin()]);
+                (x - px).hypot(y - py) < 0.08
+            }),
+            "({px}, {py}) in {v}"
+        );
+    }
+    assert!(!v["lines"].as_array().unwrap().is_empty());
+}

@@ -10,6 +10,9 @@
 //!   chi-square gates ([`chi_square_quantile`]).
 //! - Sampling: poses consistent with one measurement (Table 6.5, [`FeatureModel::sample_pose`])
 //!   and measurements of the visible landmarks ([`FeatureModel::sample_measurements`]).
+//! - [`extract`]: landmarks from raw scans: segments at range jumps, circles (algebraic fit,
+//!   geometric refinement, the diameter as signature) and line segments (split-and-merge), with
+//!   covariances.
 //! - [`associate`]: maximum likelihood, gated nearest neighbour, global nearest neighbour
 //!   (Hungarian), and JCBB with the joint test at every node.
 //!
@@ -37,10 +40,14 @@
 mod association;
 mod chi2;
 mod error;
+mod extract;
 mod model;
 mod sample;
 
 pub use association::{Association, AssociationMethod, AssociationOptions, associate};
 pub use chi2::{chi_square_cdf, chi_square_quantile};
 pub use error::FeatureError;
+pub use extract::{
+    CircleLandmark, ExtractOptions, Extracted, LineSegment, ScanPoints, extract, segments,
+};
 pub use model::{FeatureModel, LandmarkParams, Measurement, mahalanobis_squared};

@@ -210,3 +210,54 @@ pub fn sample_pose(
     println!("{}", json!({ "poses": poses }));
     Ok(())
 }
+
+/// `features extract --scan S`.
+pub fn extract_cmd(scan: &Path, sigma_range: f64, json: bool) -> Result<(), CliError> {
+    let scan = sensor_models::raycast::RangeScan::read(scan)?;
+    let g = scan.geometry();
+    if !(sigma_range.is_finite() && sigma_range > 0.0) {
+        return Err(CliError::Argument {
+            flag: "--sigma-range".into(),
+            message: format!("{sigma_range} is not a positive number"),
+        });
+    }
+    let points = sensor_models::features::ScanPoints {
+        ranges: scan.ranges(),
+        angle_min: g.angle_min(),
+        angle_increment: g.angle_increment(),
+        range_min: g.range_min(),
+        range_max: g.range_max(),
+    };
+    let options = sensor_models::features::ExtractOptions {
+        sigma_range,
+        ..Default::default()
+    };
+    let found = sensor_models::features::extract(&points, &options);
+    // Sensor frame -> robot frame: the scan's mounting pose.
+    let mount = g.sensor_pose();
+    if json {
+        println!(
+            "{}",
+            json!({ "landmarks": found.landmarks, "lines": found.lines, "sensor_pose": [mount.x, mount.y, mount.theta] })
+        );
+    } else {
+        println!(
+            "{} round landmarks, {} line segments (sensor frame)",
+            found.landmarks.len(),
+            found.lines.len()
+        );
+        for c in &found.landmarks {
+            println!(
+                "  landmark: range {:.3} m, bearing {:.4} rad, diameter {:.3} m ({} points, rms {:.4} m)",
+                c.range, c.bearing, c.signature, c.points, c.rms
+            );
+        }
+        for l in &found.lines {
+            println!(
+                "  line: rho {:.3} m, alpha {:.4} rad, from ({:.3}, {:.3}) to ({:.3}, {:.3}), {} points",
+                l.rho, l.alpha, l.start[0], l.start[1], l.end[0], l.end[1], l.points
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,420 @@
+//! Landmarks from raw range scans: segmentation at range jumps, circle fits (poles, pillars,
+//! tree trunks) and line segments by split-and-merge: [`extract`].
+//!
+//! The scan is given as plain arrays (the raycast crate owns scan types; this crate depends on
+//! maps only): readings in metres, beam k at `angle_min + k angle_increment` in the sensor frame.
+
+use nalgebra::{Matrix2, Matrix3, Matrix3x2, Vector2};
+use serde::Serialize;
+
+/// A planar scan as arrays, for extraction.
+#[derive(Clone, Copy, Debug)]
+pub struct ScanPoints<'a> {
+    /// Readings in metres; NaN, below `range_min` or at/above `range_max` are not points.
+    pub ranges: &'a [f32],
+    /// Angle of beam 0 in the sensor frame.
+    pub angle_min: f64,
+    /// Angle between beams.
+    pub angle_increment: f64,
+    /// Shortest valid reading.
+    pub range_min: f32,
+    /// No-return threshold.
+    pub range_max: f32,
+}
+
+/// Settings of the extractor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExtractOptions {
+    /// Range noise of the sensor (metres): the breakpoint margin and the fits' covariances.
+    pub sigma_range: f64,
+    /// Borges & Aldon's breakpoint angle lambda (radians): larger tolerates more oblique surfaces.
+    pub breakpoint_lambda: f64,
+    /// Circles with radius in this range (metres) are landmarks.
+    pub radius_range: (f64, f64),
+    /// A circle's RMS residual must stay below this (metres).
+    pub circle_rms: f64,
+    /// Circles need at least this many points (fewer cannot tell an arc from a corner).
+    pub circle_min_points: usize,
+    /// Split-and-merge: a segment splits where a point lies farther than this from its line.
+    pub line_tolerance: f64,
+    /// Lines need at least this many points and this length (metres).
+    pub line_min_points: usize,
+    /// Minimum line length, metres.
+    pub line_min_length: f64,
+}
+
+impl Default for ExtractOptions {
+    fn default() -> Self {
+        Self {
+            sigma_range: 0.01,
+            breakpoint_lambda: 10f64.to_radians(),
+            radius_range: (0.03, 0.6),
+            circle_rms: 0.02,
+            circle_min_points: 6,
+            line_tolerance: 0.05,
+            line_min_points: 5,
+            line_min_length: 0.3,
+        }
+    }
+}
+
+/// A round landmark found in a scan: its centre as a measurement, diameter as the signature.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CircleLandmark {
+    /// Range from the sensor to the centre, metres.
+    pub range: f64,
+    /// Bearing of the centre in the sensor frame, radians.
+    pub bearing: f64,
+    /// The diameter, metres (the signature).
+    pub signature: f64,
+    /// Covariance of (range, bearing, signature).
+    pub covariance: [[f64; 3]; 3],
+    /// Points fitted.
+    pub points: usize,
+    /// RMS distance of the points from the circle, metres.
+    pub rms: f64,
+}
+
+/// A line segment found in a scan, in the sensor frame: the line `x cos alpha + y sin alpha =
+/// rho` (rho >= 0) and its end points.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LineSegment {
+    /// Distance of the line from the sensor, metres.
+    pub rho: f64,
+    /// Direction of the line's normal, radians.
+    pub alpha: f64,
+    /// Covariance of (rho, alpha).
+    pub covariance: [[f64; 2]; 2],
+    /// First end point (x, y).
+    pub start: [f64; 2],
+    /// Last end point (x, y).
+    pub end: [f64; 2],
+    /// Points fitted.
+    pub points: usize,
+}
+
+/// What [`extract`] found.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Extracted {
+    /// Round landmarks.
+    pub landmarks: Vec<CircleLandmark>,
+    /// Line segments (walls).
+    pub lines: Vec<LineSegment>,
+}
+
+/// Splits a scan into segments at range jumps (Borges & Aldon's adaptive breakpoint: consecutive
+/// points farther apart than `r sin(dphi) / sin(lambda - dphi) + 3 sigma_r`) and at readings that
+/// are not points. A full-circle scan's last and first runs join when they meet.
+pub fn segments(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Vec<Vec<[f64; 2]>> {
+    let dphi = scan.angle_increment.abs();
+    let mut out = Vec::new();
+    let mut current: Vec<[f64; 2]> = Vec::new();
+    let mut last_r = 0.0;
+    for (k, &r) in scan.ranges.iter().enumerate() {
+        let valid = r.is_finite() && r >= scan.range_min && r < scan.range_max;
+        if !valid {
+            if current.len() >= 3 {
+                out.push(std::mem::take(&mut current));
+            }
+            current.clear();
+            continue;
+        }
+        let r = f64::from(r);
+        let a = scan.angle_min + k as f64 * scan.angle_increment;
+        let p = [r * a.cos(), r * a.sin()];
+        if let Some(prev) = current.last() {
+            let gap = (p[0] - prev[0]).hypot(p[1] - prev[1]);
+            let limit = last_r * dphi.sin() / (options.breakpoint_lambda - dphi).sin().max(1e-6)
+                + 3.0 * options.sigma_range;
+            if gap > limit {
+                if current.len() >= 3 {
+                    out.push(std::mem::take(&mut current));
+                }
+                current.clear();
+            }
+        }
+        current.push(p);
+        last_r = r;
+    }
+    // A full-circle scan wraps: its last run continues into its first.
+    let full_circle = (scan.ranges.len() as f64 * dphi) >= std::f64::consts::TAU - 0.5 * dphi;
+    let first_open = scan
+        .ranges
+        .first()
+        .is_some_and(|&r| r.is_finite() && r >= scan.range_min && r < scan.range_max);
+    if full_circle && first_open && !current.is_empty() && !out.is_empty() {
+        let head = &out[0];
+        let (a, b) = (current[current.len() - 1], head[0]);
+        let limit = last_r * dphi.sin() / (options.breakpoint_lambda - dphi).sin().max(1e-6)
+            + 3.0 * options.sigma_range;
+        if (a[0] - b[0]).hypot(a[1] - b[1]) <= limit {
+            let head = out.remove(0);
+            current.extend(head);
+        }
+    }
+    if current.len() >= 3 {
+        out.push(current);
+    }
+    out
+}
+
+/// A circle fit: centre, radius, RMS residual and the covariance of (cx, cy, R).
+struct CircleFit {
+    centre: Vector2<f64>,
+    radius: f64,
+    rms: f64,
+    covariance: Matrix3<f64>,
+}
+
+/// Kasa's algebraic fit (least squares on `x^2 + y^2 + D x + E y + F = 0`), then Gauss-Newton on
+/// the geometric distances `|p - c| - R`.
+fn fit_circle(points: &[[f64; 2]], sigma: f64) -> Option<CircleFit> {
+    let n = points.len();
+    if n < 3 {
+        return None;
+    }
+    // Algebraic: solve [x y 1] [D E F]^T = -(x^2 + y^2) in least squares.
+    let mut ata = Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for &[x, y] in points {
+        let row = nalgebra::Vector3::new(x, y, 1.0);
+        ata += row * row.transpose();
+        atb += row * (-(x * x + y * y));
+    }
+    let sol = ata.cholesky()?.solve(&atb);
+    let mut c = Vector2::new(-sol[0] / 2.0, -sol[1] / 2.0);
+    let mut r = (c.norm_squared() - sol[2]).max(0.0).sqrt();
+    if !(r.is_finite() && r > 0.0) {
+        return None;
+    }
+    // Geometric refinement.
+    let mut jtj = Matrix3::<f64>::zeros();
+    for _ in 0..20 {
+        jtj = Matrix3::zeros();
+        let mut jtr = nalgebra::Vector3::<f64>::zeros();
+        for &[x, y] in points {
+            let d = Vector2::new(x, y) - c;
+            let dist = d.norm().max(1e-12);
+            let res = dist - r;
+            let j = nalgebra::Vector3::new(-d[0] / dist, -d[1] / dist, -1.0);
+            jtj += j * j.transpose();
+            jtr += j * res;
+        }
+        let step = jtj.cholesky()?.solve(&(-jtr));
+        c += Vector2::new(step[0], step[1]);
+        r += step[2];
+        if step.norm() < 1e-10 {
+            break;
+        }
+    }
+    let rms = (points
+        .iter()
+        .map(|&[x, y]| ((Vector2::new(x, y) - c).norm() - r).powi(2))
+        .sum::<f64>()
+        / n as f64)
+        .sqrt();
+    let covariance = jtj.try_inverse()? * sigma * sigma;
+    Some(CircleFit {
+        centre: c,
+        radius: r,
+        rms,
+        covariance,
+    })
+}
+
+/// Total least squares line through points: (rho >= 0, alpha), its covariance for isotropic
+/// point noise sigma, and the largest point distance.
+fn fit_line(points: &[[f64; 2]], sigma: f64) -> (f64, f64, Matrix2<f64>, f64) {
+    let n = points.len() as f64;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p[0] / n, b + p[1] / n));
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for &[x, y] in points {
+        sxx += (x - mx) * (x - mx);
+        syy += (y - my) * (y - my);
+        sxy += (x - mx) * (y - my);
+    }
+    let mut alpha = 0.5 * (-2.0 * sxy).atan2(syy - sxx);
+    let mut rho = mx * alpha.cos() + my * alpha.sin();
+    if rho < 0.0 {
+        rho = -rho;
+        alpha += std::f64::consts::PI;
+    }
+    let alpha = sensor_models_maps::wrap_angle(alpha);
+    // Positions along the line, relative to the foot of the perpendicular from the sensor.
+    let t = Vector2::new(-alpha.sin(), alpha.cos());
+    let s: Vec<f64> = points.iter().map(|&[x, y]| x * t[0] + y * t[1]).collect();
+    let s_mean = s.iter().sum::<f64>() / n;
+    let spread: f64 = s
+        .iter()
+        .map(|v| (v - s_mean).powi(2))
+        .sum::<f64>()
+        .max(1e-12);
+    let var_alpha = sigma * sigma / spread;
+    let covariance = Matrix2::new(
+        sigma * sigma / n + s_mean * s_mean * var_alpha,
+        -s_mean * var_alpha,
+        -s_mean * var_alpha,
+        var_alpha,
+    );
+    let worst = points
+        .iter()
+        .map(|&[x, y]| (x * alpha.cos() + y * alpha.sin() - rho).abs())
+        .fold(0.0, f64::max);
+    (rho, alpha, covariance, worst)
+}
+
+/// The index of the point farthest from the chord between the first and last points.
+fn farthest_from_chord(points: &[[f64; 2]]) -> usize {
+    let n = points.len();
+    let (a, b) = (points[0], points[n - 1]);
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len = dx.hypot(dy).max(1e-12);
+    let mut best = (0.0, 0);
+    for (i, p) in points.iter().enumerate() {
+        let d = ((p[0] - a[0]) * dy - (p[1] - a[1]) * dx).abs() / len;
+        if d > best.0 {
+            best = (d, i);
+        }
+    }
+    best.1
+}
+
+/// Split-and-merge on one segment's points.
+fn split(points: &[[f64; 2]], tolerance: f64, out: &mut Vec<(usize, usize)>, offset: usize) {
+    let n = points.len();
+    if n < 2 {
+        return;
+    }
+    let at = farthest_from_chord(points);
+    let (a, b) = (points[0], points[n - 1]);
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let worst =
+        ((points[at][0] - a[0]) * dy - (points[at][1] - a[1]) * dx).abs() / dx.hypot(dy).max(1e-12);
+    if worst > tolerance && at > 0 && at < n - 1 {
+        split(&points[..=at], tolerance, out, offset);
+        split(&points[at..], tolerance, out, offset + at);
+    } else {
+        out.push((offset, offset + n));
+    }
+}
+
+/// Finds round landmarks and line segments in a scan.
+///
+/// Each segment is tried as a circle first (at least `circle_min_points` points, a convex arc facing the sensor,
+/// radius within `radius_range`, RMS residual within `circle_rms`, and visibly curved: a line
+/// strays more than 3 sigma and fits at least twice as badly; and not a corner: two lines meeting
+/// at the farthest point fit no better than the circle); otherwise it is split into lines
+/// (split-and-merge) and the lines that are long enough are kept. A circle's measurement is the
+/// range and bearing of its centre and its diameter, with the covariance of the fit (Gauss-Newton,
+/// point noise `sigma_range`) carried through to (range, bearing, diameter).
+pub fn extract(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Extracted {
+    let mut found = Extracted::default();
+    for seg in segments(scan, options) {
+        if let Some(c) = circle_of(&seg, options) {
+            found.landmarks.push(c);
+            continue;
+        }
+        let mut pieces = Vec::new();
+        split(&seg, options.line_tolerance, &mut pieces, 0);
+        // Merge neighbours that fit one line.
+        let mut merged: Vec<(usize, usize)> = Vec::new();
+        for piece in pieces {
+            if let Some(last) = merged.last_mut() {
+                let joined = &seg[last.0..piece.1];
+                if fit_line(joined, options.sigma_range).3 <= options.line_tolerance {
+                    last.1 = piece.1;
+                    continue;
+                }
+            }
+            merged.push(piece);
+        }
+        for (a, b) in merged {
+            let pts = &seg[a..b];
+            if pts.len() < options.line_min_points {
+                continue;
+            }
+            let (s, e) = (pts[0], pts[pts.len() - 1]);
+            if (e[0] - s[0]).hypot(e[1] - s[1]) < options.line_min_length {
+                continue;
+            }
+            let (rho, alpha, cov, _) = fit_line(pts, options.sigma_range);
+            found.lines.push(LineSegment {
+                rho,
+                alpha,
+                covariance: [[cov[(0, 0)], cov[(0, 1)]], [cov[(1, 0)], cov[(1, 1)]]],
+                start: s,
+                end: e,
+                points: pts.len(),
+            });
+        }
+    }
+    found
+}
+
+fn circle_of(points: &[[f64; 2]], options: &ExtractOptions) -> Option<CircleLandmark> {
+    if points.len() < options.circle_min_points {
+        return None;
+    }
+    let fit = fit_circle(points, options.sigma_range)?;
+    let (lo, hi) = options.radius_range;
+    if !(fit.radius >= lo && fit.radius <= hi && fit.rms <= options.circle_rms) {
+        return None;
+    }
+    // Visibly curved: a line must fit clearly worse than the circle (short straight pieces, such
+    // as a wall's end seen at a grazing angle, fit small circles too).
+    let (rho, alpha, _, worst) = fit_line(points, options.sigma_range);
+    let line_rms = (points
+        .iter()
+        .map(|&[x, y]| (x * alpha.cos() + y * alpha.sin() - rho).powi(2))
+        .sum::<f64>()
+        / points.len() as f64)
+        .sqrt();
+    if worst <= 3.0 * options.sigma_range || line_rms < 2.0 * fit.rms {
+        return None;
+    }
+    // Not a corner: two lines meeting at the farthest point must not fit better than the circle.
+    let cut = farthest_from_chord(points) + 1;
+    if cut >= 3 && points.len() + 1 >= cut + 3 {
+        let rms_of = |pts: &[[f64; 2]]| {
+            let (rho, alpha, _, _) = fit_line(pts, options.sigma_range);
+            pts.iter()
+                .map(|&[x, y]| (x * alpha.cos() + y * alpha.sin() - rho).powi(2))
+                .sum::<f64>()
+        };
+        let two =
+            ((rms_of(&points[..cut]) + rms_of(&points[cut - 1..])) / points.len() as f64).sqrt();
+        if two < fit.rms {
+            return None;
+        }
+    }
+    // A pole shows its near side: the centre lies beyond the arc, seen from the sensor.
+    let mid = points[points.len() / 2];
+    if fit.centre.norm() <= Vector2::new(mid[0], mid[1]).norm() {
+        return None;
+    }
+    let (x, y) = (fit.centre[0], fit.centre[1]);
+    let q = x * x + y * y;
+    let r = q.sqrt();
+    // (cx, cy, R) -> (range, bearing, diameter).
+    let j = Matrix3x2::new(x / r, y / r, -y / q, x / q, 0.0, 0.0);
+    let mut full = Matrix3::<f64>::zeros();
+    full.fixed_view_mut::<3, 2>(0, 0).copy_from(&j);
+    full[(2, 2)] = 2.0;
+    let cov = full * fit.covariance * full.transpose();
+    let mut covariance = [[0.0; 3]; 3];
+    for (i, row) in covariance.iter_mut().enumerate() {
+        for (k, v) in row.iter_mut().enumerate() {
+            *v = cov[(i, k)];
+        }
+    }
+    Some(CircleLandmark {
+        range: r,
+        bearing: y.atan2(x),
+        signature: 2.0 * fit.radius,
+        covariance,
+        points: points.len(),
+        rms: fit.rms,
+    })
+}
