@@ -11,6 +11,12 @@
 //! | `likelihood-field` (default) | [`likelihood_field`] | Table 6.3 at a table lookup per beam, nav2 compatibility, EM |
 //! | `features` (default) | [`features`] | landmarks (Tables 6.4, 6.5), Jacobians, data association (ML, NN, GNN, JCBB) | `parallel` turns on rayon in every crate that has a parallel path.
 //!
+//! Beside them: [`ScanModel`], the one trait a particle filter calls for a range scan
+//! (implemented by the likelihood field and by the beam model over any caster,
+//! [`BeamScanModel`]), and the log-space weight arithmetic that keeps a filter healthy:
+//! [`add_log_likelihoods`] (with a tempering exponent), [`normalize_log_weights`] (log-sum-exp),
+//! [`effective_sample_size`]. `examples/mcl.rs` is a complete Monte Carlo localization loop.
+//!
 //! ## Example
 //! ```
 //! use sensor_models::prelude::*;
@@ -32,8 +38,22 @@ pub use sensor_models_maps as maps;
 #[cfg(feature = "raycast")]
 pub use sensor_models_raycast as raycast;
 
+mod filter;
+#[cfg(feature = "beam")]
+pub use filter::BeamScanModel;
+#[cfg(any(feature = "beam", feature = "likelihood-field"))]
+pub use filter::ScanModel;
+pub use filter::{add_log_likelihoods, effective_sample_size, log_sum_exp, normalize_log_weights};
+
 /// The types most programs use, in one import.
 pub mod prelude {
+    #[cfg(feature = "beam")]
+    pub use crate::BeamScanModel;
+    #[cfg(any(feature = "beam", feature = "likelihood-field"))]
+    pub use crate::ScanModel;
+    pub use crate::{
+        add_log_likelihoods, effective_sample_size, log_sum_exp, normalize_log_weights,
+    };
     #[cfg(feature = "beam")]
     pub use sensor_models_beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
     #[cfg(feature = "features")]
