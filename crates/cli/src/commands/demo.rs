@@ -211,8 +211,8 @@ pub fn run(out: &Path, json: bool) -> Result<(), CliError> {
         &file("office_pillars.json"),
         &office.pillars.to_json_string(),
     )?;
-    save_map(grid, &file("office.json"))?;
-    save_map(grid, &file("office.yaml"))?;
+    save_map(grid, file("office.json"))?;
+    save_map(grid, file("office.yaml"))?;
     let _ = file("office.pgm"); // written beside office.yaml
 
     // 1. The beam model's density at typical laser weights.
