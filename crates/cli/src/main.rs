@@ -71,6 +71,30 @@ enum Command {
     /// The likelihood field model (Table 6.3): score scans, learn parameters.
     #[command(subcommand)]
     LikelihoodField(LikelihoodFieldCommand),
+    /// Every model scored on real scans: discrimination, localization, predictive fit, time.
+    Evaluate {
+        /// The map (built from other scans of the same log, e.g. `map build --scans even`).
+        #[arg(long)]
+        map: PathBuf,
+        /// The CARMEN log with corrected poses.
+        #[arg(long)]
+        carmen: PathBuf,
+        /// Which scans to evaluate; the others train the learned parameters.
+        #[arg(long, value_enum, default_value = "odd")]
+        scans: commands::shared::ScanSubset,
+        /// Evaluate every K-th scan of that half.
+        #[arg(long, default_value_t = 5)]
+        every: usize,
+        /// Use every K-th beam.
+        #[arg(long, default_value_t = 4)]
+        beam_step: usize,
+        /// Readings at or beyond this (metres) are max range (default 81.6).
+        #[arg(long)]
+        max_range: Option<f32>,
+        /// Random seed of the perturbed poses.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// The main job on the built-in office map: writes pictures and prints a summary.
     Demo {
         /// Folder to write into (created if missing).
@@ -103,6 +127,24 @@ enum MapCommand {
         /// Count unknown cells as obstacles.
         #[arg(long)]
         unknown_occupied: bool,
+    },
+    /// An occupancy grid from a CARMEN log's scans at their corrected poses, as a ROS map.
+    Build {
+        /// The CARMEN log (FLASER / ROBOTLASER1; .gz allowed).
+        #[arg(long)]
+        carmen: PathBuf,
+        /// Cell side, metres.
+        #[arg(long)]
+        resolution: f64,
+        /// Which scans to use.
+        #[arg(long, value_enum, default_value = "all")]
+        scans: commands::shared::ScanSubset,
+        /// Readings at or beyond this (metres) are max range (default 81.6).
+        #[arg(long)]
+        max_range: Option<f32>,
+        /// The map to write (.yaml + .pgm, or .json).
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -467,6 +509,33 @@ fn run(cli: Cli) -> Result<(), CliError> {
             &params,
             count,
             seed,
+        ),
+        Command::Map(MapCommand::Build {
+            carmen,
+            resolution,
+            scans,
+            max_range,
+            out,
+        }) => commands::evaluate::map_build(&carmen, resolution, scans, max_range, &out, json),
+        Command::Evaluate {
+            map,
+            carmen,
+            scans,
+            every,
+            beam_step,
+            max_range,
+            seed,
+        } => commands::evaluate::evaluate(
+            &commands::evaluate::EvaluateArgs {
+                map: &map,
+                carmen: &carmen,
+                subset: scans,
+                every,
+                beam_step,
+                max_range,
+                seed,
+            },
+            json,
         ),
         Command::Demo { out } => commands::demo::run(&out, json),
     }

@@ -8,6 +8,8 @@
 //!   classes (NaN and `< range_min` invalid, `>= range_max` or `+inf` "no return"), a sensor
 //!   mounting pose, beam angles and endpoints, and DESIGN.md's scan JSON.
 //! - [`read_carmen`]: CARMEN logs (`FLASER`, `ROBOTLASER1`) with corrected poses, gzipped or not.
+//! - [`build_map`]: occupancy grids from scans at known poses (log-odds, free space along each
+//!   beam, max-range beams cleared up to a limit).
 //! - [`BeamSelection`]: every k-th beam, or nav2's `max_beams` (guarded where nav2 loops forever).
 //! - [`RangeCaster`]: the one trait (`Send + Sync`) over every caster: one ray, a batch, the
 //!   expected scan of a pose, many poses at once (parallel with the `parallel` feature), max
@@ -48,6 +50,7 @@ mod cddt;
 mod dda;
 mod error;
 mod lut;
+mod mapping;
 mod marching;
 mod method;
 mod scan;
@@ -60,6 +63,7 @@ pub use cddt::{CddtCaster, DEFAULT_HEADING_BINS};
 pub use dda::ExactCaster;
 pub use error::RaycastError;
 pub use lut::{DEFAULT_LUT_BUDGET, LookupTableCaster};
+pub use mapping::{MapBuildOptions, build_map};
 pub use marching::MarchingCaster;
 pub use method::{CasterKind, CasterOptions, build_caster};
 pub use scan::{MAX_BEAMS, RangeScan, Reading, ScanGeometry};

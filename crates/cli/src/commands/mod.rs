@@ -2,6 +2,7 @@
 
 pub mod beam;
 pub mod demo;
+pub mod evaluate;
 pub mod features;
 pub mod likelihood_field;
 pub mod map;
