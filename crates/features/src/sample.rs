@@ -42,9 +42,10 @@ impl FeatureModel {
         (sensor * self.sensor_pose().inverse()).wrapped()
     }
 
-    /// Measurements of every landmark visible from robot pose `pose`: within `max_range` and
-    /// within `field_of_view` (radians, centred on the sensor's heading), each with Gaussian
-    /// noise of the model's sigmas; returned with the landmark ids (the true correspondences).
+    /// Measurements of every landmark within `max_range` and within `field_of_view` (radians,
+    /// centred on the sensor's heading) of robot pose `pose`, each with Gaussian noise of the
+    /// model's sigmas; returned with the landmark ids (the true correspondences). Occlusion is
+    /// not checked: see [`FeatureModel::sample_visible_measurements`].
     pub fn sample_measurements<R: Rng + ?Sized>(
         &self,
         map: &LandmarkMap,
@@ -53,13 +54,30 @@ impl FeatureModel {
         max_range: f64,
         rng: &mut R,
     ) -> Vec<(u32, Measurement)> {
+        self.sample_visible_measurements(map, pose, field_of_view, max_range, |_, _| true, rng)
+    }
+
+    /// As [`FeatureModel::sample_measurements`], keeping only the landmarks for which
+    /// `visible(sensor_pose_in_world, landmark)` holds (a line-of-sight test against a map, for
+    /// instance with a ray caster).
+    pub fn sample_visible_measurements<R: Rng + ?Sized>(
+        &self,
+        map: &LandmarkMap,
+        pose: &Pose2,
+        field_of_view: f64,
+        max_range: f64,
+        visible: impl Fn(&Pose2, &Landmark) -> bool,
+        rng: &mut R,
+    ) -> Vec<(u32, Measurement)> {
+        let sensor = pose.compose(&self.sensor_pose());
         let p = self.params();
         let noise = [p.sigma_range, p.sigma_bearing, p.sigma_signature]
             .map(|s| Normal::new(0.0, s).unwrap_or_else(|_| unreachable!("sigma > 0")));
         map.iter()
             .filter_map(|l| {
                 let e = self.expected(pose, l);
-                (e.range <= max_range && e.bearing.abs() <= field_of_view / 2.0).then(|| {
+                let in_view = e.range <= max_range && e.bearing.abs() <= field_of_view / 2.0;
+                (in_view && visible(&sensor, l)).then(|| {
                     let z = Measurement {
                         range: (e.range + noise[0].sample(rng)).max(0.0),
                         bearing: wrap_angle(e.bearing + noise[1].sample(rng)),

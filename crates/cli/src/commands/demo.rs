@@ -254,11 +254,17 @@ pub fn run(out: &Path, json: bool) -> Result<(), CliError> {
         sigma_signature: 0.02,
     };
     let features = FeatureModel::new(landmark_params, Pose2::IDENTITY)?;
-    let seen = features.sample_measurements(
+    // Pillars in line of sight: the exact caster toward each centre must reach its near face.
+    let seen = features.sample_visible_measurements(
         &office.pillars,
         &TRUTH,
         std::f64::consts::TAU,
         8.0,
+        |sensor, l| {
+            let d = (l.x - sensor.x).hypot(l.y - sensor.y);
+            let toward = Pose2::new(sensor.x, sensor.y, (l.y - sensor.y).atan2(l.x - sensor.x));
+            f64::from(exact.cast(&toward)) >= d - l.signature / 2.0 - 0.1
+        },
         &mut rng,
     );
     let beams = BeamSelection::Every(6).indices(360);
