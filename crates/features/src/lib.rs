@@ -3,7 +3,7 @@
 //! The feature-based side of *Probabilistic Robotics*, chapter 6, and what EKF localization and
 //! SLAM (chapters 7 and 10) take from it.
 //!
-//! - [`FeatureModel`]: range-bearing-signature measurements of a [`LandmarkMap`]
+//! - [`FeatureModel`]: range-bearing-signature measurements of a [`LandmarkMap`](sensor_models_maps::LandmarkMap)
 //!   (`sensor_models_maps`) from a sensor mounted on the robot; expected measurement, likelihood
 //!   and its log (Table 6.4), innovations with wrapped bearings, Jacobians with respect to the
 //!   pose and the landmark, `S = H P H^T + Q`, Mahalanobis distances ([`mahalanobis_squared`]),

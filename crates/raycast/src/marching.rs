@@ -193,7 +193,7 @@ impl RangeCaster for MarchingCaster {
         m.result
     }
 
-    /// Marches up to [`LANES`] rays in lockstep, refilling each lane as its ray ends, so that
+    /// Marches four rays in lockstep, refilling each lane as its ray ends, so that
     /// the leaps of different rays (each a chain of dependent reads) overlap.
     fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
         assert_eq!(poses.len(), out.len(), "one output per pose");
