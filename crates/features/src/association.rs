@@ -91,14 +91,31 @@ pub fn associate(
     options: &AssociationOptions,
 ) -> Association {
     let landmarks = map.landmarks();
+    let gate = chi_square_quantile(options.gate_probability, 3);
+    // The gated methods never use a pairing outside the gate. Since d^2 >= v_k^2 / S_kk for each
+    // component k of an SPD S, and S_kk <= |H_k|^2 trace(P) + Q_kk, a pairing whose range or
+    // bearing innovation alone exceeds the gate under that bound is skipped exactly, before S is
+    // formed.
+    let prefilter = options.method != AssociationMethod::MaximumLikelihood;
+    let trace_p = options.pose_covariance.trace().max(0.0);
+    let q = model.params().noise();
     let pairings: Vec<Vec<Option<Pairing>>> = measurements
         .iter()
         .map(|z| {
             landmarks
                 .iter()
                 .map(|l| {
-                    let s = model.innovation_covariance(pose, l, &options.pose_covariance);
                     let v = model.innovation(z, &model.expected(pose, l));
+                    if prefilter {
+                        let h = model.jacobian_pose(pose, l);
+                        for k in 0..2 {
+                            let bound = h.row(k).norm_squared() * trace_p + q[(k, k)];
+                            if v[k] * v[k] > gate * bound {
+                                return None;
+                            }
+                        }
+                    }
+                    let s = model.innovation_covariance(pose, l, &options.pose_covariance);
                     let d2 = mahalanobis_squared(&v, &s)?;
                     Some(Pairing {
                         innovation: v,
@@ -109,7 +126,6 @@ pub fn associate(
                 .collect()
         })
         .collect();
-    let gate = chi_square_quantile(options.gate_probability, 3);
     let ids: Vec<u32> = landmarks.iter().map(|l| l.id).collect();
     let plain = |correspondences| Association {
         correspondences,
