@@ -35,6 +35,10 @@ struct LaneSet {
     sin: f64,
     /// y' of the lowest lane's lower edge.
     y_min: f64,
+    /// x' of the map's lowest corner: interval positions are stored relative to it.
+    x_min: f64,
+    /// The map's extent along x'.
+    x_span: f64,
     /// Index of this set's first lane in `CddtCaster::offsets`.
     first_lane: usize,
     lanes: usize,
@@ -49,9 +53,13 @@ pub struct CddtCaster {
     sets: Vec<LaneSet>,
     /// Interval index range of each lane: lane l holds `offsets[l]..offsets[l + 1]`.
     offsets: Vec<u32>,
-    /// Entry and exit x' of each interval, lane after lane, each lane sorted; side by side, so
-    /// that a search reads one cache line per probe.
-    intervals: Vec<[f32; 2]>,
+    /// Entry and exit of each interval, lane after lane, each lane sorted, as `(x' - x_min)
+    /// quant` in u16 (entries rounded down, exits up: a conservative quarter-millimetre at 5 cm
+    /// cells); side by side, so that a search reads one cache line per probe, and half the bytes
+    /// of f32 pairs.
+    intervals: Vec<[u16; 2]>,
+    /// Interval units per cell (16, or fewer for maps wider than 4062 cells along a lane).
+    quant: f32,
     /// bins / (2 pi).
     scale: f64,
     /// Metres per cell.
@@ -90,6 +98,8 @@ impl CddtCaster {
         };
         #[cfg(not(feature = "parallel"))]
         let built: Vec<BuiltSet> = (0..set_count).map(build_set).collect();
+        let span = built.iter().map(|b| b.0.x_span).fold(0.0, f64::max);
+        let quant = (65_000.0 / (span + 2.0)).min(16.0);
         let mut sets = Vec::with_capacity(set_count);
         let mut offsets = vec![0u32];
         let mut intervals = Vec::new();
@@ -102,7 +112,11 @@ impl CddtCaster {
             for c in lane_counts {
                 offsets.push((base + c as usize) as u32);
             }
-            intervals.extend(e.iter().zip(&x).map(|(&a, &b)| [a, b]));
+            let q = |v: f32, up: bool| {
+                let t = (f64::from(v) - set.x_min) * quant;
+                (if up { t.ceil() } else { t.floor() }).clamp(0.0, f64::from(u16::MAX)) as u16
+            };
+            intervals.extend(e.iter().zip(&x).map(|(&a, &b)| [q(a, false), q(b, true)]));
             sets.push(set);
         }
         Ok(Self {
@@ -112,6 +126,7 @@ impl CddtCaster {
             sets,
             offsets,
             intervals,
+            quant: quant as f32,
             scale: bins as f64 / TAU,
             resolution: grid.geometry().resolution() as f32,
         })
@@ -163,7 +178,7 @@ impl CddtCaster {
             } else {
                 usize::MAX
             },
-            x: x as f32,
+            x: ((x - set.x_min) * f64::from(self.quant)) as f32,
             forward,
         }
     }
@@ -176,28 +191,29 @@ impl CddtCaster {
             // The centre line is blocked beside the (free) start: the other side answers.
             range = self.along_lane(self.lane_bounds(q.other), q.x, q.forward);
         }
-        (range.unwrap_or(0.0) * self.resolution).min(self.grid.max_range())
+        (range.unwrap_or(0.0) / self.quant * self.resolution).min(self.grid.max_range())
     }
 
-    /// Range in cells along a lane (its interval bounds) from x' = `x`, forward or backward;
+    /// Range in interval units along a lane (its interval bounds) from `x` (in those units),
+    /// forward or backward;
     /// `None` when the lane's centre line is inside an obstacle at `x`.
     #[inline(always)]
     fn along_lane(&self, (a, b): (u32, u32), x: f32, forward: bool) -> Option<f32> {
         let (a, b) = (a as usize, b as usize);
         let lane = &self.intervals[a..b];
         if forward {
-            let i = lane.partition_point(|&[_, exit]| exit <= x);
+            let i = lane.partition_point(|&[_, exit]| f32::from(exit) <= x);
             match lane.get(i) {
                 None => Some(f32::INFINITY),
-                Some(&[enter, _]) if enter <= x => None,
-                Some(&[enter, _]) => Some(enter - x),
+                Some(&[enter, _]) if f32::from(enter) <= x => None,
+                Some(&[enter, _]) => Some(f32::from(enter) - x),
             }
         } else {
-            let i = lane.partition_point(|&[enter, _]| enter < x);
+            let i = lane.partition_point(|&[enter, _]| f32::from(enter) < x);
             if i == 0 {
                 return Some(f32::INFINITY);
             }
-            let exit = lane[i - 1][1];
+            let exit = f32::from(lane[i - 1][1]);
             if exit >= x { None } else { Some(x - exit) }
         }
     }
@@ -288,6 +304,9 @@ fn build_lane_set(
         (w as f64, h as f64),
     ];
     let ys = corners.map(|(u, v)| -u * sin + v * cos);
+    let xs = corners.map(|(u, v)| u * cos + v * sin);
+    let x_min = xs.iter().copied().fold(f64::INFINITY, f64::min);
+    let x_span = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) - x_min;
     let y_min = ys.iter().copied().fold(f64::INFINITY, f64::min);
     let y_max = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let lanes = ((y_max - y_min).ceil() as usize).max(1);
@@ -329,6 +348,8 @@ fn build_lane_set(
             cos,
             sin,
             y_min,
+            x_min,
+            x_span,
             first_lane: 0,
             lanes,
         },
@@ -397,7 +418,7 @@ impl RangeCaster for CddtCaster {
     fn memory_bytes(&self) -> usize {
         self.grid.memory_bytes()
             + self.offsets.len() * 4
-            + self.intervals.len() * 8
+            + self.intervals.len() * 4
             + self.sets.len() * std::mem::size_of::<LaneSet>()
     }
 }
