@@ -151,12 +151,24 @@ pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
         max_range,
         distance_cap: None,
     };
-    let exact = build_caster(CasterKind::Dda, &grid, range, CasterOptions::default())?;
+    let casters: Vec<(CasterKind, Box<dyn sensor_models::raycast::RangeCaster>)> = CasterKind::ALL
+        .into_iter()
+        .map(|k| Ok((k, build_caster(k, &grid, range, CasterOptions::default())?)))
+        .collect::<Result<_, CliError>>()?;
+    // The exact traversal gives z* for learning: the one already built for evaluation.
+    let exact = casters
+        .iter()
+        .find(|(k, _)| *k == CasterKind::Dda)
+        .map(|(_, c)| c.as_ref())
+        .ok_or_else(|| CliError::Argument {
+            flag: "--map".into(),
+            message: "no exact caster".into(),
+        })?;
     let beam_learned = if training.is_empty() {
         beam_default
     } else {
         learn(
-            &pairs_from_scans(exact.as_ref(), &training, max_range),
+            &pairs_from_scans(exact, &training, max_range),
             max_range,
             beam_default,
             EmOptions::default(),
@@ -171,10 +183,6 @@ pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
         p.sigma_hit = p.sigma_hit.max(grid.geometry().resolution() / 2.0);
         p
     };
-    let casters: Vec<(CasterKind, Box<dyn sensor_models::raycast::RangeCaster>)> = CasterKind::ALL
-        .into_iter()
-        .map(|k| Ok((k, build_caster(k, &grid, range, CasterOptions::default())?)))
-        .collect::<Result<_, CliError>>()?;
     let default_scorer = BeamScorer::new(BeamModel::new(beam_default)?, Evaluation::Table);
     let learned_scorer = BeamScorer::new(BeamModel::new(beam_learned)?, Evaluation::Table);
     let lf_d = LikelihoodField::new(&grid, lf_default, FieldOptions::default())?;

@@ -88,8 +88,13 @@ pub fn learn(
     json: bool,
 ) -> Result<(), CliError> {
     let grid = load_map(map, LoadOptions::default())?;
-    let (pairs, range_max) = log_scans(carmen, max_range, scans)?;
-    let learned = learn_from_scans(&grid, &pairs, f64::from(range_max), LearnOptions::default())?;
+    let (logged, range_max) = log_scans(carmen, max_range, scans)?;
+    let learned = learn_from_scans(
+        &grid,
+        &logged,
+        f64::from(range_max),
+        LearnOptions::default(),
+    )?;
     if json {
         println!(
             "{}",
@@ -100,7 +105,7 @@ pub fn learn(
         println!(
             "learned from {} endpoints of {} scans in {} EM iterations (mean log-likelihood {:.4})",
             learned.readings,
-            pairs.len(),
+            logged.len(),
             learned.iterations,
             learned
                 .log_likelihood_trace
