@@ -7,7 +7,8 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use sensor_models::beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
 use sensor_models::maps::Pose2;
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, RangeScan, ScanGeometry, UnknownCells, build_caster,
+    BeamSelection, CasterKind, CasterOptions, RangeScan, ScanGeometry, ScanLayout, UnknownCells,
+    build_caster,
 };
 use sensor_models_benches::{basement, w2_particles, w2_scan, w3_cloud, w3_map};
 
@@ -24,11 +25,10 @@ fn params(max_range: f64) -> BeamParams {
 }
 
 fn options(bins: usize) -> CasterOptions {
-    CasterOptions {
-        unknown: UnknownCells::Free,
-        heading_bins: bins,
-        lut_budget: 1 << 30,
-    }
+    CasterOptions::default()
+        .with_unknown(UnknownCells::Free)
+        .with_heading_bins(bins)
+        .with_lut_budget(1 << 30)
 }
 
 fn w3(c: &mut Criterion) {
@@ -37,14 +37,14 @@ fn w3(c: &mut Criterion) {
         return;
     };
     let n = ranges.len();
-    let geometry = ScanGeometry::new(
-        angles[0],
-        angles[1] - angles[0],
-        n,
-        0.0,
-        30.0,
-        Pose2::IDENTITY,
-    )
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: angles[0],
+        angle_increment: angles[1] - angles[0],
+        beam_count: n,
+        range_min: 0.0,
+        range_max: 30.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
     .expect("W3 geometry");
     let scan = RangeScan::new(geometry, ranges).expect("W3 scan");
     let beams = BeamSelection::All.indices(n);

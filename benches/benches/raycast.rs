@@ -12,11 +12,10 @@ use sensor_models_benches::{
 };
 
 fn options(bins: usize) -> CasterOptions {
-    CasterOptions {
-        unknown: UnknownCells::Free,
-        heading_bins: bins,
-        lut_budget: 1 << 30,
-    }
+    CasterOptions::default()
+        .with_unknown(UnknownCells::Free)
+        .with_heading_bins(bins)
+        .with_lut_budget(1 << 30)
 }
 
 fn w1(c: &mut Criterion) {

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use sensor_models::maps::{GridGeometry, OccupancyGrid, Pose2};
-use sensor_models::raycast::ScanGeometry;
+use sensor_models::raycast::{ScanGeometry, ScanLayout};
 
 fn shared() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared"))
@@ -111,8 +111,15 @@ pub fn w2_particles(
 /// W2's scan: 1081 beams over 270 degrees (-135 to +135), 10 m max range.
 pub fn w2_scan() -> ScanGeometry {
     let fov = 270.0f64.to_radians();
-    ScanGeometry::new(-fov / 2.0, fov / 1080.0, 1081, 0.0, 10.0, Pose2::IDENTITY)
-        .expect("a valid scan geometry")
+    ScanGeometry::new(ScanLayout {
+        angle_min: -fov / 2.0,
+        angle_increment: fov / 1080.0,
+        beam_count: 1081,
+        range_min: 0.0,
+        range_max: 10.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .expect("a valid scan geometry")
 }
 
 /// W3's particles (`particles.csv`) and scan (`scan.csv`: angle, range per beam).

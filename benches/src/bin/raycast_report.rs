@@ -13,11 +13,10 @@ fn main() {
         std::process::exit(2);
     };
     let rays = w1_random_free_rays(&grid, &white, 200_000, 1);
-    let options = CasterOptions {
-        unknown: UnknownCells::Free,
-        heading_bins: 108,
-        lut_budget: 1 << 30,
-    };
+    let options = CasterOptions::default()
+        .with_unknown(UnknownCells::Free)
+        .with_heading_bins(108)
+        .with_lut_budget(1 << 30);
     let exact = build_caster(CasterKind::Dda, &grid, 25.0, options).expect("dda builds");
     let mut truth = vec![0.0f32; rays.len()];
     exact.cast_batch(&rays, &mut truth);

@@ -45,5 +45,5 @@ pub use density::{BeamModel, Components};
 pub use error::BeamError;
 pub use learn::{BeamLearned, EmOptions, EmVariant, learn, pairs_from_scans};
 pub use params::BeamParams;
-pub use score::{BeamScorer, Evaluation};
+pub use score::{BeamScan, BeamScanModel, BeamScorer, Evaluation};
 pub use table::{BeamTable, MAX_TABLE_ENTRIES};

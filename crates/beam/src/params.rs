@@ -1,10 +1,12 @@
 //! The beam model's parameters: [`BeamParams`].
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::BeamError;
+use sensor_models_core::{
+    FileError, InvalidValue, JsonError, Validate, parse_json, read_json, to_json_string,
+};
 
 /// The intrinsic parameters of the beam model (Table 6.1), with the book's and nav2's names;
 /// `max_range` is the sensor's range (the book's `z_max` as a distance).
@@ -22,6 +24,7 @@ use crate::error::BeamError;
 /// assert!((fixed.z_hit - 0.5 / 1.1).abs() < 1e-12);
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BeamParams {
     /// Weight of the correct range with local noise.
     pub z_hit: f64,
@@ -54,13 +57,8 @@ impl Default for BeamParams {
     }
 }
 
-fn bad(field: &'static str, value: f64, reason: &str) -> BeamError {
-    BeamError::InvalidParameter {
-        path: PathBuf::from("<input>"),
-        field,
-        value: value.to_string(),
-        reason: reason.to_string(),
-    }
+fn bad(field: &'static str, value: f64, reason: &str) -> InvalidValue {
+    InvalidValue::new(field, value, reason)
 }
 
 impl BeamParams {
@@ -71,7 +69,7 @@ impl BeamParams {
 
     /// Checks every field: weights finite, >= 0 and summing to 1 within 1e-6; sigma_hit,
     /// lambda_short and max_range finite and > 0.
-    pub fn validate(&self) -> Result<(), BeamError> {
+    pub fn validate(&self) -> Result<(), InvalidValue> {
         let names = ["z_hit", "z_short", "z_max", "z_rand"];
         for (name, w) in names.into_iter().zip(self.weights()) {
             if !(w.is_finite() && w >= 0.0) {
@@ -114,41 +112,32 @@ impl BeamParams {
         }
     }
 
-    /// Parses and validates the parameters JSON; `path` names the source in errors.
-    pub fn from_json_str(text: &str, path: &Path) -> Result<Self, BeamError> {
-        let p: Self = serde_json::from_str(text).map_err(|e| BeamError::Json {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        p.validate().map_err(|e| match e {
-            BeamError::InvalidParameter {
-                field,
-                value,
-                reason,
-                ..
-            } => BeamError::InvalidParameter {
-                path: path.to_path_buf(),
-                field,
-                value,
-                reason,
-            },
-            other => other,
-        })?;
-        Ok(p)
+    /// Parses and validates the parameters JSON (unknown keys are refused).
+    ///
+    /// # Errors
+    /// Text that is not the parameters JSON, or a value out of range
+    /// ([`BeamParams::validate`]).
+    pub fn from_json_str(text: &str) -> Result<Self, JsonError> {
+        parse_json(text)
     }
 
     /// Reads and validates a parameters JSON file.
-    pub fn read(path: impl AsRef<Path>) -> Result<Self, BeamError> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| BeamError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_json_str(&text, path)
+    ///
+    /// # Errors
+    /// The file's path with the operating system's error or the
+    /// [`BeamParams::from_json_str`] error.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, FileError> {
+        read_json(path)
     }
 
     /// The parameters JSON.
     pub fn to_json_string(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_default()
+        to_json_string(self, true)
+    }
+}
+
+impl Validate for BeamParams {
+    fn validate(&self) -> Result<(), InvalidValue> {
+        BeamParams::validate(self)
     }
 }

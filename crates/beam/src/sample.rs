@@ -66,7 +66,7 @@ impl BeamModel {
             .map(|&zs| {
                 let z = self.sample(f64::from(zs), rng);
                 if z >= max {
-                    geometry.range_max()
+                    geometry.range_max() as f32
                 } else {
                     z as f32
                 }

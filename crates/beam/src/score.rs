@@ -1,7 +1,10 @@
 //! The scan log-likelihood of the beam model: [`BeamScorer`].
 
+use sensor_models_core::{
+    PreparedScan, RangeScan, Reading, ScanGeometry, ScanModel, assert_beams_in_scan,
+};
 use sensor_models_maps::Pose2;
-use sensor_models_raycast::{RangeCaster, RangeScan, Reading};
+use sensor_models_raycast::RangeCaster;
 
 use crate::density::BeamModel;
 use crate::table::BeamTable;
@@ -25,11 +28,11 @@ pub enum Evaluation {
 /// ```
 /// use sensor_models_beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
 /// use sensor_models_maps::{office, Pose2};
-/// use sensor_models_raycast::{CastGrid, ExactCaster, RangeScan, ScanGeometry, UnknownCells};
+/// use sensor_models_raycast::{CasterOptions, ExactCaster, RangeScan, ScanGeometry, ScanLayout};
 /// let map = office();
-/// let caster = ExactCaster::new(CastGrid::new(&map.grid, 10.0, UnknownCells::Free).unwrap());
+/// let caster = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
 /// let scorer = BeamScorer::new(BeamModel::new(BeamParams::default()).unwrap(), Evaluation::Exact);
-/// let geometry = ScanGeometry::new(std::f64::consts::FRAC_PI_2, 0.1, 1, 0.05, 10.0, Pose2::IDENTITY).unwrap();
+/// let geometry = ScanGeometry::new(ScanLayout { angle_min: std::f64::consts::FRAC_PI_2, angle_increment: 0.1, beam_count: 1, range_min: 0.05, range_max: 10.0, sensor_pose: Pose2::IDENTITY }).unwrap();
 /// let scan = RangeScan::new(geometry, vec![0.825]).unwrap(); // the corridor wall, 0.825 m left
 /// let here = scorer.scan_log_likelihood(&caster, &scan, &[0], &Pose2::new(6.5, 7.5, 0.0));
 /// let off = scorer.scan_log_likelihood(&caster, &scan, &[0], &Pose2::new(6.5, 7.2, 0.0));
@@ -81,15 +84,41 @@ impl BeamScorer {
         }
     }
 
-    fn score_with(&self, scan: &RangeScan, beams: &[usize], expected: &[f32]) -> f64 {
-        beams
+    /// Prepares beams `beams` of `scan` for scoring at many poses against `caster`: the
+    /// readings classified once, invalid ones dropped (Beluga's shape: prepare once per scan,
+    /// then a cheap call per pose).
+    ///
+    /// # Panics
+    /// If a beam index is not a beam of the scan.
+    pub fn prepare_scan<'a, C: RangeCaster + ?Sized>(
+        &'a self,
+        caster: &'a C,
+        scan: &RangeScan,
+        beams: &[usize],
+    ) -> BeamScan<'a, C> {
+        assert_beams_in_scan(scan, beams);
+        let (beams, readings) = beams
             .iter()
-            .zip(expected)
-            .filter_map(|(&k, &zs)| self.log_p(scan.reading(k), zs))
-            .sum()
+            .filter_map(|&k| {
+                let r = scan.reading(k);
+                (r != Reading::Invalid).then_some((k, r))
+            })
+            .unzip();
+        BeamScan {
+            scorer: self,
+            caster,
+            geometry: scan.geometry().clone(),
+            beams,
+            readings,
+        }
     }
 
-    /// The log-likelihood of the beams `beams` of `scan` from robot pose `pose`.
+    /// The log-likelihood of the beams `beams` of `scan` from robot pose `pose` (`-inf` for a
+    /// non-finite pose). Allocates nothing per beam; to score one scan at many poses, prepare
+    /// it once ([`BeamScorer::prepare_scan`]).
+    ///
+    /// # Panics
+    /// If a beam index is not a beam of the scan.
     pub fn scan_log_likelihood(
         &self,
         caster: &dyn RangeCaster,
@@ -97,17 +126,15 @@ impl BeamScorer {
         beams: &[usize],
         pose: &Pose2,
     ) -> f64 {
-        let mut expected = vec![0.0f32; beams.len()];
-        caster.expected_scan(pose, scan.geometry(), beams, &mut expected);
-        self.score_with(scan, beams, &expected)
+        self.prepare_scan(caster, scan, beams).log_likelihood(pose)
     }
 
     /// The log-likelihood of one scan for each pose of a particle cloud, into `out`; the
-    /// expected ranges of all particles are cast in one batch (parallel with the `parallel`
-    /// feature).
+    /// expected ranges are cast a block of particles at a time (parallel with the `parallel`
+    /// feature), so memory stays bounded whatever the number of poses.
     ///
     /// # Panics
-    /// If `out` and `poses` differ in length.
+    /// If `out` and `poses` differ in length, or a beam index is not a beam of the scan.
     pub fn scan_log_likelihoods(
         &self,
         caster: &dyn RangeCaster,
@@ -116,35 +143,160 @@ impl BeamScorer {
         poses: &[Pose2],
         out: &mut [f64],
     ) {
-        assert_eq!(poses.len(), out.len(), "one output per pose");
-        let n = beams.len();
-        let mut expected = vec![0.0f32; poses.len() * n];
-        caster.expected_scans(poses, scan.geometry(), beams, &mut expected);
+        self.prepare_scan(caster, scan, beams)
+            .log_likelihoods(poses, out);
+    }
+}
+
+/// Expected ranges cast per block: a pose's beams in blocks of this many on the stack, a
+/// cloud's in blocks of about this many f32 on the heap (64 KiB a block for 16384).
+const STACK_BEAMS: usize = 128;
+const BLOCK_RANGES: usize = 16_384;
+
+/// A scan prepared by [`BeamScorer::prepare_scan`] against one caster.
+pub struct BeamScan<'a, C: RangeCaster + ?Sized> {
+    scorer: &'a BeamScorer,
+    caster: &'a C,
+    geometry: ScanGeometry,
+    /// The beams whose reading is not invalid, and their readings.
+    beams: Vec<usize>,
+    readings: Vec<Reading>,
+}
+
+impl<C: RangeCaster + ?Sized> BeamScan<'_, C> {
+    /// How many beams count (readings that are not invalid).
+    pub fn beams_used(&self) -> usize {
+        self.beams.len()
+    }
+
+    #[inline]
+    fn score_row(&self, readings: &[Reading], expected: &[f32]) -> f64 {
+        readings
+            .iter()
+            .zip(expected)
+            .filter_map(|(&r, &zs)| self.scorer.log_p(r, zs))
+            .sum()
+    }
+
+    /// Scores poses into `out` with `buffer` (`beams_used` ranges per pose) as scratch.
+    fn score_block(&self, poses: &[Pose2], out: &mut [f64], buffer: &mut Vec<f32>) {
+        let n = self.beams.len();
+        buffer.resize(poses.len() * n, 0.0);
+        self.caster
+            .expected_scans(poses, &self.geometry, &self.beams, buffer);
+        for ((o, row), pose) in out.iter_mut().zip(buffer.chunks(n)).zip(poses) {
+            *o = if pose.is_finite() {
+                self.score_row(&self.readings, row)
+            } else {
+                f64::NEG_INFINITY
+            };
+        }
+    }
+}
+
+impl<C: RangeCaster + ?Sized> PreparedScan for BeamScan<'_, C> {
+    fn log_likelihood(&self, pose: &Pose2) -> f64 {
+        if !pose.is_finite() {
+            return f64::NEG_INFINITY;
+        }
+        let mut expected = [0.0f32; STACK_BEAMS];
+        let mut total = 0.0;
+        for (beams, readings) in self
+            .beams
+            .chunks(STACK_BEAMS)
+            .zip(self.readings.chunks(STACK_BEAMS))
+        {
+            let expected = &mut expected[..beams.len()];
+            self.caster
+                .expected_scan(pose, &self.geometry, beams, expected);
+            total += self.score_row(readings, expected);
+        }
+        total
+    }
+
+    fn log_likelihoods(&self, poses: &[Pose2], out: &mut [f64]) {
+        assert_eq!(
+            poses.len(),
+            out.len(),
+            "log_likelihoods: {} poses but {} outputs",
+            poses.len(),
+            out.len()
+        );
+        let n = self.beams.len();
         if n == 0 {
-            out.fill(0.0);
+            for (o, p) in out.iter_mut().zip(poses) {
+                *o = if p.is_finite() {
+                    0.0
+                } else {
+                    f64::NEG_INFINITY
+                };
+            }
             return;
         }
-        // Readings classified once for the whole cloud.
-        let readings: Vec<Reading> = beams.iter().map(|&k| scan.reading(k)).collect();
-        let score = |row: &[f32]| -> f64 {
-            readings
-                .iter()
-                .zip(row)
-                .filter_map(|(&r, &zs)| self.log_p(r, zs))
-                .sum()
-        };
+        if n > BLOCK_RANGES {
+            // Very long scans: one pose at a time, on the stack.
+            for (o, p) in out.iter_mut().zip(poses) {
+                *o = self.log_likelihood(p);
+            }
+            return;
+        }
+        let per_block = (BLOCK_RANGES / n).max(1);
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;
             if poses.len() >= 256 {
-                out.par_iter_mut()
-                    .zip(expected.par_chunks(n))
-                    .for_each(|(o, row)| *o = score(row));
+                let per_task =
+                    per_block.min(poses.len().div_ceil(2 * rayon::current_num_threads()));
+                out.par_chunks_mut(per_task.max(1))
+                    .zip(poses.par_chunks(per_task.max(1)))
+                    .for_each_init(Vec::new, |buffer, (o, p)| self.score_block(p, o, buffer));
                 return;
             }
         }
-        for (o, row) in out.iter_mut().zip(expected.chunks(n)) {
-            *o = score(row);
+        let mut buffer = Vec::with_capacity(per_block * n);
+        for (o, p) in out.chunks_mut(per_block).zip(poses.chunks(per_block)) {
+            self.score_block(p, o, &mut buffer);
         }
+    }
+}
+
+/// The beam model over a ray caster of the map, as one [`ScanModel`]: `C` is any caster, owned
+/// (`ExactCaster`), boxed (`Box<dyn RangeCaster>`), shared (`Arc<CddtCaster>`) or borrowed
+/// (`&LookupTableCaster`), so that one caster can serve several scorers.
+///
+/// Off the map: a ray that leaves the map (or starts off it) has `z* = max_range`, and the
+/// reading is scored against that.
+///
+/// ```
+/// use sensor_models_beam::{BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
+/// use sensor_models_core::{Pose2, ScanModel};
+/// use sensor_models_maps::office;
+/// use sensor_models_raycast::{CasterOptions, ExactCaster};
+/// let map = office();
+/// let caster = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
+/// let model = BeamModel::new(BeamParams::default()).unwrap();
+/// // Two scorers share one caster by reference.
+/// let exact = BeamScanModel::new(BeamScorer::new(model.clone(), Evaluation::Exact), &caster);
+/// let tabled = BeamScanModel::new(BeamScorer::new(model, Evaluation::Table), &caster);
+/// # let _ = (&exact, &tabled);
+/// ```
+#[derive(Clone, Debug)]
+pub struct BeamScanModel<C = Box<dyn RangeCaster>> {
+    /// The beam model and its evaluation.
+    pub scorer: BeamScorer,
+    /// The caster that gives z*.
+    pub caster: C,
+}
+
+impl<C: RangeCaster> BeamScanModel<C> {
+    /// The beam model `scorer` over `caster`.
+    pub fn new(scorer: BeamScorer, caster: C) -> Self {
+        Self { scorer, caster }
+    }
+}
+
+impl<C: RangeCaster> ScanModel for BeamScanModel<C> {
+    fn prepare<'a>(&'a self, scan: &RangeScan, beams: &[usize]) -> Box<dyn PreparedScan + 'a> {
+        Box::new(self.scorer.prepare_scan(&self.caster, scan, beams))
     }
 }

@@ -8,7 +8,8 @@ use sensor_models_beam::{
 };
 use sensor_models_maps::{Pose2, office};
 use sensor_models_raycast::{
-    BeamSelection, CasterKind, CasterOptions, RangeScan, Reading, ScanGeometry, build_caster,
+    BeamSelection, CasterKind, CasterOptions, RangeScan, Reading, ScanGeometry, ScanLayout,
+    build_caster,
 };
 
 fn params() -> BeamParams {
@@ -62,14 +63,14 @@ fn table_agrees_with_the_exact_density_to_its_stated_error() {
 fn batch_equals_single_and_the_truth_scores_highest() {
     let map = office();
     let model = BeamModel::new(params()).unwrap();
-    let geometry = ScanGeometry::new(
-        -std::f64::consts::PI,
-        std::f64::consts::TAU / 120.0,
-        120,
-        0.05,
-        10.0,
-        Pose2::new(0.1, 0.0, 0.0),
-    )
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::PI,
+        angle_increment: std::f64::consts::TAU / 120.0,
+        beam_count: 120,
+        range_min: 0.05,
+        range_max: 10.0,
+        sensor_pose: Pose2::new(0.1, 0.0, 0.0),
+    })
     .unwrap();
     let beams = BeamSelection::Every(2).indices(120);
     let mut rng = StdRng::seed_from_u64(5);
@@ -122,14 +123,14 @@ fn sampled_scans_have_every_failure_mode_and_learning_recovers_them() {
     let truth_params = params();
     let model = BeamModel::new(truth_params).unwrap();
     let caster = build_caster(CasterKind::Dda, &map.grid, 10.0, CasterOptions::default()).unwrap();
-    let geometry = ScanGeometry::new(
-        -std::f64::consts::PI,
-        std::f64::consts::TAU / 360.0,
-        360,
-        0.0,
-        10.0,
-        Pose2::IDENTITY,
-    )
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::PI,
+        angle_increment: std::f64::consts::TAU / 360.0,
+        beam_count: 360,
+        range_min: 0.0,
+        range_max: 10.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
     .unwrap();
     let mut rng = StdRng::seed_from_u64(8);
     let scans: Vec<(Pose2, RangeScan)> = (0..200)

@@ -29,6 +29,19 @@ pub enum CliError {
     /// A scan or a caster could not be made.
     #[error(transparent)]
     Raycast(#[from] sensor_models::raycast::RaycastError),
+    /// An input file could not be read or is not valid.
+    #[error(transparent)]
+    File(#[from] sensor_models::core::FileError),
+    /// A value given on the command line (or built into a command) is out of range; `context`
+    /// is the flag or the file it came from.
+    #[error("{context}: {source}")]
+    Invalid {
+        /// The flag (e.g. `--max-range`) or file.
+        context: String,
+        /// What is wrong with the value.
+        #[source]
+        source: sensor_models::core::InvalidValue,
+    },
     /// An input file could not be read or written.
     #[error("{path}: {source}")]
     Io {
@@ -64,6 +77,14 @@ impl CliError {
             source,
         }
     }
+}
+
+/// Adds the flag or file an out-of-range value came from: `.map_err(invalid_in("--max-range"))`.
+pub fn invalid_in(
+    context: impl Into<String>,
+) -> impl FnOnce(sensor_models::core::InvalidValue) -> CliError {
+    let context = context.into();
+    move |source| CliError::Invalid { context, source }
 }
 
 /// One line: the message, then each source not already contained in it.

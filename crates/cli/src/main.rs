@@ -48,7 +48,7 @@ enum Command {
         method: CasterKind,
         /// Maximum range in metres.
         #[arg(long, allow_hyphen_values = true)]
-        max_range: f32,
+        max_range: f64,
         /// JSON poses [[x, y, theta], ...] in world metres and radians.
         #[arg(long)]
         queries: PathBuf,
@@ -90,7 +90,7 @@ enum Command {
         beam_step: usize,
         /// Readings at or beyond this (metres) are max range (default 81.6).
         #[arg(long)]
-        max_range: Option<f32>,
+        max_range: Option<f64>,
         /// Random seed of the perturbed poses.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -141,7 +141,7 @@ enum MapCommand {
         scans: commands::shared::ScanSubset,
         /// Readings at or beyond this (metres) are max range (default 81.6).
         #[arg(long)]
-        max_range: Option<f32>,
+        max_range: Option<f64>,
         /// The map to write (.yaml + .pgm, or .json).
         #[arg(long)]
         out: PathBuf,
@@ -343,7 +343,7 @@ enum LikelihoodFieldCommand {
         /// Readings at or beyond this (metres) are max range; default 81.6 (the SICK's
         /// no-return sentinel is 81.83).
         #[arg(long)]
-        max_range: Option<f32>,
+        max_range: Option<f64>,
         /// Which scans to learn from.
         #[arg(long, value_enum, default_value = "all")]
         scans: commands::shared::ScanSubset,

@@ -83,7 +83,7 @@ fn score_sample_and_learn_agree_with_the_library() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let sampled = RangeScan::parse(&String::from_utf8_lossy(&out.stdout)).unwrap();
+    let sampled = RangeScan::from_json_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
     assert_eq!(sampled.geometry().beam_count(), 90);
     let scan_path = dir.join("sampled.json");
     std::fs::write(&scan_path, sampled.to_json_string()).unwrap();

@@ -5,7 +5,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use sensor_models::maps::{CellState, DistanceField, LoadOptions, Pose2, load_map, office};
 use sensor_models::raycast::{
-    BeamSelection, CastGrid, ExactCaster, RangeCaster, ScanGeometry, UnknownCells,
+    BeamSelection, CasterOptions, ExactCaster, RangeCaster, ScanGeometry, ScanLayout,
 };
 
 mod common;
@@ -15,15 +15,15 @@ use common::{assert_bad_input, json_of, run, tmp};
 /// two rooms, ranges from the exact caster plus 1 cm noise, no-returns as 81.83.
 fn simulated_log() -> String {
     let map = office();
-    let caster = ExactCaster::new(CastGrid::new(&map.grid, 30.0, UnknownCells::Free).unwrap());
-    let geometry = ScanGeometry::new(
-        -std::f64::consts::FRAC_PI_2,
-        std::f64::consts::PI / 180.0,
-        180,
-        0.0,
-        30.0,
-        Pose2::IDENTITY,
-    )
+    let caster = ExactCaster::new(&map.grid, 30.0, CasterOptions::default()).unwrap();
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::FRAC_PI_2,
+        angle_increment: std::f64::consts::PI / 180.0,
+        beam_count: 180,
+        range_min: 0.0,
+        range_max: 30.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
     .unwrap();
     let mut rng = rand::rngs::StdRng::seed_from_u64(6);
     let noise = Normal::new(0.0, 0.01).unwrap();

@@ -153,19 +153,19 @@ fn likelihood_associate_and_sample_pose() {
 #[test]
 fn extract_finds_the_corridor_pillars() {
     use sensor_models::raycast::{
-        BeamSelection, CastGrid, ExactCaster, RangeCaster, RangeScan, ScanGeometry, UnknownCells,
+        BeamSelection, CasterOptions, ExactCaster, RangeCaster, RangeScan, ScanGeometry, ScanLayout,
     };
     let dir = tmp("extract");
     let map = office();
-    let caster = ExactCaster::new(CastGrid::new(&map.grid, 12.0, UnknownCells::Free).unwrap());
-    let geometry = ScanGeometry::new(
-        -std::f64::consts::PI,
-        std::f64::consts::TAU / 1440.0,
-        1440,
-        0.05,
-        12.0,
-        Pose2::IDENTITY,
-    )
+    let caster = ExactCaster::new(&map.grid, 12.0, CasterOptions::default()).unwrap();
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::PI,
+        angle_increment: std::f64::consts::TAU / 1440.0,
+        beam_count: 1440,
+        range_min: 0.05,
+        range_max: 12.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
     .unwrap();
     let mut ranges = vec![0.0f32; 1440];
     let pose = Pose2::new(6.5, 7.5, 0.0);

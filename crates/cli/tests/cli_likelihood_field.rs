@@ -4,7 +4,7 @@
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
 use sensor_models::maps::{Pose2, office, save_map};
 use sensor_models::raycast::{
-    BeamSelection, CastGrid, ExactCaster, RangeCaster, RangeScan, ScanGeometry, UnknownCells,
+    BeamSelection, CasterOptions, ExactCaster, RangeCaster, RangeScan, ScanGeometry, ScanLayout,
 };
 
 mod common;
@@ -12,8 +12,16 @@ use common::{assert_bad_input, json_of, run, tmp};
 
 fn simulated(truth: &Pose2) -> RangeScan {
     let map = office();
-    let geometry = ScanGeometry::new(-1.5, 0.05, 61, 0.05, 8.0, Pose2::new(0.1, 0.0, 0.0)).unwrap();
-    let caster = ExactCaster::new(CastGrid::new(&map.grid, 8.0, UnknownCells::Free).unwrap());
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -1.5,
+        angle_increment: 0.05,
+        beam_count: 61,
+        range_min: 0.05,
+        range_max: 8.0,
+        sensor_pose: Pose2::new(0.1, 0.0, 0.0),
+    })
+    .unwrap();
+    let caster = ExactCaster::new(&map.grid, 8.0, CasterOptions::default()).unwrap();
     let beams = BeamSelection::All.indices(61);
     let mut ranges = vec![0.0; 61];
     caster.expected_scan(truth, &geometry, &beams, &mut ranges);
@@ -61,7 +69,7 @@ fn score_equals_the_library_and_learn_reads_a_log() {
     let v = json_of(&score(&["--beam-step", "2", "--json"]));
     let got: Vec<f64> = serde_json::from_value(v["log_likelihoods"].clone()).unwrap();
     let field = LikelihoodField::new(&map.grid, params, FieldOptions::default()).unwrap();
-    let reread = RangeScan::parse(&scan.to_json_string()).unwrap();
+    let reread = RangeScan::from_json_str(&scan.to_json_string()).unwrap();
     let beams = BeamSelection::Every(2).indices(61);
     for (p, g) in [truth, Pose2::new(6.7, 7.4, 0.25)].iter().zip(&got) {
         let want = field.scan_log_likelihood(&reread, &beams, p);
@@ -78,16 +86,16 @@ fn score_equals_the_library_and_learn_reads_a_log() {
     let mut log = String::from("PARAM robot_frontlaser_offset 0.0 nohost 0\n");
     for i in 0..20 {
         let pose = Pose2::new(3.0 + 0.5 * i as f64, 7.5, 0.05 * i as f64);
-        let geometry = ScanGeometry::new(
-            -std::f64::consts::FRAC_PI_2,
-            std::f64::consts::PI / 180.0,
-            180,
-            0.0,
-            30.0,
-            Pose2::IDENTITY,
-        )
+        let geometry = ScanGeometry::new(ScanLayout {
+            angle_min: -std::f64::consts::FRAC_PI_2,
+            angle_increment: std::f64::consts::PI / 180.0,
+            beam_count: 180,
+            range_min: 0.0,
+            range_max: 30.0,
+            sensor_pose: Pose2::IDENTITY,
+        })
         .unwrap();
-        let caster = ExactCaster::new(CastGrid::new(&map.grid, 30.0, UnknownCells::Free).unwrap());
+        let caster = ExactCaster::new(&map.grid, 30.0, CasterOptions::default()).unwrap();
         let mut ranges = vec![0.0; 180];
         caster.expected_scan(
             &pose,

@@ -46,14 +46,11 @@ fn ranges_equal_the_library() {
             ]);
             let v = json_of(&out);
             let got: Vec<f32> = serde_json::from_value(v["ranges"].clone()).unwrap();
-            let options = CasterOptions {
-                unknown: if unknown == "free" {
-                    sensor_models::raycast::UnknownCells::Free
-                } else {
-                    sensor_models::raycast::UnknownCells::Occupied
-                },
-                ..CasterOptions::default()
-            };
+            let options = CasterOptions::default().with_unknown(if unknown == "free" {
+                sensor_models::raycast::UnknownCells::Free
+            } else {
+                sensor_models::raycast::UnknownCells::Occupied
+            });
             let caster = build_caster(kind, &map.grid, 12.0, options).unwrap();
             for (p, g) in poses.iter().zip(&got) {
                 assert_eq!(caster.cast(p), *g, "{kind} {unknown} {p:?}");

@@ -17,9 +17,9 @@ pub struct ScanPoints<'a> {
     /// Angle between beams.
     pub angle_increment: f64,
     /// Shortest valid reading.
-    pub range_min: f32,
+    pub range_min: f64,
     /// No-return threshold.
-    pub range_max: f32,
+    pub range_max: f64,
 }
 
 /// Settings of the extractor.
@@ -111,7 +111,8 @@ pub fn segments(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Vec<Vec<[f64
     let mut current: Vec<[f64; 2]> = Vec::new();
     let mut last_r = 0.0;
     for (k, &r) in scan.ranges.iter().enumerate() {
-        let valid = r.is_finite() && r >= scan.range_min && r < scan.range_max;
+        let valid =
+            r.is_finite() && f64::from(r) >= scan.range_min && f64::from(r) < scan.range_max;
         if !valid {
             if current.len() >= 3 {
                 out.push(std::mem::take(&mut current));
@@ -138,10 +139,9 @@ pub fn segments(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Vec<Vec<[f64
     }
     // A full-circle scan wraps: its last run continues into its first.
     let full_circle = (scan.ranges.len() as f64 * dphi) >= std::f64::consts::TAU - 0.5 * dphi;
-    let first_open = scan
-        .ranges
-        .first()
-        .is_some_and(|&r| r.is_finite() && r >= scan.range_min && r < scan.range_max);
+    let first_open = scan.ranges.first().is_some_and(|&r| {
+        r.is_finite() && f64::from(r) >= scan.range_min && f64::from(r) < scan.range_max
+    });
     if full_circle && first_open && !current.is_empty() && !out.is_empty() {
         let head = &out[0];
         let (a, b) = (current[current.len() - 1], head[0]);

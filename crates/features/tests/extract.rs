@@ -4,7 +4,7 @@
 use sensor_models_features::{ExtractOptions, ScanPoints, extract};
 use sensor_models_maps::{Pose2, office};
 use sensor_models_raycast::{
-    BeamSelection, CastGrid, ExactCaster, RangeCaster, ScanGeometry, UnknownCells,
+    BeamSelection, CasterOptions, ExactCaster, RangeCaster, ScanGeometry, ScanLayout,
 };
 
 /// Ranges from the origin to a circle (centre c, radius r) and a wall x = wall.
@@ -64,15 +64,15 @@ fn an_analytic_pole_and_wall_are_recovered() {
 #[test]
 fn the_office_pillars_are_found_in_simulated_scans() {
     let map = office();
-    let caster = ExactCaster::new(CastGrid::new(&map.grid, 12.0, UnknownCells::Free).unwrap());
-    let geometry = ScanGeometry::new(
-        -std::f64::consts::PI,
-        std::f64::consts::TAU / 1440.0,
-        1440,
-        0.05,
-        12.0,
-        Pose2::IDENTITY,
-    )
+    let caster = ExactCaster::new(&map.grid, 12.0, CasterOptions::default()).unwrap();
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::PI,
+        angle_increment: std::f64::consts::TAU / 1440.0,
+        beam_count: 1440,
+        range_min: 0.05,
+        range_max: 12.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
     .unwrap();
     let beams = BeamSelection::All.indices(1440);
     let mut checked = 0;

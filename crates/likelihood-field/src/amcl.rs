@@ -11,8 +11,8 @@
 //! - endpoints map to cells by `floor((x - origin_x) / resolution + 0.5)`, half a cell off the
 //!   ROS convention, and the map's origin yaw is ignored (as nav2's `MAP_GXWX` does).
 
+use sensor_models_core::{PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan};
 use sensor_models_maps::{DistanceField, OccupancyGrid, Pose2};
-use sensor_models_raycast::{RangeScan, Reading};
 
 use crate::error::LikelihoodFieldError;
 use crate::field::AMCL_DEFAULT_DISTANCE_CAP;
@@ -41,10 +41,27 @@ impl Default for BeamSkip {
     }
 }
 
+/// How [`AmclLikelihoodField`]'s [`ScanModel`] combines its beams: nav2's two laser models.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AmclAggregation {
+    /// nav2's `likelihood_field` (its default): the weight factor `1 + sum pz^3`, scored as
+    /// its logarithm `ln(1 + sum pz^3)`. Not a likelihood (docs/models.md).
+    #[default]
+    CubeSum,
+    /// nav2's `likelihood_field_prob` without beam skipping: `sum ln pz`. Beam skipping looks at
+    /// the whole cloud, so it is not a per-pose score: use
+    /// [`AmclLikelihoodField::prob_log_weights`] for it.
+    Product,
+}
+
 /// nav2_amcl's likelihood field over one map (see the module documentation).
+///
+/// As a [`ScanModel`] it scores by its [`AmclAggregation`] ([`AmclLikelihoodField::with_aggregation`]);
+/// an endpoint off the map scores as at the distance cap, as nav2 does.
 #[derive(Clone, Debug)]
 pub struct AmclLikelihoodField {
     params: LikelihoodFieldParams,
+    aggregation: AmclAggregation,
     origin: [f64; 2],
     resolution: f64,
     width: usize,
@@ -68,6 +85,7 @@ impl AmclLikelihoodField {
         let g = grid.geometry();
         Ok(Self {
             params,
+            aggregation: AmclAggregation::default(),
             origin: [g.origin().x, g.origin().y],
             resolution: g.resolution(),
             width: g.width(),
@@ -75,6 +93,17 @@ impl AmclLikelihoodField {
             occ_dist: field.distances().to_vec(),
             max_occ_dist,
         })
+    }
+
+    /// The same field, scored as a [`ScanModel`] by `aggregation`.
+    pub fn with_aggregation(mut self, aggregation: AmclAggregation) -> Self {
+        self.aggregation = aggregation;
+        self
+    }
+
+    /// How the [`ScanModel`] combines beams.
+    pub fn aggregation(&self) -> AmclAggregation {
+        self.aggregation
     }
 
     /// nav2's `pz` and, on the map, the endpoint's obstacle distance.
@@ -175,5 +204,57 @@ impl AmclLikelihoodField {
                     .sum()
             })
             .collect()
+    }
+
+    /// Prepares beams `beams` of a scan: the robot-frame endpoints of the readings nav2 uses.
+    ///
+    /// # Panics
+    /// If a beam index is not a beam of the scan.
+    pub fn prepare_scan(&self, scan: &RangeScan, beams: &[usize]) -> AmclScan<'_> {
+        assert_beams_in_scan(scan, beams);
+        let g = scan.geometry();
+        let endpoints = beams
+            .iter()
+            .filter_map(|&k| match scan.reading(k) {
+                Reading::Valid(r) if f64::from(r) < self.params.max_range => {
+                    Some(g.endpoint_in_robot(k, f64::from(r)))
+                }
+                _ => None,
+            })
+            .collect();
+        AmclScan {
+            field: self,
+            endpoints,
+        }
+    }
+}
+
+/// A scan prepared by [`AmclLikelihoodField::prepare_scan`].
+#[derive(Clone, Debug)]
+pub struct AmclScan<'a> {
+    field: &'a AmclLikelihoodField,
+    endpoints: Vec<[f64; 2]>,
+}
+
+impl PreparedScan for AmclScan<'_> {
+    fn log_likelihood(&self, pose: &Pose2) -> f64 {
+        if !pose.is_finite() {
+            return f64::NEG_INFINITY;
+        }
+        let pz = self.endpoints.iter().map(|&e| {
+            let [x, y] = pose.transform_point(e);
+            self.field.pz(x, y).0
+        });
+        match self.field.aggregation {
+            AmclAggregation::CubeSum => pz.map(|p| p.powi(3)).sum::<f64>().ln_1p(),
+            AmclAggregation::Product => pz.map(f64::ln).sum(),
+        }
+    }
+}
+
+/// nav2's models as a [`ScanModel`] (see [`AmclAggregation`]).
+impl ScanModel for AmclLikelihoodField {
+    fn prepare<'a>(&'a self, scan: &RangeScan, beams: &[usize]) -> Box<dyn PreparedScan + 'a> {
+        Box::new(self.prepare_scan(scan, beams))
     }
 }

@@ -1,40 +1,20 @@
 //! The one error type of this crate.
 
-use std::path::PathBuf;
+use sensor_models_core::{FileError, InvalidValue, JsonError};
 
 /// What went wrong while building, learning or reading a likelihood field.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LikelihoodFieldError {
-    /// A parameter has an invalid value.
-    #[error("{path}: `{field}` = {value}: {reason}")]
-    InvalidParameter {
-        /// The parameter file (`<input>` for values given in code).
-        path: PathBuf,
-        /// The parameter.
-        field: &'static str,
-        /// Its value, as text.
-        value: String,
-        /// What a valid value looks like.
-        reason: String,
-    },
-    /// A parameter file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The operating system's error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// A parameter file is not valid JSON or lacks a field.
-    #[error("{path}: {message}")]
-    Json {
-        /// The file.
-        path: PathBuf,
-        /// The parser's explanation.
-        message: String,
-    },
+    /// A parameter has an invalid value (no file: the caller adds the file or flag).
+    #[error(transparent)]
+    Invalid(#[from] InvalidValue),
+    /// A parameter file could not be read or is not valid.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// Parameter text is not valid.
+    #[error(transparent)]
+    Json(#[from] JsonError),
     /// Learning found too few usable readings.
     #[error("learning needs at least {needed} endpoint distances, found {found}")]
     TooFewReadings {
@@ -43,7 +23,4 @@ pub enum LikelihoodFieldError {
         /// Readings found.
         found: usize,
     },
-    /// A scan or log could not be read.
-    #[error(transparent)]
-    Scan(#[from] sensor_models_raycast::RaycastError),
 }

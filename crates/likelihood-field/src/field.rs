@@ -1,9 +1,9 @@
 //! Table 6.3 of *Probabilistic Robotics* with a precomputed per-cell table: [`LikelihoodField`].
 
+use sensor_models_core::{PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan};
 use sensor_models_maps::{
     CellState, DistanceField, DistanceOptions, GridGeometry, OccupancyGrid, Pose2,
 };
-use sensor_models_raycast::{RangeScan, Reading};
 
 use crate::error::LikelihoodFieldError;
 use crate::params::LikelihoodFieldParams;
@@ -55,13 +55,13 @@ pub const AMCL_DEFAULT_DISTANCE_CAP: f64 = 2.0;
 /// ```
 /// use sensor_models_maps::{office, Pose2};
 /// use sensor_models_likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
-/// use sensor_models_raycast::{RangeScan, ScanGeometry};
+/// use sensor_models_raycast::{RangeScan, ScanGeometry, ScanLayout};
 ///
 /// let map = office();
 /// let params = LikelihoodFieldParams { z_hit: 0.9, z_rand: 0.1, sigma_hit: 0.1, max_range: 10.0, distance_cap: None };
 /// let field = LikelihoodField::new(&map.grid, params, FieldOptions::default()).unwrap();
 /// // One beam straight ahead from the corridor, seeing the wall 0.9 m to the left.
-/// let geometry = ScanGeometry::new(std::f64::consts::FRAC_PI_2, 0.1, 1, 0.05, 10.0, Pose2::IDENTITY).unwrap();
+/// let geometry = ScanGeometry::new(ScanLayout { angle_min: std::f64::consts::FRAC_PI_2, angle_increment: 0.1, beam_count: 1, range_min: 0.05, range_max: 10.0, sensor_pose: Pose2::IDENTITY }).unwrap();
 /// let scan = RangeScan::new(geometry, vec![0.85]).unwrap();
 /// let at_truth = field.scan_log_likelihood(&scan, &[0], &Pose2::new(6.5, 7.5, 0.0));
 /// let too_far = field.scan_log_likelihood(&scan, &[0], &Pose2::new(6.5, 7.0, 0.0));
@@ -181,16 +181,14 @@ impl LikelihoodField {
     /// The endpoints (in the robot frame, in cells) of the beams that count: valid readings
     /// below `max_range`.
     fn endpoints(&self, scan: &RangeScan, beams: &[usize]) -> Vec<[f64; 2]> {
+        assert_beams_in_scan(scan, beams);
         let g = scan.geometry();
-        let mount = g.sensor_pose();
         let inv = 1.0 / self.geometry.resolution();
         beams
             .iter()
             .filter_map(|&k| match scan.reading(k) {
                 Reading::Valid(z) if f64::from(z) < self.params.max_range => {
-                    let a = g.beam_angle(k);
-                    let z = f64::from(z);
-                    let [x, y] = mount.transform_point([z * a.cos(), z * a.sin()]);
+                    let [x, y] = g.endpoint_in_robot(k, f64::from(z));
                     Some([x * inv, y * inv])
                 }
                 _ => None,
@@ -201,7 +199,7 @@ impl LikelihoodField {
     #[inline]
     fn score(&self, endpoints: &[[f64; 2]], pose: &Pose2) -> f64 {
         if !pose.is_finite() {
-            return f64::NAN;
+            return f64::NEG_INFINITY;
         }
         let [pu, pv] = self.geometry.world_to_grid(pose.x, pose.y);
         let (s, c) = (pose.theta - self.geometry.origin().theta).sin_cos();
@@ -238,18 +236,35 @@ impl LikelihoodField {
         total + (sums[0] + sums[1]) + (sums[2] + sums[3]) + rest
     }
 
+    /// Prepares beams `beams` of a scan for scoring at many poses: the endpoints of the valid
+    /// readings below `max_range`, in the robot frame, computed once (Beluga's shape: prepare
+    /// once per scan, then a cheap call per pose that allocates nothing).
+    ///
+    /// # Panics
+    /// If a beam index is not a beam of the scan.
+    pub fn prepare_scan(&self, scan: &RangeScan, beams: &[usize]) -> FieldScan<'_> {
+        FieldScan {
+            field: self,
+            endpoints: self.endpoints(scan, beams),
+        }
+    }
+
     /// The log-likelihood `sum ln q` of the beams `beams` of a scan taken from robot pose
     /// `pose` (the scan's sensor mounting pose applied). Max-range and invalid readings are
-    /// skipped; a non-finite pose gives NaN.
+    /// skipped; a non-finite pose gives `-inf`. To score one scan at many poses, prepare it
+    /// once ([`LikelihoodField::prepare_scan`]).
+    ///
+    /// # Panics
+    /// If a beam index is not a beam of the scan.
     pub fn scan_log_likelihood(&self, scan: &RangeScan, beams: &[usize], pose: &Pose2) -> f64 {
-        self.score(&self.endpoints(scan, beams), pose)
+        self.prepare_scan(scan, beams).log_likelihood(pose)
     }
 
     /// The log-likelihood of one scan for each pose of a particle cloud, into `out` (same
     /// length); in parallel with the `parallel` feature.
     ///
     /// # Panics
-    /// If `out` and `poses` differ in length.
+    /// If `out` and `poses` differ in length, or a beam index is not a beam of the scan.
     pub fn scan_log_likelihoods(
         &self,
         scan: &RangeScan,
@@ -257,8 +272,40 @@ impl LikelihoodField {
         poses: &[Pose2],
         out: &mut [f64],
     ) {
-        assert_eq!(poses.len(), out.len(), "one output per pose");
-        let endpoints = self.endpoints(scan, beams);
+        self.prepare_scan(scan, beams).log_likelihoods(poses, out);
+    }
+}
+
+/// A scan prepared by [`LikelihoodField::prepare_scan`]: its endpoints in the robot frame, ready
+/// to be scored at any number of poses without allocating.
+#[derive(Clone, Debug)]
+pub struct FieldScan<'a> {
+    field: &'a LikelihoodField,
+    /// Robot-frame endpoints of the beams that count, in cells.
+    endpoints: Vec<[f64; 2]>,
+}
+
+impl FieldScan<'_> {
+    /// How many beams count (valid readings below max range).
+    pub fn beams_used(&self) -> usize {
+        self.endpoints.len()
+    }
+}
+
+impl PreparedScan for FieldScan<'_> {
+    #[inline]
+    fn log_likelihood(&self, pose: &Pose2) -> f64 {
+        self.field.score(&self.endpoints, pose)
+    }
+
+    fn log_likelihoods(&self, poses: &[Pose2], out: &mut [f64]) {
+        assert_eq!(
+            poses.len(),
+            out.len(),
+            "log_likelihoods: {} poses but {} outputs",
+            poses.len(),
+            out.len()
+        );
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;
@@ -267,15 +314,23 @@ impl LikelihoodField {
                     .zip(poses.par_chunks(128))
                     .for_each(|(o, p)| {
                         for (o, p) in o.iter_mut().zip(p) {
-                            *o = self.score(&endpoints, p);
+                            *o = self.field.score(&self.endpoints, p);
                         }
                     });
                 return;
             }
         }
         for (o, p) in out.iter_mut().zip(poses) {
-            *o = self.score(&endpoints, p);
+            *o = self.field.score(&self.endpoints, p);
         }
+    }
+}
+
+/// Table 6.3 as a [`ScanModel`]: the contract's off-map rule is [`UnknownSpace`]'s (the book's
+/// `ln(1 / max_range)` per endpoint off the map, or the cap's value under AMCL's rule).
+impl ScanModel for LikelihoodField {
+    fn prepare<'a>(&'a self, scan: &RangeScan, beams: &[usize]) -> Box<dyn PreparedScan + 'a> {
+        Box::new(self.prepare_scan(scan, beams))
     }
 }
 

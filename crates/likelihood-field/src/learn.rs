@@ -1,8 +1,8 @@
 //! Learning z_hit, z_rand and sigma_hit by EM from endpoint distances: [`learn_from_distances`],
 //! [`learn_from_scans`].
 
+use sensor_models_core::{RangeScan, Reading};
 use sensor_models_maps::{CellState, DistanceField, OccupancyGrid, Pose2};
-use sensor_models_raycast::{RangeScan, Reading};
 
 use crate::error::LikelihoodFieldError;
 use crate::field::bilinear;

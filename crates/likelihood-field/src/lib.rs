@@ -18,13 +18,13 @@
 //! ```
 //! use sensor_models_maps::{office, Pose2};
 //! use sensor_models_likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
-//! use sensor_models_raycast::{BeamSelection, CastGrid, ExactCaster, RangeCaster, RangeScan, ScanGeometry, UnknownCells};
+//! use sensor_models_raycast::{BeamSelection, CasterOptions, ExactCaster, RangeCaster, RangeScan, ScanGeometry, ScanLayout};
 //!
 //! let map = office();
 //! // Simulate a perfect 90-beam scan at the true pose with the exact ray caster...
 //! let truth = Pose2::new(6.5, 7.5, 0.3);
-//! let geometry = ScanGeometry::new(-3.1, 0.07, 90, 0.05, 10.0, Pose2::IDENTITY).unwrap();
-//! let caster = ExactCaster::new(CastGrid::new(&map.grid, 10.0, UnknownCells::Free).unwrap());
+//! let geometry = ScanGeometry::new(ScanLayout { angle_min: -3.1, angle_increment: 0.07, beam_count: 90, range_min: 0.05, range_max: 10.0, sensor_pose: Pose2::IDENTITY }).unwrap();
+//! let caster = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
 //! let beams = BeamSelection::All.indices(90);
 //! let mut ranges = vec![0.0; 90];
 //! caster.expected_scan(&truth, &geometry, &beams, &mut ranges);
@@ -44,10 +44,11 @@ mod field;
 mod learn;
 mod params;
 
-pub use amcl::{AmclLikelihoodField, BeamSkip};
+pub use amcl::{AmclAggregation, AmclLikelihoodField, AmclScan, BeamSkip};
 pub use error::LikelihoodFieldError;
 pub use field::{
-    AMCL_DEFAULT_DISTANCE_CAP, EndpointLookup, FieldOptions, LikelihoodField, UnknownSpace,
+    AMCL_DEFAULT_DISTANCE_CAP, EndpointLookup, FieldOptions, FieldScan, LikelihoodField,
+    UnknownSpace,
 };
 pub use learn::{
     LearnOptions, Learned, endpoint_distances, learn_from_distances, learn_from_scans,

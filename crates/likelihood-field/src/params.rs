@@ -1,10 +1,12 @@
 //! The parameters of the likelihood field: [`LikelihoodFieldParams`].
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::LikelihoodFieldError;
+use sensor_models_core::{
+    FileError, InvalidValue, JsonError, Validate, parse_json, read_json, to_json_string,
+};
 
 /// The likelihood field's parameters, with nav2_amcl's names (Table 6.3: z_hit, z_rand,
 /// sigma_hit; z_max is not needed because max-range readings are skipped).
@@ -20,6 +22,7 @@ use crate::error::LikelihoodFieldError;
 /// assert!(LikelihoodFieldParams { sigma_hit: 0.0, ..p }.validate().is_err());
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LikelihoodFieldParams {
     /// Weight of the Gaussian around the nearest obstacle.
     pub z_hit: f64,
@@ -48,19 +51,14 @@ impl Default for LikelihoodFieldParams {
     }
 }
 
-fn bad(field: &'static str, value: f64, reason: &str) -> LikelihoodFieldError {
-    LikelihoodFieldError::InvalidParameter {
-        path: PathBuf::from("<input>"),
-        field,
-        value: value.to_string(),
-        reason: reason.to_string(),
-    }
+fn bad(field: &'static str, value: f64, reason: &str) -> InvalidValue {
+    InvalidValue::new(field, value, reason)
 }
 
 impl LikelihoodFieldParams {
     /// Checks every field: weights finite and >= 0 with `0 < z_hit + z_rand <= 1`,
     /// `sigma_hit > 0`, `max_range > 0`, a cap (if any) >= 0, all finite.
-    pub fn validate(&self) -> Result<(), LikelihoodFieldError> {
+    pub fn validate(&self) -> Result<(), InvalidValue> {
         for (field, v) in [("z_hit", self.z_hit), ("z_rand", self.z_rand)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(field, v, "must be finite and >= 0"));
@@ -88,46 +86,27 @@ impl LikelihoodFieldParams {
         Ok(())
     }
 
-    /// Parses and validates the parameters JSON.
-    pub fn from_json_str(text: &str) -> Result<Self, LikelihoodFieldError> {
-        Self::parse(text, Path::new("<input>"))
-    }
-
-    fn parse(text: &str, path: &Path) -> Result<Self, LikelihoodFieldError> {
-        let p: Self = serde_json::from_str(text).map_err(|e| LikelihoodFieldError::Json {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        p.validate().map_err(|e| match e {
-            LikelihoodFieldError::InvalidParameter {
-                field,
-                value,
-                reason,
-                ..
-            } => LikelihoodFieldError::InvalidParameter {
-                path: path.to_path_buf(),
-                field,
-                value,
-                reason,
-            },
-            other => other,
-        })?;
-        Ok(p)
+    /// Parses and validates the parameters JSON (unknown keys are refused).
+    ///
+    /// # Errors
+    /// Text that is not the parameters JSON, or a value out of range
+    /// ([`LikelihoodFieldParams::validate`]).
+    pub fn from_json_str(text: &str) -> Result<Self, JsonError> {
+        parse_json(text)
     }
 
     /// Reads and validates a parameters JSON file.
-    pub fn read(path: impl AsRef<Path>) -> Result<Self, LikelihoodFieldError> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| LikelihoodFieldError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::parse(&text, path)
+    ///
+    /// # Errors
+    /// The file's path with the operating system's error or the
+    /// [`LikelihoodFieldParams::from_json_str`] error.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, FileError> {
+        read_json(path)
     }
 
     /// The parameters JSON.
     pub fn to_json_string(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_default()
+        to_json_string(self, true)
     }
 
     /// `q(d) = z_hit N(d; 0, sigma_hit^2) + z_rand / max_range`, Table 6.3's per-beam factor.
@@ -136,5 +115,11 @@ impl LikelihoodFieldParams {
         let s = self.sigma_hit;
         let n = (-0.5 * (distance / s).powi(2)).exp() / (s * (2.0 * std::f64::consts::PI).sqrt());
         self.z_hit * n + self.z_rand / self.max_range
+    }
+}
+
+impl Validate for LikelihoodFieldParams {
+    fn validate(&self) -> Result<(), InvalidValue> {
+        LikelihoodFieldParams::validate(self)
     }
 }

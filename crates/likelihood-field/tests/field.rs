@@ -13,8 +13,8 @@ use sensor_models_likelihood_field::{
 };
 use sensor_models_maps::{GridGeometry, OccupancyGrid, Pose2, office};
 use sensor_models_raycast::{
-    BeamSelection, CastGrid, ExactCaster, RangeCaster, RangeScan, Reading, ScanGeometry,
-    UnknownCells,
+    BeamSelection, CasterOptions, ExactCaster, RangeCaster, RangeScan, Reading, ScanGeometry,
+    ScanLayout,
 };
 
 fn params(max_range: f64) -> LikelihoodFieldParams {
@@ -141,7 +141,15 @@ fn scan_log_likelihood_equals_direct_evaluation() {
         let field = LikelihoodField::new(&grid, p, FieldOptions::default()).unwrap();
         // A mounted sensor, with max-range, NaN and too-short readings among the beams.
         let mount = Pose2::new(0.2, -0.05, 0.4);
-        let geometry = ScanGeometry::new(-2.5, 0.1, 51, 0.1, 4.0, mount).unwrap();
+        let geometry = ScanGeometry::new(ScanLayout {
+            angle_min: -2.5,
+            angle_increment: 0.1,
+            beam_count: 51,
+            range_min: 0.1,
+            range_max: 4.0,
+            sensor_pose: mount,
+        })
+        .unwrap();
         let ranges: Vec<f32> = (0..51)
             .map(|k| match k % 10 {
                 0 => 4.0,
@@ -219,16 +227,16 @@ fn unknown_space_and_off_map_rules() {
 
 fn simulated_scan(seed: u64, truth: &Pose2) -> RangeScan {
     let map = office();
-    let geometry = ScanGeometry::new(
-        -PI,
-        2.0 * PI / 180.0,
-        180,
-        0.05,
-        10.0,
-        Pose2::new(0.15, 0.0, 0.0),
-    )
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -PI,
+        angle_increment: 2.0 * PI / 180.0,
+        beam_count: 180,
+        range_min: 0.05,
+        range_max: 10.0,
+        sensor_pose: Pose2::new(0.15, 0.0, 0.0),
+    })
     .unwrap();
-    let caster = ExactCaster::new(CastGrid::new(&map.grid, 10.0, UnknownCells::Free).unwrap());
+    let caster = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
     let beams = BeamSelection::All.indices(180);
     let mut ranges = vec![0.0f32; 180];
     caster.expected_scan(truth, &geometry, &beams, &mut ranges);
@@ -370,7 +378,16 @@ fn amcl_modes_reproduce_nav2_by_hand() {
     assert_eq!(z_off, None);
     assert!((pz_off - (0.5 * (-2.0f64).exp() + rand)).abs() < 1e-12);
     // A two-beam scan from (0.4, 0.3) facing +x: 2.0 m lands at x = 2.4, 3.2 m at 3.6.
-    let geometry = ScanGeometry::new(0.0, 0.0, 2, 0.0, 10.0, Pose2::IDENTITY).unwrap();
+    // (An increment of a full turn points both beams along +x; a zero increment is refused.)
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: 0.0,
+        angle_increment: std::f64::consts::TAU,
+        beam_count: 2,
+        range_min: 0.0,
+        range_max: 10.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .unwrap();
     let scan = RangeScan::new(geometry, vec![2.0, 3.2]).unwrap();
     let poses = [Pose2::new(0.4, 0.3, 0.0)];
     let cube = amcl.cube_sum_weights(&scan, &[0, 1], &poses);

@@ -4,7 +4,7 @@
 use crate::grid::GridGeometry;
 use crate::landmarks::{Landmark, LandmarkMap};
 use crate::occupancy::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
-use crate::pose::Pose2;
+use sensor_models_core::Pose2;
 
 /// Width of the office floor in metres.
 pub const OFFICE_WIDTH_M: f64 = 20.0;

@@ -378,9 +378,9 @@ fn row_pass<D: ColumnDistance>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pose::Pose2;
     use rand::rngs::StdRng;
     use rand::{RngExt, SeedableRng};
+    use sensor_models_core::Pose2;
 
     /// All-pairs reference: the distance from each cell centre to every obstacle centre.
     fn brute_force(mask: &[bool], w: usize, h: usize, res: f64, cap: Option<f64>) -> Vec<f64> {

@@ -136,6 +136,14 @@ pub enum MapError {
         /// The file.
         path: PathBuf,
     },
+    /// The file's format needs a cargo feature this build of the crate was compiled without.
+    #[error("{path}: reading or writing this format needs the crate feature `{feature}`")]
+    FeatureDisabled {
+        /// The file.
+        path: PathBuf,
+        /// The feature to turn on.
+        feature: &'static str,
+    },
 }
 
 /// The path used in errors about data given in memory rather than read from a file.

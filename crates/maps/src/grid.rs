@@ -1,6 +1,6 @@
 //! Grid geometry with the ROS map conventions: [`GridGeometry`].
 
-use crate::pose::Pose2;
+use sensor_models_core::Pose2;
 
 /// Grids larger than this many cells are refused before allocating, unless the caller raises
 /// the limit (2^28 cells: 256 Mi cells, 16384 x 16384).

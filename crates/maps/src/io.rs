@@ -3,9 +3,11 @@
 use std::path::Path;
 
 use crate::error::MapError;
+use crate::fields::LoadOptions;
 use crate::json::{map_json_string, parse_map_json};
 use crate::occupancy::OccupancyGrid;
-use crate::ros::{LoadOptions, read_ros_map, write_ros_map};
+#[cfg(feature = "ros")]
+use crate::ros::{read_ros_map, write_ros_map};
 
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Format {
@@ -28,7 +30,7 @@ fn format_of(path: &Path) -> Result<Format, MapError> {
     }
 }
 
-/// Reads a map: a map_server YAML (with its image) or a map JSON, by extension.
+/// Reads a map: a map_server YAML (with its image; feature `ros`) or a map JSON, by extension.
 ///
 /// ```no_run
 /// use sensor_models_maps::{load_map, LoadOptions};
@@ -39,7 +41,13 @@ fn format_of(path: &Path) -> Result<Format, MapError> {
 pub fn load_map(path: impl AsRef<Path>, options: LoadOptions) -> Result<OccupancyGrid, MapError> {
     let path = path.as_ref();
     match format_of(path)? {
+        #[cfg(feature = "ros")]
         Format::Yaml => read_ros_map(path, options),
+        #[cfg(not(feature = "ros"))]
+        Format::Yaml => Err(MapError::FeatureDisabled {
+            path: path.to_path_buf(),
+            feature: "ros",
+        }),
         Format::Json => {
             let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
                 path: path.to_path_buf(),
@@ -55,7 +63,16 @@ pub fn load_map(path: impl AsRef<Path>, options: LoadOptions) -> Result<Occupanc
 pub fn save_map(grid: &OccupancyGrid, path: impl AsRef<Path>) -> Result<(), MapError> {
     let path = path.as_ref();
     match format_of(path)? {
+        #[cfg(feature = "ros")]
         Format::Yaml => write_ros_map(grid, path),
+        #[cfg(not(feature = "ros"))]
+        Format::Yaml => {
+            let _ = grid;
+            Err(MapError::FeatureDisabled {
+                path: path.to_path_buf(),
+                feature: "ros",
+            })
+        }
         Format::Json => {
             std::fs::write(path, map_json_string(grid)).map_err(|source| MapError::Io {
                 path: path.to_path_buf(),

@@ -7,8 +7,8 @@ use serde::Serialize;
 use serde_json::Value;
 
 use crate::error::MapError;
+use crate::fields::{LoadOptions, as_mapping, make_geometry, origin_of, required, resolution_of};
 use crate::occupancy::OccupancyGrid;
-use crate::ros::{LoadOptions, as_mapping, make_geometry, origin_of, required, resolution_of};
 
 #[derive(Serialize)]
 struct MapJsonOut<'a> {

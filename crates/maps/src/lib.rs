@@ -39,17 +39,19 @@
 mod builtin;
 mod distance;
 mod error;
+mod fields;
 mod grid;
 mod io;
 mod json;
 mod landmarks;
 mod occupancy;
-mod pose;
+#[cfg(feature = "ros")]
 mod ros;
 
 pub use builtin::{OFFICE_START_POSE, OfficeMap, office};
 pub use distance::{DistanceField, DistanceOptions};
 pub use error::MapError;
+pub use fields::LoadOptions;
 pub use grid::{DEFAULT_MAX_CELLS, GeometryError, GridGeometry};
 pub use io::{load_map, save_map};
 pub use json::{map_json_string, parse_map_json};
@@ -57,7 +59,6 @@ pub use landmarks::{Landmark, LandmarkMap};
 pub use occupancy::{
     CellCounts, CellState, FREE, OCCUPIED, OCCUPIED_THRESHOLD, OccupancyGrid, UNKNOWN,
 };
-pub use pose::{Pose2, wrap_angle};
-pub use ros::{
-    LoadOptions, MapMode, MapYaml, grid_from_image, parse_map_yaml, read_ros_map, write_ros_map,
-};
+#[cfg(feature = "ros")]
+pub use ros::{MapMode, MapYaml, grid_from_image, parse_map_yaml, read_ros_map, write_ros_map};
+pub use sensor_models_core::{Pose2, wrap_angle};

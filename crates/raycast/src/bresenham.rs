@@ -1,6 +1,9 @@
 //! Bresenham's integer line walk: [`BresenhamCaster`].
 
 use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, floor_i64};
+use crate::error::RaycastError;
+use crate::method::CasterOptions;
+use sensor_models_maps::OccupancyGrid;
 
 /// Bresenham's line from the start cell to the cell at max range (clipped to the grid), in
 /// integer steps; the first obstacle cell on the line is the hit.
@@ -16,8 +19,24 @@ pub struct BresenhamCaster {
 }
 
 impl BresenhamCaster {
-    /// The Bresenham caster over a cast grid.
-    pub fn new(grid: CastGrid) -> Self {
+    /// The Bresenham caster of a map, for rays of at most `max_range` metres.
+    ///
+    /// # Errors
+    /// As [`CastGrid::new`].
+    pub fn new(
+        grid: &OccupancyGrid,
+        max_range: f64,
+        options: CasterOptions,
+    ) -> Result<Self, RaycastError> {
+        Ok(Self::from_cast_grid(CastGrid::new(
+            grid,
+            max_range,
+            options.unknown,
+        )?))
+    }
+
+    /// The Bresenham caster over a cast grid already built (one grid can serve several casters).
+    pub fn from_cast_grid(grid: CastGrid) -> Self {
         Self { grid }
     }
 }

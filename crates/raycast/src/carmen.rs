@@ -12,13 +12,14 @@
 //! Other lines (ODOM, PARAM, comments) are skipped; a malformed FLASER or ROBOTLASER1 line is an
 //! error naming the file and the line number.
 
+#[cfg(feature = "gzip")]
 use std::io::Read;
 use std::path::Path;
 
 use sensor_models_maps::Pose2;
 
 use crate::error::RaycastError;
-use crate::scan::{RangeScan, ScanGeometry};
+use sensor_models_core::{RangeScan, ScanGeometry, ScanLayout};
 
 /// How to read a CARMEN log.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,9 +27,39 @@ pub struct CarmenOptions {
     /// Readings at or beyond this are "no return" (FLASER lines; ROBOTLASER1 lines carry their
     /// own `max_range`, and the smaller of the two is used). The SICK's no-return sentinel is
     /// 81.83 m, so the default is 81.6 m.
-    pub range_max: f32,
+    pub range_max: f64,
     /// Readings below this are invalid.
-    pub range_min: f32,
+    pub range_min: f64,
+}
+
+impl CarmenOptions {
+    /// Checks the options before any line is read, so that a bad limit is not blamed on a line
+    /// of the log.
+    ///
+    /// # Errors
+    /// `range_min` negative or not finite; `range_max` not above it or beyond
+    /// [`sensor_models_core::MAX_DISTANCE`].
+    pub fn validate(&self) -> Result<(), RaycastError> {
+        if !(self.range_min.is_finite() && self.range_min >= 0.0) {
+            return Err(crate::error::invalid(
+                "range_min",
+                self.range_min,
+                "must be finite and >= 0",
+            ));
+        }
+        if !(self.range_max > self.range_min && self.range_max <= sensor_models_core::MAX_DISTANCE)
+        {
+            return Err(crate::error::invalid(
+                "max_range",
+                self.range_max,
+                &format!(
+                    "must be greater than range_min and at most {}",
+                    sensor_models_core::MAX_DISTANCE
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for CarmenOptions {
@@ -65,11 +96,7 @@ pub fn read_carmen(
     };
     let bytes = std::fs::read(path).map_err(io)?;
     let text = if path.extension().is_some_and(|e| e == "gz") {
-        let mut out = String::new();
-        flate2::read::GzDecoder::new(&bytes[..])
-            .read_to_string(&mut out)
-            .map_err(io)?;
-        out
+        gunzip(path, &bytes)?
     } else {
         String::from_utf8(bytes).map_err(|e| RaycastError::LogLine {
             path: path.to_path_buf(),
@@ -80,12 +107,35 @@ pub fn read_carmen(
     parse_carmen(&text, path, options)
 }
 
+/// Every member of a gzip file (bgzip, `pigz --independent` and `cat a.gz b.gz` write several),
+/// as UTF-8 text.
+#[cfg(feature = "gzip")]
+fn gunzip(path: &Path, bytes: &[u8]) -> Result<String, RaycastError> {
+    let mut out = String::new();
+    flate2::read::MultiGzDecoder::new(bytes)
+        .read_to_string(&mut out)
+        .map_err(|source| RaycastError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    Ok(out)
+}
+
+#[cfg(not(feature = "gzip"))]
+fn gunzip(path: &Path, _bytes: &[u8]) -> Result<String, RaycastError> {
+    Err(RaycastError::FeatureDisabled {
+        path: path.to_path_buf(),
+        feature: "gzip",
+    })
+}
+
 /// Parses CARMEN log text; `path` names the source in errors.
 pub fn parse_carmen(
     text: &str,
     path: &Path,
     options: CarmenOptions,
 ) -> Result<Vec<LoggedScan>, RaycastError> {
+    options.validate()?;
     let mut offset = 0.0;
     let mut scans = Vec::new();
     for (i, line) in text.lines().enumerate() {
@@ -147,7 +197,7 @@ fn count(values: &[f64], at: usize, what: &str) -> Result<usize, String> {
             if n.is_finite()
                 && n >= 0.0
                 && n.fract() == 0.0
-                && n <= crate::scan::MAX_BEAMS as f64 =>
+                && n <= sensor_models_core::MAX_BEAMS as f64 =>
         {
             Ok(n as usize)
         }
@@ -189,14 +239,14 @@ fn flaser(
         .unwrap_or(0.0);
     let span = if n % 2 == 1 && n > 1 { n - 1 } else { n };
     let increment = std::f64::consts::PI / span as f64;
-    let geometry = ScanGeometry::new(
-        -std::f64::consts::FRAC_PI_2,
-        increment,
-        n,
-        options.range_min,
-        options.range_max,
-        Pose2::new(offset, 0.0, 0.0),
-    );
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::FRAC_PI_2,
+        angle_increment: increment,
+        beam_count: n,
+        range_min: options.range_min,
+        range_max: options.range_max,
+        sensor_pose: Pose2::new(offset, 0.0, 0.0),
+    });
     logged(line, pose, timestamp, geometry, ranges)
 }
 
@@ -205,7 +255,7 @@ fn logged(
     line: usize,
     pose: Pose2,
     timestamp: f64,
-    geometry: Result<ScanGeometry, RaycastError>,
+    geometry: Result<ScanGeometry, sensor_models_core::InvalidValue>,
     ranges: &[f64],
 ) -> Result<LoggedScan, String> {
     let geometry = geometry.map_err(|e| e.to_string())?;
@@ -222,7 +272,7 @@ fn logged(
 fn robotlaser(values: &[f64], options: CarmenOptions, line: usize) -> Result<LoggedScan, String> {
     let start = finite(values, 1, "start_angle")?;
     let resolution = finite(values, 3, "angular_resolution")?;
-    let max_range = finite(values, 4, "maximum_range")? as f32;
+    let max_range = finite(values, 4, "maximum_range")?;
     let n = count(values, 7, "reading count")?;
     if n == 0 {
         return Err("a scan of 0 readings".into());
@@ -252,13 +302,13 @@ fn robotlaser(values: &[f64], options: CarmenOptions, line: usize) -> Result<Log
     } else {
         options.range_max
     };
-    let geometry = ScanGeometry::new(
-        start,
-        resolution,
-        n,
-        options.range_min,
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: start,
+        angle_increment: resolution,
+        beam_count: n,
+        range_min: options.range_min,
         range_max,
-        pose.inverse() * laser,
-    );
+        sensor_pose: pose.inverse() * laser,
+    });
     logged(line, pose, timestamp, geometry, ranges)
 }

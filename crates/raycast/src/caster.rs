@@ -3,7 +3,7 @@
 use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2, wrap_angle};
 
 use crate::error::{RaycastError, invalid};
-use crate::scan::ScanGeometry;
+use sensor_models_core::ScanGeometry;
 
 /// How a caster treats unknown cells (-1).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -84,14 +84,14 @@ impl CastGrid {
     /// The cast grid of an occupancy grid, for rays of at most `max_range` metres.
     pub fn new(
         grid: &OccupancyGrid,
-        max_range: f32,
+        max_range: f64,
         unknown: UnknownCells,
     ) -> Result<Self, RaycastError> {
         let geometry = *grid.geometry();
         if !(max_range.is_finite() && max_range > 0.0) {
             return Err(invalid("max_range", max_range, "must be finite and > 0"));
         }
-        let max_range_cells = f64::from(max_range) / geometry.resolution();
+        let max_range_cells = max_range / geometry.resolution();
         if max_range_cells > MAX_RANGE_CELLS {
             return Err(invalid(
                 "max_range",
@@ -117,7 +117,7 @@ impl CastGrid {
             padded,
             stride,
             unknown,
-            max_range,
+            max_range: max_range as f32,
             max_range_cells,
         })
     }
@@ -253,11 +253,11 @@ impl CastGrid {
 ///
 /// ```
 /// use sensor_models_maps::{GridGeometry, OccupancyGrid, Pose2};
-/// use sensor_models_raycast::{CastGrid, ExactCaster, RangeCaster, UnknownCells};
+/// use sensor_models_raycast::{CasterOptions, ExactCaster, RangeCaster, UnknownCells};
 /// let geometry = GridGeometry::new(100, 10, 0.1, Pose2::IDENTITY).unwrap();
 /// let mut grid = OccupancyGrid::filled(geometry, 0);
 /// grid.fill_rect(80, 0, 80, 9, 100); // a wall at x in [8.0, 8.1)
-/// let caster = ExactCaster::new(CastGrid::new(&grid, 20.0, UnknownCells::Free).unwrap());
+/// let caster = ExactCaster::new(&grid, 20.0, CasterOptions::default()).unwrap();
 /// let r = caster.cast(&Pose2::new(1.05, 0.5, 0.0));
 /// assert!((r - 6.95).abs() < 1e-5);
 /// assert_eq!(caster.cast(&Pose2::new(1.05, 0.5, std::f64::consts::PI)), 20.0); // leaves the map
@@ -405,3 +405,55 @@ pub trait RangeCaster: Send + Sync {
         }
     }
 }
+
+/// Forwarding impls, so that a caster can be borrowed or shared: `&ExactCaster`,
+/// `Box<dyn RangeCaster>` and `Arc<CddtCaster>` are casters too, and one caster serves two
+/// scorers. Every method forwards, so a caster's own fast paths are kept.
+macro_rules! forward_range_caster {
+    ($($wrapper:ty),*) => {$(
+        impl<T: RangeCaster + ?Sized> RangeCaster for $wrapper {
+            #[inline]
+            fn cast_grid(&self) -> &CastGrid {
+                (**self).cast_grid()
+            }
+            #[inline]
+            fn cast_ray(&self, ray: &GridRay) -> f32 {
+                (**self).cast_ray(ray)
+            }
+            #[inline]
+            fn name(&self) -> &'static str {
+                (**self).name()
+            }
+            #[inline]
+            fn memory_bytes(&self) -> usize {
+                (**self).memory_bytes()
+            }
+            #[inline]
+            fn cast_heading(&self, u: f64, v: f64, heading: f64) -> f32 {
+                (**self).cast_heading(u, v, heading)
+            }
+            #[inline]
+            fn max_range(&self) -> f32 {
+                (**self).max_range()
+            }
+            #[inline]
+            fn cast(&self, pose: &Pose2) -> f32 {
+                (**self).cast(pose)
+            }
+            #[inline]
+            fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
+                (**self).cast_batch(poses, out)
+            }
+            #[inline]
+            fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
+                (**self).expected_scan(robot, scan, beams, out)
+            }
+            #[inline]
+            fn expected_scans(&self, robots: &[Pose2], scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
+                (**self).expected_scans(robots, scan, beams, out)
+            }
+        }
+    )*};
+}
+
+forward_range_caster!(&T, Box<T>, std::sync::Arc<T>);

@@ -22,11 +22,10 @@ use std::f64::consts::TAU;
 
 use sensor_models_maps::{OccupancyGrid, Pose2, wrap_angle};
 
-use crate::caster::{
-    CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, UnknownCells, heading_bin,
-};
+use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, heading_bin};
 use crate::error::{RaycastError, invalid};
-use crate::scan::ScanGeometry;
+use crate::method::CasterOptions;
+use sensor_models_core::ScanGeometry;
 
 /// One heading direction's lanes.
 #[derive(Clone, Debug)]
@@ -70,15 +69,38 @@ pub struct CddtCaster {
 pub const DEFAULT_HEADING_BINS: usize = 108;
 
 impl CddtCaster {
-    /// Builds a CDDT with `bins` heading bins over the full circle (an even number >= 2);
-    /// `pruned` merges touching intervals.
+    /// Builds a plain CDDT with `options.heading_bins` heading bins over the full circle (an
+    /// even number >= 2).
+    ///
+    /// # Errors
+    /// A bin count out of range, or as [`CastGrid::new`].
     pub fn new(
         grid: &OccupancyGrid,
-        max_range: f32,
-        unknown: UnknownCells,
-        bins: usize,
+        max_range: f64,
+        options: CasterOptions,
+    ) -> Result<Self, RaycastError> {
+        Self::build(grid, max_range, options, false)
+    }
+
+    /// Builds a pruned CDDT (touching intervals merged: less memory, same ranges).
+    ///
+    /// # Errors
+    /// As [`CddtCaster::new`].
+    pub fn new_pruned(
+        grid: &OccupancyGrid,
+        max_range: f64,
+        options: CasterOptions,
+    ) -> Result<Self, RaycastError> {
+        Self::build(grid, max_range, options, true)
+    }
+
+    fn build(
+        grid: &OccupancyGrid,
+        max_range: f64,
+        options: CasterOptions,
         pruned: bool,
     ) -> Result<Self, RaycastError> {
+        let (unknown, bins) = (options.unknown, options.heading_bins);
         if bins < 2 || !bins.is_multiple_of(2) || bins > 1 << 16 {
             return Err(invalid(
                 "heading_bins",

@@ -1,6 +1,9 @@
 //! The exact grid traversal of Amanatides & Woo (1987): [`ExactCaster`], the reference caster.
 
 use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster};
+use crate::error::RaycastError;
+use crate::method::CasterOptions;
+use sensor_models_maps::OccupancyGrid;
 
 /// Per-ray constants of the traversal: index strides and the parameter length of one cell.
 #[derive(Clone, Copy, Debug)]
@@ -117,8 +120,24 @@ pub struct ExactCaster {
 }
 
 impl ExactCaster {
-    /// The exact caster over a cast grid.
-    pub fn new(grid: CastGrid) -> Self {
+    /// The exact caster of a map, for rays of at most `max_range` metres.
+    ///
+    /// # Errors
+    /// As [`CastGrid::new`].
+    pub fn new(
+        grid: &OccupancyGrid,
+        max_range: f64,
+        options: CasterOptions,
+    ) -> Result<Self, RaycastError> {
+        Ok(Self::from_cast_grid(CastGrid::new(
+            grid,
+            max_range,
+            options.unknown,
+        )?))
+    }
+
+    /// The exact caster over a cast grid already built (one grid can serve several casters).
+    pub fn from_cast_grid(grid: CastGrid) -> Self {
         Self { grid }
     }
 }

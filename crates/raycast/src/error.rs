@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use sensor_models_core::{FileError, InvalidValue};
+
 /// What went wrong while reading a scan or building a caster.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -15,26 +17,13 @@ pub enum RaycastError {
         #[source]
         source: std::io::Error,
     },
-    /// A scan JSON is not valid JSON or lacks a field.
-    #[error("{path}: {message}")]
-    Json {
-        /// The file (`<input>` for text given in memory).
-        path: PathBuf,
-        /// The parser's explanation, with line and column.
-        message: String,
-    },
-    /// A field of a scan or of a caster's configuration has an invalid value.
-    #[error("{path}: `{field}` = {value}: {reason}")]
-    InvalidField {
-        /// The file (`<input>` for values given in code).
-        path: PathBuf,
-        /// The field, e.g. `range_max` or `ranges[3]`.
-        field: String,
-        /// The value, as text.
-        value: String,
-        /// What a valid value looks like.
-        reason: String,
-    },
+    /// A scan file could not be read or is not a valid scan.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// A value given to a caster, a scan or the map builder is out of range (no file: the caller
+    /// adds the file or flag it came from).
+    #[error(transparent)]
+    Invalid(#[from] InvalidValue),
     /// A line of a CARMEN log is malformed.
     #[error("{path}:{line}: {message}")]
     LogLine {
@@ -61,17 +50,16 @@ pub enum RaycastError {
         /// The caller's budget.
         budget: u64,
     },
-}
-
-pub(crate) fn memory_path() -> PathBuf {
-    PathBuf::from("<input>")
+    /// Reading this file needs a cargo feature this build was compiled without.
+    #[error("{path}: reading this file needs the crate feature `{feature}`")]
+    FeatureDisabled {
+        /// The file.
+        path: PathBuf,
+        /// The feature to turn on.
+        feature: &'static str,
+    },
 }
 
 pub(crate) fn invalid(field: &str, value: impl ToString, reason: &str) -> RaycastError {
-    RaycastError::InvalidField {
-        path: memory_path(),
-        field: field.to_string(),
-        value: value.to_string(),
-        reason: reason.to_string(),
-    }
+    RaycastError::Invalid(InvalidValue::new(field, value, reason))
 }

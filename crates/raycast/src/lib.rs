@@ -6,8 +6,10 @@
 //!
 //! - [`ScanGeometry`], [`RangeScan`], [`Reading`]: sensor_msgs/LaserScan with REP 117's reading
 //!   classes (NaN and `< range_min` invalid, `>= range_max` or `+inf` "no return"), a sensor
-//!   mounting pose, beam angles and endpoints, and DESIGN.md's scan JSON.
-//! - [`read_carmen`]: CARMEN logs (`FLASER`, `ROBOTLASER1`) with corrected poses, gzipped or not.
+//!   mounting pose, beam angles and endpoints, and the scan JSON (re-exported from
+//!   `sensor-models-core`, where they live).
+//! - [`read_carmen`]: CARMEN logs (`FLASER`, `ROBOTLASER1`) with corrected poses, gzipped
+//!   (every member; feature `gzip`, on by default) or not.
 //! - [`build_map`]: occupancy grids from scans at known poses (log-odds, free space along each
 //!   beam, max-range beams cleared up to a limit).
 //! - [`BeamSelection`]: every k-th beam, or nav2's `max_beams` (guarded where nav2 loops forever).
@@ -31,11 +33,17 @@
 //! ## Example
 //! ```
 //! use sensor_models_maps::{office, Pose2};
-//! use sensor_models_raycast::{BeamSelection, CastGrid, ExactCaster, RangeCaster, ScanGeometry, UnknownCells};
+//! use sensor_models_raycast::{
+//!     BeamSelection, CasterOptions, ExactCaster, RangeCaster, ScanGeometry, ScanLayout,
+//! };
 //!
 //! let map = office();
-//! let caster = ExactCaster::new(CastGrid::new(&map.grid, 10.0, UnknownCells::Free).unwrap());
-//! let scan = ScanGeometry::new(-3.1, 0.1, 62, 0.05, 10.0, Pose2::new(0.1, 0.0, 0.0)).unwrap();
+//! let caster = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
+//! let scan = ScanGeometry::new(ScanLayout {
+//!     sensor_pose: Pose2::new(0.1, 0.0, 0.0),
+//!     ..ScanLayout::full_circle(62, 10.0)
+//! })
+//! .unwrap();
 //! let beams = BeamSelection::Every(2).indices(scan.beam_count());
 //! let mut ranges = vec![0.0; beams.len()];
 //! caster.expected_scan(&Pose2::new(6.5, 7.5, 0.0), &scan, &beams, &mut ranges);
@@ -53,8 +61,6 @@ mod lut;
 mod mapping;
 mod marching;
 mod method;
-mod scan;
-mod selection;
 
 pub use bresenham::BresenhamCaster;
 pub use carmen::{CarmenOptions, LoggedScan, parse_carmen, read_carmen};
@@ -66,5 +72,7 @@ pub use lut::{DEFAULT_LUT_BUDGET, LookupTableCaster};
 pub use mapping::{MapBuildOptions, build_map};
 pub use marching::MarchingCaster;
 pub use method::{CasterKind, CasterOptions, build_caster};
-pub use scan::{MAX_BEAMS, RangeScan, Reading, ScanGeometry};
-pub use selection::BeamSelection;
+// The scan types live in the bottom crate; re-exported so that a caster user needs one import.
+pub use sensor_models_core::{
+    BeamSelection, MAX_BEAMS, Pose2, RangeScan, Reading, ScanGeometry, ScanLayout,
+};

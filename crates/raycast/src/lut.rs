@@ -4,9 +4,10 @@ use std::f64::consts::TAU;
 
 use sensor_models_maps::{OccupancyGrid, Pose2};
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells, heading_bin};
+use crate::caster::{CastGrid, GridRay, RangeCaster, heading_bin};
 use crate::error::{RaycastError, invalid};
 use crate::marching::MarchingCaster;
+use crate::method::CasterOptions;
 
 /// The default memory budget of a lookup table: 1 GiB.
 pub const DEFAULT_LUT_BUDGET: u64 = 1 << 30;
@@ -37,15 +38,19 @@ impl LookupTableCaster {
             .saturating_mul(2)
     }
 
-    /// Builds the table with `bins` heading bins over the full circle, unless it would need more
-    /// than `budget_bytes`.
+    /// Builds the table with `options.heading_bins` heading bins over the full circle, unless it
+    /// would need more than `options.lut_budget` bytes.
+    ///
+    /// # Errors
+    /// [`RaycastError::OverBudget`] past the budget (nothing allocated), a bin count out of
+    /// range, or as [`CastGrid::new`].
     pub fn new(
         grid: &OccupancyGrid,
-        max_range: f32,
-        unknown: UnknownCells,
-        bins: usize,
-        budget_bytes: u64,
+        max_range: f64,
+        options: CasterOptions,
     ) -> Result<Self, RaycastError> {
+        let bins = options.heading_bins;
+        let budget_bytes = options.lut_budget;
         if bins == 0 || bins > 1 << 16 {
             return Err(invalid("heading_bins", bins, "must be from 1 to 65536"));
         }
@@ -59,9 +64,9 @@ impl LookupTableCaster {
                 budget: budget_bytes,
             });
         }
-        let marcher = MarchingCaster::new(grid, max_range, unknown)?;
+        let marcher = MarchingCaster::new(grid, max_range, options)?;
         let cast = marcher.cast_grid().clone();
-        let quantum = max_range / f32::from(u16::MAX);
+        let quantum = max_range as f32 / f32::from(u16::MAX);
         let directions: Vec<(f64, f64, f64)> = (0..bins)
             .map(|b| {
                 let phi = b as f64 * TAU / bins as f64;

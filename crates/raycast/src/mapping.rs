@@ -4,7 +4,7 @@
 use sensor_models_maps::{GridGeometry, OccupancyGrid, Pose2};
 
 use crate::error::{RaycastError, invalid};
-use crate::scan::{RangeScan, Reading};
+use sensor_models_core::{RangeScan, Reading};
 
 /// Settings of [`build_map`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -65,10 +65,7 @@ pub fn build_map(
         for k in 0..g.beam_count() {
             let (range, hit) = match scan.reading(k) {
                 Reading::Valid(z) => (f64::from(z), true),
-                Reading::MaxRange => (
-                    options.max_range_clearing.min(f64::from(g.range_max())),
-                    false,
-                ),
+                Reading::MaxRange => (options.max_range_clearing.min(g.range_max()), false),
                 Reading::Invalid => continue,
             };
             rays.push(([s.x, s.y], g.endpoint(pose, k, range), hit));

@@ -5,7 +5,8 @@ use sensor_models_maps::{DistanceField, DistanceOptions, OccupancyGrid, Pose2, w
 use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells};
 use crate::dda::{Stepper, traverse};
 use crate::error::RaycastError;
-use crate::scan::ScanGeometry;
+use crate::method::CasterOptions;
+use sensor_models_core::ScanGeometry;
 
 /// Leaps shorter than this many cells are not worth it: the exact traversal takes over.
 const LEAP_MIN: f64 = 1.0;
@@ -35,11 +36,15 @@ pub struct MarchingCaster {
 
 impl MarchingCaster {
     /// Builds the caster: the cast grid and the distance field of the same obstacles.
+    ///
+    /// # Errors
+    /// As [`CastGrid::new`].
     pub fn new(
         grid: &OccupancyGrid,
-        max_range: f32,
-        unknown: UnknownCells,
+        max_range: f64,
+        options: CasterOptions,
     ) -> Result<Self, RaycastError> {
+        let unknown = options.unknown;
         let cast = CastGrid::new(grid, max_range, unknown)?;
         let field = DistanceField::with_options(
             grid,

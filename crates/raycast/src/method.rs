@@ -5,7 +5,7 @@ use std::str::FromStr;
 use sensor_models_maps::OccupancyGrid;
 
 use crate::bresenham::BresenhamCaster;
-use crate::caster::{CastGrid, RangeCaster, UnknownCells};
+use crate::caster::{RangeCaster, UnknownCells};
 use crate::cddt::{CddtCaster, DEFAULT_HEADING_BINS};
 use crate::dda::ExactCaster;
 use crate::error::{RaycastError, invalid};
@@ -75,8 +75,16 @@ impl std::fmt::Display for CasterKind {
     }
 }
 
-/// Settings of the casters that discretize heading or need a table.
+/// Settings of the casters: how unknown cells stop rays, and for those that discretize heading
+/// or need a table, how finely and within what memory.
+///
+/// ```
+/// use sensor_models_raycast::{CasterOptions, UnknownCells};
+/// let amcl_like = CasterOptions::default().with_unknown(UnknownCells::Occupied).with_heading_bins(216);
+/// assert_eq!(amcl_like.heading_bins, 216);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct CasterOptions {
     /// How unknown cells stop rays.
     pub unknown: UnknownCells,
@@ -84,6 +92,26 @@ pub struct CasterOptions {
     pub heading_bins: usize,
     /// The lookup table's memory budget in bytes.
     pub lut_budget: u64,
+}
+
+impl CasterOptions {
+    /// These options with unknown cells treated as `unknown`.
+    pub fn with_unknown(mut self, unknown: UnknownCells) -> Self {
+        self.unknown = unknown;
+        self
+    }
+
+    /// These options with `bins` heading bins.
+    pub fn with_heading_bins(mut self, bins: usize) -> Self {
+        self.heading_bins = bins;
+        self
+    }
+
+    /// These options with a lookup-table budget of `bytes`.
+    pub fn with_lut_budget(mut self, bytes: u64) -> Self {
+        self.lut_budget = bytes;
+        self
+    }
 }
 
 impl Default for CasterOptions {
@@ -109,34 +137,15 @@ impl Default for CasterOptions {
 pub fn build_caster(
     kind: CasterKind,
     grid: &OccupancyGrid,
-    max_range: f32,
+    max_range: f64,
     options: CasterOptions,
 ) -> Result<Box<dyn RangeCaster>, RaycastError> {
-    let u = options.unknown;
     Ok(match kind {
-        CasterKind::Bresenham => Box::new(BresenhamCaster::new(CastGrid::new(grid, max_range, u)?)),
-        CasterKind::Dda => Box::new(ExactCaster::new(CastGrid::new(grid, max_range, u)?)),
-        CasterKind::RayMarching => Box::new(MarchingCaster::new(grid, max_range, u)?),
-        CasterKind::Cddt => Box::new(CddtCaster::new(
-            grid,
-            max_range,
-            u,
-            options.heading_bins,
-            false,
-        )?),
-        CasterKind::PrunedCddt => Box::new(CddtCaster::new(
-            grid,
-            max_range,
-            u,
-            options.heading_bins,
-            true,
-        )?),
-        CasterKind::Lut => Box::new(LookupTableCaster::new(
-            grid,
-            max_range,
-            u,
-            options.heading_bins,
-            options.lut_budget,
-        )?),
+        CasterKind::Bresenham => Box::new(BresenhamCaster::new(grid, max_range, options)?),
+        CasterKind::Dda => Box::new(ExactCaster::new(grid, max_range, options)?),
+        CasterKind::RayMarching => Box::new(MarchingCaster::new(grid, max_range, options)?),
+        CasterKind::Cddt => Box::new(CddtCaster::new(grid, max_range, options)?),
+        CasterKind::PrunedCddt => Box::new(CddtCaster::new_pruned(grid, max_range, options)?),
+        CasterKind::Lut => Box::new(LookupTableCaster::new(grid, max_range, options)?),
     })
 }

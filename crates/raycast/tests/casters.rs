@@ -9,7 +9,7 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2, office};
 use sensor_models_raycast::{
-    CastGrid, CasterKind, CasterOptions, ExactCaster, RangeCaster, ScanGeometry, UnknownCells,
+    CasterKind, CasterOptions, ExactCaster, RangeCaster, ScanGeometry, ScanLayout, UnknownCells,
     build_caster,
 };
 
@@ -69,7 +69,9 @@ fn exact_traversal_equals_fine_marching() {
         );
         let grid = random_grid(&mut rng, 40, 30, 0.1, origin);
         for unknown in [UnknownCells::Free, UnknownCells::Occupied] {
-            let caster = ExactCaster::new(CastGrid::new(&grid, 3.0, unknown).unwrap());
+            let caster =
+                ExactCaster::new(&grid, 3.0, CasterOptions::default().with_unknown(unknown))
+                    .unwrap();
             for _ in 0..40 {
                 let pose = random_free_pose(&mut rng, &grid);
                 let want = march(&grid, &pose, 3.0, unknown == UnknownCells::Occupied);
@@ -113,7 +115,7 @@ fn approximate_casters_within_their_documented_error() {
     let poses: Vec<Pose2> = (0..4000)
         .map(|_| random_free_pose(&mut rng, &map.grid))
         .collect();
-    let exact = ExactCaster::new(CastGrid::new(&map.grid, 10.0, UnknownCells::Free).unwrap());
+    let exact = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
     // (kind, median, p90, share > 5 cells) bounds; docs/benchmarks.md reports the measured values.
     let bounds = [
         (CasterKind::Bresenham, 0.3, 1.0, 0.02),
@@ -167,14 +169,12 @@ fn corridor() -> OccupancyGrid {
 
 fn all_casters(
     grid: &OccupancyGrid,
-    max_range: f32,
+    max_range: f64,
     unknown: UnknownCells,
 ) -> Vec<Box<dyn RangeCaster>> {
-    let opts = CasterOptions {
-        unknown,
-        heading_bins: 360,
-        ..CasterOptions::default()
-    };
+    let opts = CasterOptions::default()
+        .with_unknown(unknown)
+        .with_heading_bins(360);
     CasterKind::ALL
         .into_iter()
         .map(|k| build_caster(k, grid, max_range, opts).unwrap())
@@ -222,7 +222,7 @@ fn edge_cases_for_every_caster() {
 #[test]
 fn exact_traversal_on_corners_and_grid_lines() {
     let grid = corridor();
-    let exact = ExactCaster::new(CastGrid::new(&grid, 30.0, UnknownCells::Free).unwrap());
+    let exact = ExactCaster::new(&grid, 30.0, CasterOptions::default()).unwrap();
     // Along a grid line (y = 6 is the lower edge of the block's row 6): the point belongs to
     // row 6, so the ray runs inside row 6 and enters the block at x = 5.
     assert!((exact.cast(&Pose2::new(1.0, 6.0, 0.0)) - 4.0).abs() < 1e-6);
@@ -249,7 +249,15 @@ fn exact_traversal_on_corners_and_grid_lines() {
 fn expected_scan_with_a_mounted_sensor() {
     let map = office();
     let mount = Pose2::new(0.25, -0.1, 0.3);
-    let scan = ScanGeometry::new(-2.0, 0.05, 81, 0.05, 12.0, mount).unwrap();
+    let scan = ScanGeometry::new(ScanLayout {
+        angle_min: -2.0,
+        angle_increment: 0.05,
+        beam_count: 81,
+        range_min: 0.05,
+        range_max: 12.0,
+        sensor_pose: mount,
+    })
+    .unwrap();
     let beams: Vec<usize> = (0..81).step_by(3).collect();
     let robot = Pose2::new(6.3, 7.2, 2.1);
     let mut rng = StdRng::seed_from_u64(1);
@@ -279,7 +287,7 @@ fn expected_scan_with_a_mounted_sensor() {
         }
     }
     // With the exact caster the endpoints of the expected ranges lie on obstacle boundaries.
-    let exact = ExactCaster::new(CastGrid::new(&map.grid, 12.0, UnknownCells::Free).unwrap());
+    let exact = ExactCaster::new(&map.grid, 12.0, CasterOptions::default()).unwrap();
     let mut out = vec![0.0; beams.len()];
     exact.expected_scan(&robot, &scan, &beams, &mut out);
     for (&k, &r) in beams.iter().zip(&out) {
@@ -297,10 +305,7 @@ fn expected_scan_with_a_mounted_sensor() {
 #[test]
 fn lookup_table_refuses_past_its_budget() {
     let map = office();
-    let opts = CasterOptions {
-        lut_budget: 1 << 20,
-        ..CasterOptions::default()
-    };
+    let opts = CasterOptions::default().with_lut_budget(1 << 20);
     let err = build_caster(CasterKind::Lut, &map.grid, 10.0, opts)
         .err()
         .unwrap();

@@ -11,7 +11,7 @@ use sensor_models::beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
 use sensor_models::maps::{Pose2, office};
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, ScanGeometry, build_caster,
+    BeamSelection, CasterKind, CasterOptions, ScanGeometry, ScanLayout, build_caster,
 };
 use sensor_models::{
     BeamScanModel, ScanModel, add_log_likelihoods, effective_sample_size, normalize_log_weights,
@@ -68,14 +68,14 @@ fn low_variance_resample<R: Rng>(
 pub fn run(model: Model, particles: usize, seed: u64) -> Vec<f64> {
     let map = office();
     let mut rng = StdRng::seed_from_u64(seed);
-    let geometry = ScanGeometry::new(
-        -std::f64::consts::PI,
-        std::f64::consts::TAU / 360.0,
-        360,
-        0.05,
-        10.0,
-        Pose2::new(0.1, 0.0, 0.0),
-    )
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::PI,
+        angle_increment: std::f64::consts::TAU / 360.0,
+        beam_count: 360,
+        range_min: 0.05,
+        range_max: 10.0,
+        sensor_pose: Pose2::new(0.1, 0.0, 0.0),
+    })
     .expect("a valid geometry");
     let beams = BeamSelection::Every(6).indices(360);
     let beam_params = BeamParams {

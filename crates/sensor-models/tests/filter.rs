@@ -9,7 +9,7 @@ use sensor_models::beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
 use sensor_models::maps::{Pose2, office};
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, ScanGeometry, build_caster,
+    BeamSelection, CasterKind, CasterOptions, ScanGeometry, ScanLayout, build_caster,
 };
 use sensor_models::{
     BeamScanModel, ScanModel, effective_sample_size, log_sum_exp, normalize_log_weights,
@@ -18,7 +18,15 @@ use sensor_models::{
 #[test]
 fn batch_equals_per_pose_for_each_model() {
     let map = office();
-    let geometry = ScanGeometry::new(-3.0, 0.1, 60, 0.05, 10.0, Pose2::IDENTITY).unwrap();
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -3.0,
+        angle_increment: 0.1,
+        beam_count: 60,
+        range_min: 0.05,
+        range_max: 10.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .unwrap();
     let exact = build_caster(CasterKind::Dda, &map.grid, 10.0, CasterOptions::default()).unwrap();
     let params = BeamParams::default();
     let mut rng = rand::rngs::StdRng::seed_from_u64(3);

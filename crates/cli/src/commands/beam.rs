@@ -164,7 +164,7 @@ pub fn score(args: &ScoreArgs<'_>, json: bool) -> Result<(), CliError> {
     let caster = build_caster(
         args.method,
         &grid,
-        params.max_range as f32,
+        params.max_range,
         CasterOptions::default(),
     )?;
     let evaluation = if args.exact {
@@ -200,12 +200,7 @@ pub fn sample(
     let model = BeamModel::new(params)?;
     let geometry = RangeScan::read(scan)?.geometry().clone();
     let pose = parse_pose(pose)?;
-    let caster = build_caster(
-        method,
-        &grid,
-        params.max_range as f32,
-        CasterOptions::default(),
-    )?;
+    let caster = build_caster(method, &grid, params.max_range, CasterOptions::default())?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let sampled = model.sample_scan(caster.as_ref(), &geometry, &pose, &mut rng);
     println!("{}", sampled.to_json_string());
@@ -253,8 +248,8 @@ pub fn learn_params(
         }
         LearnSource::Log { map, carmen, scans } => {
             let grid = load_map(map, LoadOptions::default())?;
-            let (scans, range) = log_scans(carmen, max_range.map(|r| r as f32), scans)?;
-            let r = f64::from(range);
+            let (scans, range) = log_scans(carmen, max_range, scans)?;
+            let r = range;
             let caster = build_caster(CasterKind::Dda, &grid, range, CasterOptions::default())?;
             (pairs_from_scans(caster.as_ref(), &scans, r), r)
         }

@@ -23,7 +23,7 @@ use sensor_models::features::{FeatureModel, LandmarkParams, Measurement};
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
 use sensor_models::maps::{CellState, DistanceField, OccupancyGrid, Pose2, office, save_map};
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, RangeScan, ScanGeometry, build_caster,
+    BeamSelection, CasterKind, CasterOptions, RangeScan, ScanGeometry, ScanLayout, build_caster,
 };
 use sensor_models::{BeamScanModel, ScanModel};
 
@@ -237,14 +237,15 @@ pub fn run(out: &Path, json: bool) -> Result<(), CliError> {
 
     // 2. The robot's scan and pillar observations.
     let mut rng = rand::rngs::StdRng::seed_from_u64(2026);
-    let geometry = ScanGeometry::new(
-        -std::f64::consts::PI,
-        std::f64::consts::TAU / 360.0,
-        360,
-        0.05,
-        10.0,
-        Pose2::IDENTITY,
-    )?;
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::PI,
+        angle_increment: std::f64::consts::TAU / 360.0,
+        beam_count: 360,
+        range_min: 0.05,
+        range_max: 10.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .map_err(crate::error::invalid_in("the demo scan"))?;
     let exact = build_caster(CasterKind::Dda, grid, 10.0, CasterOptions::default())?;
     let scan = model.sample_scan(exact.as_ref(), &geometry, &TRUTH, &mut rng);
     write_text(&file("scan.json"), &scan.to_json_string())?;

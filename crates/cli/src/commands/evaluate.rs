@@ -30,7 +30,7 @@ pub fn map_build(
     carmen: &Path,
     resolution: f64,
     subset: ScanSubset,
-    max_range: Option<f32>,
+    max_range: Option<f64>,
     out: &Path,
     json: bool,
 ) -> Result<(), CliError> {
@@ -103,7 +103,7 @@ pub struct EvaluateArgs<'a> {
     /// Use every k-th beam.
     pub beam_step: usize,
     /// Max range (metres).
-    pub max_range: Option<f32>,
+    pub max_range: Option<f64>,
     /// Random seed of the perturbations.
     pub seed: u64,
 }
@@ -112,7 +112,7 @@ pub struct EvaluateArgs<'a> {
 pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
     let grid: OccupancyGrid = load_map(args.map, LoadOptions::default())?;
     let (all, range) = log_scans(args.carmen, args.max_range, ScanSubset::All)?;
-    let max_range = f64::from(range);
+    let max_range = range;
     let held_out: Vec<(Pose2, RangeScan)> = all
         .iter()
         .enumerate()

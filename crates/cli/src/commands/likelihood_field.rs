@@ -83,18 +83,13 @@ pub fn score(
 pub fn learn(
     map: &Path,
     carmen: &Path,
-    max_range: Option<f32>,
+    max_range: Option<f64>,
     scans: ScanSubset,
     json: bool,
 ) -> Result<(), CliError> {
     let grid = load_map(map, LoadOptions::default())?;
     let (logged, range_max) = log_scans(carmen, max_range, scans)?;
-    let learned = learn_from_scans(
-        &grid,
-        &logged,
-        f64::from(range_max),
-        LearnOptions::default(),
-    )?;
+    let learned = learn_from_scans(&grid, &logged, range_max, LearnOptions::default())?;
     if json {
         println!(
             "{}",

@@ -18,7 +18,7 @@ pub struct RaycastArgs<'a> {
     /// The caster.
     pub method: CasterKind,
     /// Maximum range in metres.
-    pub max_range: f32,
+    pub max_range: f64,
     /// The poses JSON.
     pub queries: &'a Path,
     /// Unknown cells stop rays.
@@ -33,15 +33,14 @@ pub struct RaycastArgs<'a> {
 pub fn run(args: &RaycastArgs<'_>, json: bool) -> Result<(), CliError> {
     let grid = load_map(args.map, LoadOptions::default())?;
     let poses: Vec<Pose2> = read_poses(args.queries)?;
-    let options = CasterOptions {
-        unknown: if args.unknown_occupied {
+    let options = CasterOptions::default()
+        .with_unknown(if args.unknown_occupied {
             UnknownCells::Occupied
         } else {
             UnknownCells::Free
-        },
-        heading_bins: args.heading_bins,
-        lut_budget: args.lut_budget_mib.saturating_mul(1 << 20),
-    };
+        })
+        .with_heading_bins(args.heading_bins)
+        .with_lut_budget(args.lut_budget_mib.saturating_mul(1 << 20));
     let started = Instant::now();
     let caster = build_caster(args.method, &grid, args.max_range, options)?;
     let build = started.elapsed();

@@ -35,13 +35,20 @@ impl ScanSubset {
 /// beyond `max_range` (default: the reader's) as max range. Returns the range used too.
 pub fn log_scans(
     carmen: &Path,
-    max_range: Option<f32>,
+    max_range: Option<f64>,
     subset: ScanSubset,
-) -> Result<(Vec<(Pose2, RangeScan)>, f32), CliError> {
+) -> Result<(Vec<(Pose2, RangeScan)>, f64), CliError> {
     let mut options = CarmenOptions::default();
     if let Some(r) = max_range {
         options.range_max = r;
     }
+    options.validate().map_err(|e| match e {
+        sensor_models::raycast::RaycastError::Invalid(source) => CliError::Invalid {
+            context: "--max-range".into(),
+            source,
+        },
+        other => other.into(),
+    })?;
     let scans = read_carmen(carmen, options)?
         .into_iter()
         .enumerate()

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 /// validity check still sees it.
 ///
 /// ```
-/// use sensor_models_maps::wrap_angle;
+/// use sensor_models_core::wrap_angle;
 /// use std::f64::consts::PI;
 /// assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
 /// assert_eq!(wrap_angle(PI), -PI);
@@ -40,7 +40,7 @@ pub fn wrap_angle(angle: f64) -> f64 {
 /// Composition follows that reading: `a * b` is `b` expressed in `a`'s parent.
 ///
 /// ```
-/// use sensor_models_maps::Pose2;
+/// use sensor_models_core::Pose2;
 /// use std::f64::consts::FRAC_PI_2;
 /// let robot = Pose2::new(1.0, 2.0, FRAC_PI_2);
 /// let laser_on_robot = Pose2::new(0.2, 0.0, 0.0);
@@ -134,18 +134,21 @@ impl Pose2 {
         (self.x - other.x).hypot(self.y - other.y)
     }
 
-    /// The pose as a nalgebra isometry.
+    /// The pose as a nalgebra isometry (feature `nalgebra`).
+    #[cfg(feature = "nalgebra")]
     pub fn to_isometry(&self) -> nalgebra::Isometry2<f64> {
         nalgebra::Isometry2::new(nalgebra::Vector2::new(self.x, self.y), self.theta)
     }
 
-    /// The pose as a glam affine transform (rotation and translation only).
+    /// The pose as a glam affine transform (rotation and translation only; feature `glam`).
+    #[cfg(feature = "glam")]
     pub fn to_daffine2(&self) -> glam::DAffine2 {
         glam::DAffine2::from_angle_translation(self.theta, glam::DVec2::new(self.x, self.y))
     }
 
     /// The pose of a glam affine transform; the heading is read from the image of the x axis,
-    /// so any scale or shear in the matrix is discarded.
+    /// so any scale or shear in the matrix is discarded (feature `glam`).
+    #[cfg(feature = "glam")]
     pub fn from_daffine2(affine: &glam::DAffine2) -> Pose2 {
         let axis = affine.matrix2.x_axis;
         Pose2::new(
@@ -164,6 +167,7 @@ impl Mul for Pose2 {
     }
 }
 
+#[cfg(feature = "nalgebra")]
 impl From<nalgebra::Isometry2<f64>> for Pose2 {
     fn from(iso: nalgebra::Isometry2<f64>) -> Self {
         Pose2::new(
@@ -174,18 +178,21 @@ impl From<nalgebra::Isometry2<f64>> for Pose2 {
     }
 }
 
+#[cfg(feature = "nalgebra")]
 impl From<Pose2> for nalgebra::Isometry2<f64> {
     fn from(pose: Pose2) -> Self {
         pose.to_isometry()
     }
 }
 
+#[cfg(feature = "glam")]
 impl From<glam::DAffine2> for Pose2 {
     fn from(affine: glam::DAffine2) -> Self {
         Pose2::from_daffine2(&affine)
     }
 }
 
+#[cfg(feature = "glam")]
 impl From<Pose2> for glam::DAffine2 {
     fn from(pose: Pose2) -> Self {
         pose.to_daffine2()
@@ -243,6 +250,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(all(feature = "nalgebra", feature = "glam"))]
     fn conversions_agree_with_nalgebra_and_glam() {
         let a = Pose2::new(1.5, -0.3, 2.7);
         let b = Pose2::new(-0.4, 2.0, -1.9);

@@ -3,7 +3,7 @@
 /// A choice of beams for subsampling a scan.
 ///
 /// ```
-/// use sensor_models_raycast::BeamSelection;
+/// use sensor_models_core::BeamSelection;
 /// assert_eq!(BeamSelection::Every(4).indices(10), vec![0, 4, 8]);
 /// // nav2's max_beams: step (n - 1) / (max_beams - 1).
 /// assert_eq!(BeamSelection::MaxBeams(3).indices(11), vec![0, 5, 10]);
