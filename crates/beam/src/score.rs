@@ -276,7 +276,7 @@ impl<C: RangeCaster + ?Sized> PreparedScan for BeamScan<'_, C> {
 /// let caster = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
 /// let model = BeamModel::new(BeamParams::default()).unwrap();
 /// // Two scorers share one caster by reference.
-/// let exact = BeamScanModel::new(BeamScorer::new(model.clone(), Evaluation::Exact), &caster);
+/// let exact = BeamScanModel::new(BeamScorer::new(model, Evaluation::Exact), &caster);
 /// let tabled = BeamScanModel::new(BeamScorer::new(model, Evaluation::Table), &caster);
 /// # let _ = (&exact, &tabled);
 /// ```

@@ -203,7 +203,7 @@ impl LikelihoodField {
         }
         let [pu, pv] = self.geometry.world_to_grid(pose.x, pose.y);
         let (s, c) = (pose.theta - self.geometry.origin().theta).sin_cos();
-        let w = self.geometry.width();
+        let (w, h) = (self.geometry.width(), self.geometry.height());
         let mut total = 0.0f64;
         if self.bilinear.is_some() {
             for &[ex, ey] in endpoints {
@@ -216,13 +216,16 @@ impl LikelihoodField {
         // unsigned comparison. Four sums shorten the chain of dependent additions.
         let (pu1, pv1) = (pu + 1.0, pv + 1.0);
         let lookup = |&[ex, ey]: &[f64; 2]| -> f64 {
-            let col = (pu1 + c * ex - s * ey) as i64 - 1;
-            let row = (pv1 + s * ex + c * ey) as i64 - 1;
-            // A negative row wraps to a huge index, which `get` refuses.
-            let index = (row as usize).wrapping_mul(w).wrapping_add(col as usize);
-            match self.log_q.get(index) {
-                Some(&q) if (col as u64) < w as u64 => f64::from(q),
-                _ => self.off_map,
+            let col = ((pu1 + c * ex - s * ey) as i64).wrapping_sub(1);
+            let row = ((pv1 + s * ex + c * ey) as i64).wrapping_sub(1);
+            // A negative index wraps to a huge unsigned one: one compare per axis.
+            if (col as u64) < w as u64 && (row as u64) < h as u64 {
+                let index = row as usize * w + col as usize;
+                self.log_q
+                    .get(index)
+                    .map_or(self.off_map, |&q| f64::from(q))
+            } else {
+                self.off_map
             }
         };
         let mut sums = [0.0f64; 4];
