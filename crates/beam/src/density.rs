@@ -53,7 +53,7 @@ impl Components {
 /// max-range reading is a discrete event of probability `z_max` (the continuous components
 /// put no mass at a single point), not `z_max` plus density values; readings below max range
 /// get the continuous density. So `integral_0^max p dz + z_max = 1` for every `z* > 0`
-/// (`1 - z_short` at `z* = 0`, where p_short vanishes as DESIGN.md says).
+/// (`1 - z_short` at `z* = 0`, where p_short vanishes: docs/models.md).
 ///
 /// ```
 /// use sensor_models_beam::{BeamModel, BeamParams};

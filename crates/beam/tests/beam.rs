@@ -73,7 +73,7 @@ fn density_integrates_to_one_with_the_max_range_mass() {
             let total = below + above + model.density(z_max, zs);
             assert!((total - 1.0).abs() < 1e-5, "{p:?} z* = {zs}: {total}");
         }
-        // At z* = 0, p_short vanishes (DESIGN.md): 1 - z_short.
+        // At z* = 0, p_short vanishes (docs/models.md): 1 - z_short.
         let f = |z: f64| model.density(z, 0.0);
         let total = simpson(f, 0.0, z_max * (1.0 - 1e-12), 200_000) + p.z_max;
         assert!((total - (1.0 - p.z_short)).abs() < 1e-4, "{p:?}: {total}");

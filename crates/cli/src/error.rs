@@ -87,6 +87,23 @@ pub fn invalid_in(
     move |source| CliError::Invalid { context, source }
 }
 
+/// An out-of-range value that came from the flag of the same name (`max_range` from
+/// `--max-range`).
+pub fn from_flag(source: sensor_models::core::InvalidValue) -> CliError {
+    CliError::Invalid {
+        context: format!("--{}", source.field.replace('_', "-")),
+        source,
+    }
+}
+
+/// A caster error whose bad value came from a flag: the flag is named.
+pub fn raycast_flags(e: sensor_models::raycast::RaycastError) -> CliError {
+    match e {
+        sensor_models::raycast::RaycastError::Invalid(source) => from_flag(source),
+        other => other.into(),
+    }
+}
+
 /// One line: the message, then each source not already contained in it.
 pub fn one_line(err: &dyn std::error::Error) -> String {
     let mut line = err.to_string();

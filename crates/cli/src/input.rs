@@ -1,4 +1,4 @@
-//! Reading the CLI's JSON inputs (DESIGN.md's formats).
+//! Reading the CLI's JSON inputs (docs/architecture.md's formats).
 
 use std::path::Path;
 

@@ -81,7 +81,7 @@ fn bad_raycast_input() {
                 "--queries",
                 qs,
             ],
-            "max_range",
+            "--max-range",
         ),
         (
             vec![
@@ -94,7 +94,20 @@ fn bad_raycast_input() {
                 "--queries",
                 qs,
             ],
-            "max_range",
+            "--max-range",
+        ),
+        (
+            vec![
+                "raycast",
+                m,
+                "--method",
+                "dda",
+                "--max-range",
+                "1e30",
+                "--queries",
+                qs,
+            ],
+            "--max-range: `max_range` = 1000000000000000000000000000000",
         ),
         (
             vec![
@@ -124,7 +137,7 @@ fn bad_raycast_input() {
                 "--heading-bins",
                 "7",
             ],
-            "heading_bins",
+            "--heading-bins",
         ),
         (
             vec![

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use serde::de::IgnoredAny;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FileError, InvalidValue, JsonError};
@@ -285,7 +286,7 @@ impl ScanGeometry {
     }
 }
 
-/// What a reading means, per REP 117 and DESIGN.md.
+/// What a reading means, per REP 117 (docs/architecture.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Reading {
     /// A return at this range (in `[range_min, range_max)`).
@@ -312,7 +313,7 @@ impl Reading {
 
 /// A scan: its geometry and one reading (f32 metres) per beam.
 ///
-/// Read from and written to DESIGN.md's scan JSON: `{"angle_min", "angle_increment",
+/// Read from and written to the scan JSON: `{"angle_min", "angle_increment",
 /// "range_min", "range_max", "ranges": [...], "sensor_pose": [x, y, theta]}`; `sensor_pose` is
 /// optional (default at the robot's origin) and `null` in `ranges` is NaN (invalid).
 #[derive(Clone, Debug, PartialEq)]
@@ -331,6 +332,22 @@ struct ScanJson {
     ranges: Vec<Option<f64>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     sensor_pose: Option<[f64; 3]>,
+    /// sensor_msgs/LaserScan's redundant last angle: checked when given.
+    #[serde(default, skip_serializing)]
+    angle_max: Option<f64>,
+    /// The rest of a LaserScan message, accepted and not used (read only by serde).
+    #[allow(dead_code)]
+    #[serde(default, skip_serializing)]
+    header: Option<IgnoredAny>,
+    #[allow(dead_code)]
+    #[serde(default, skip_serializing)]
+    time_increment: Option<IgnoredAny>,
+    #[allow(dead_code)]
+    #[serde(default, skip_serializing)]
+    scan_time: Option<IgnoredAny>,
+    #[allow(dead_code)]
+    #[serde(default, skip_serializing)]
+    intensities: Option<IgnoredAny>,
 }
 
 impl RangeScan {
@@ -372,6 +389,11 @@ impl RangeScan {
 
     /// Parses a scan JSON (sensor_msgs/LaserScan's fields; `null` readings are NaN).
     ///
+    /// A whole LaserScan message as rosbridge or `rostopic echo --json` writes it is accepted:
+    /// `angle_max` is checked against `angle_min + (n - 1) angle_increment` (within one
+    /// increment, as drivers round it), and `header`, `time_increment`, `scan_time` and
+    /// `intensities` are read and ignored. Any other key is an error.
+    ///
     /// ```
     /// use sensor_models_core::{RangeScan, Reading};
     /// let scan = RangeScan::from_json_str(
@@ -398,6 +420,22 @@ impl RangeScan {
             range_max: json.range_max,
             sensor_pose,
         })?;
+        if let Some(angle_max) = json.angle_max {
+            let last = geometry.beam_angle(geometry.beam_count() - 1);
+            let close =
+                (angle_max - last).abs() <= json.angle_increment.abs() * (1.0 + 1e-9) + 1e-9;
+            if !close {
+                return Err(InvalidValue::new(
+                    "angle_max",
+                    angle_max,
+                    format!(
+                        "the last of {} beams is at {last} (angle_min + (n - 1) angle_increment)",
+                        geometry.beam_count()
+                    ),
+                )
+                .into());
+            }
+        }
         let mut ranges = Vec::with_capacity(json.ranges.len());
         for (k, r) in json.ranges.iter().enumerate() {
             let r = match *r {
@@ -454,6 +492,11 @@ impl RangeScan {
                 })
                 .collect(),
             sensor_pose: (sp != Pose2::IDENTITY).then_some([sp.x, sp.y, sp.theta]),
+            angle_max: None,
+            header: None,
+            time_increment: None,
+            scan_time: None,
+            intensities: None,
         };
         crate::json::to_json_string(&json, false)
     }

@@ -49,7 +49,7 @@ pub const AMCL_DEFAULT_DISTANCE_CAP: f64 = 2.0;
 /// Built once per map: the exact distance field of the map's obstacles (the maps crate), then a
 /// table of `ln q` per cell, `q = z_hit N(d; 0, sigma_hit^2) + z_rand / max_range` (f32). A beam
 /// then costs one endpoint transform, one table read and one add; a scan's log-likelihood is the
-/// sum over its valid readings (max-range and invalid readings are skipped, per DESIGN.md and
+/// sum over its valid readings (max-range and invalid readings are skipped, per docs/architecture.md and
 /// REP 117).
 ///
 /// ```

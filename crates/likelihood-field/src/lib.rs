@@ -44,6 +44,12 @@ mod field;
 mod learn;
 mod params;
 
+/// The scan types and the [`ScanModel`](sensor_models_core::ScanModel) trait.
+pub use sensor_models_core as core;
+/// The grids and distance fields the field is built from (`sensor-models-maps`), so that a
+/// likelihood-field user needs no other dependency for them.
+pub use sensor_models_maps as maps;
+
 pub use amcl::{AmclAggregation, AmclLikelihoodField, AmclScan, BeamSkip};
 pub use error::LikelihoodFieldError;
 pub use field::{

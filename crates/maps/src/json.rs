@@ -1,4 +1,4 @@
-//! The map JSON of DESIGN.md: `{"resolution", "width", "height", "origin": [x, y, yaw], "data"}`,
+//! The map JSON (docs/architecture.md): `{"resolution", "width", "height", "origin": [x, y, yaw], "data"}`,
 //! `data` row-major with row 0 at the bottom.
 
 use std::path::Path;

@@ -1,10 +1,11 @@
 //! # sensor-models-maps: the world the sensor models look at
 //!
-//! The lowest crate of [sensor-models](https://example.invalid/sensor-models): everything a
-//! measurement model `p(z | x, m)` needs to know about `x` and `m`.
+//! The map crate of sensor-models, just above `sensor-models-core`: everything a measurement
+//! model `p(z | x, m)` needs to know about `m`.
 //!
-//! - [`Pose2`]: a planar pose (f64), composition, inverse, point transforms, [`wrap_angle`], and
-//!   conversions to nalgebra's `Isometry2` and glam's `DAffine2`.
+//! - [`Pose2`] and [`wrap_angle`], re-exported from `sensor-models-core` (conversions to
+//!   nalgebra's `Isometry2` and glam's `DAffine2` with the `nalgebra` and `glam` features, on by
+//!   default).
 //! - [`GridGeometry`]: the ROS grid convention. `origin` is the world pose of the lower-left
 //!   corner of cell (0, 0) (its yaw may be non-zero); row 0 is the bottom row;
 //!   `index = row * width + col`.
@@ -13,8 +14,8 @@
 //! - [`DistanceField`]: the exact Euclidean distance transform (Felzenszwalb & Huttenlocher) in
 //!   metres, linear time, optionally capped; parallel with the `parallel` feature.
 //! - [`LandmarkMap`]: point landmarks with ids and signatures.
-//! - ROS map_server I/O ([`read_ros_map`], [`write_ros_map`]) with nav2's exact pixel rules, the
-//!   map JSON ([`parse_map_json`], [`map_json_string`]), and [`load_map`] / [`save_map`] by
+//! - ROS map_server I/O (`read_ros_map`, `write_ros_map`; feature `ros`, on by default) with
+//!   nav2's exact pixel rules, the map JSON ([`parse_map_json`], [`map_json_string`]), and [`load_map`] / [`save_map`] by
 //!   extension.
 //! - [`office`]: the built-in 20 m x 15 m office floor with pillars and an unknown region.
 //!

@@ -26,7 +26,7 @@ pub enum CellState {
 }
 
 impl CellState {
-    /// The class of a cell value (DESIGN.md: occupied when >= 65, unknown when negative).
+    /// The class of a cell value (docs/architecture.md: occupied when >= 65, unknown when negative).
     #[inline]
     pub fn of(value: i8) -> CellState {
         if value >= OCCUPIED_THRESHOLD {

@@ -8,7 +8,7 @@ use sensor_models_core::ScanGeometry;
 /// How a caster treats unknown cells (-1).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum UnknownCells {
-    /// Rays pass through unknown cells (DESIGN.md's default).
+    /// Rays pass through unknown cells (the project's default, docs/architecture.md).
     #[default]
     Free,
     /// Rays stop at unknown cells (AMCL's choice).
@@ -245,7 +245,7 @@ impl CastGrid {
 
 /// A range caster: given a world pose, the distance along its heading to the first obstacle.
 ///
-/// The semantics are DESIGN.md's: from the pose's position along its heading, the distance in
+/// The semantics are those of docs/architecture.md: from the pose's position along its heading, the distance in
 /// metres to where the ray first enters an obstacle cell (0 if it starts in one), at most
 /// [`RangeCaster::max_range`]; a ray that leaves the map, finds nothing, starts off the map, or
 /// has a non-finite pose gives `max_range`. [`crate::ExactCaster`] computes exactly that; the other

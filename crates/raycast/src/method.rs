@@ -30,7 +30,7 @@ pub enum CasterKind {
 }
 
 impl CasterKind {
-    /// Every kind, in the order of DESIGN.md.
+    /// Every kind, in the order the CLI lists them.
     pub const ALL: [CasterKind; 6] = [
         CasterKind::Bresenham,
         CasterKind::Dda,

@@ -72,8 +72,8 @@ fn bad_scans_name_the_field() {
             "line 1",
         ),
         (
-            r#"{"angle_min": 0, "angle_increment": 0.1, "range_min": 0.1, "range_max": 5, "ranges": [1], "intensities": []}"#,
-            "unknown field `intensities`",
+            r#"{"angle_min": 0, "angle_increment": 0.1, "range_min": 0.1, "range_max": 5, "ranges": [1], "intensity": []}"#,
+            "unknown field `intensity`",
         ),
         (
             r#"{"angle_min": 0, "angle_increment": 0, "range_min": 0.1, "range_max": 5, "ranges": [1, 2]}"#,

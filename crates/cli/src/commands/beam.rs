@@ -1,6 +1,7 @@
 //! `sensor-models beam density | score | sample | learn`.
 
-use std::path::Path;
+use std::num::NonZeroUsize;
+use std::path::{Path, PathBuf};
 
 use rand::SeedableRng;
 use serde_json::json;
@@ -11,10 +12,160 @@ use sensor_models::beam::{
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
 use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, RangeScan, build_caster};
 
+use crate::args::{self, JsonOutput};
 use crate::commands::shared::{ScanSubset, log_scans, print_log_likelihoods};
 use crate::error::CliError;
 use crate::input::{read_json, read_poses};
 use crate::render::plot_beam_density;
+
+/// `sensor-models beam ...`.
+#[derive(clap::Subcommand, Debug)]
+pub enum BeamCommand {
+    /// The density p(z | z*) and its weighted components at readings z.
+    Density(DensityArgs),
+    /// Log-likelihood of a scan at each of a list of poses (z* from a ray caster).
+    Score(ScoreArgs),
+    /// A scan sampled from the model at a pose (the scan JSON S gives the geometry).
+    Sample(SampleArgs),
+    /// Learn the parameters by EM: from (z, z*) pairs, or from a map and a CARMEN log.
+    Learn(LearnArgs),
+}
+
+impl BeamCommand {
+    /// Runs the command.
+    pub fn run(self) -> Result<(), CliError> {
+        match self {
+            BeamCommand::Density(a) => {
+                density(&a.params, a.z_star, &a.z, a.plot.as_deref(), a.output.json)
+            }
+            BeamCommand::Score(a) => score(&a),
+            BeamCommand::Sample(a) => sample(&a),
+            BeamCommand::Learn(a) => learn_cmd(&a),
+        }
+    }
+}
+
+/// `beam density --params B --z-star Z --z ZS`.
+#[derive(clap::Args, Debug)]
+pub struct DensityArgs {
+    /// Parameters JSON {"z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short", "max_range"}.
+    #[arg(long)]
+    params: PathBuf,
+    /// The expected range z*, metres (0 to max_range).
+    #[arg(long, value_parser = args::finite)]
+    z_star: f64,
+    /// Readings: comma-separated (1,2.5,3) or start:stop:count (0:10:101).
+    #[arg(long)]
+    z: String,
+    /// Also draw the density and its components (SVG).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// `beam score MAP --params B --scan S --poses POSES`.
+#[derive(clap::Args, Debug)]
+pub struct ScoreArgs {
+    /// The map: a map_server YAML or a map JSON.
+    map: PathBuf,
+    /// Parameters JSON.
+    #[arg(long)]
+    params: PathBuf,
+    /// The scan JSON.
+    #[arg(long)]
+    scan: PathBuf,
+    /// JSON poses [[x, y, theta], ...].
+    #[arg(long)]
+    poses: PathBuf,
+    /// The caster for z*.
+    #[arg(long, default_value = "dda", value_parser = args::caster_kind)]
+    method: CasterKind,
+    /// Use every K-th beam (K >= 1).
+    #[arg(long, default_value = "1")]
+    beam_step: NonZeroUsize,
+    /// Evaluate the exact density per beam instead of the (z*, z) table.
+    #[arg(long)]
+    exact: bool,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// `beam sample MAP --params B --scan S --pose x,y,theta`: prints a scan JSON.
+#[derive(clap::Args, Debug)]
+pub struct SampleArgs {
+    /// The map.
+    map: PathBuf,
+    /// Parameters JSON.
+    #[arg(long)]
+    params: PathBuf,
+    /// A scan JSON whose geometry (angles, range limits, sensor pose) to use.
+    #[arg(long)]
+    scan: PathBuf,
+    /// The robot pose x,y,theta.
+    #[arg(long, value_parser = args::pose)]
+    pose: Pose2,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The caster for z*.
+    #[arg(long, default_value = "dda", value_parser = args::caster_kind)]
+    method: CasterKind,
+}
+
+/// `beam learn`, in one of two modes.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "Two modes:\n  \
+    beam learn --pairs PAIRS.json --max-range R    from (z, z*) pairs [[z, z_star], ...]\n  \
+    beam learn --map MAP --carmen LOG [--scans S]  from a log with corrected poses (z* cast on MAP)")]
+#[group(id = "source", required = true, multiple = true, args = ["pairs", "carmen"])]
+pub struct LearnArgs {
+    /// Mode 1: JSON pairs [[z, z_star], ...] (needs --max-range).
+    #[arg(long, conflicts_with_all = ["map", "carmen"], requires = "max_range")]
+    pairs: Option<PathBuf>,
+    /// The sensor's maximum range, metres (required with --pairs; default 81.6 with --carmen).
+    #[arg(long, value_parser = args::positive)]
+    max_range: Option<f64>,
+    /// Mode 2: the map the log's poses refer to (with --carmen).
+    #[arg(long, requires = "carmen")]
+    map: Option<PathBuf>,
+    /// Mode 2: a CARMEN log with corrected poses (with --map).
+    #[arg(long, requires = "map")]
+    carmen: Option<PathBuf>,
+    /// Mode 2: which scans of the log.
+    #[arg(long, value_enum, default_value = "all")]
+    scans: ScanSubset,
+    /// Draw the learned density over a histogram of the readings near --plot-z-star (SVG).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// The expected range the plot shows (metres).
+    #[arg(long, default_value_t = 3.0, value_parser = args::positive)]
+    plot_z_star: f64,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+fn learn_cmd(a: &LearnArgs) -> Result<(), CliError> {
+    let source = match (&a.pairs, &a.map, &a.carmen) {
+        (Some(p), _, _) => LearnSource::Pairs(p),
+        (None, Some(m), Some(c)) => LearnSource::Log {
+            map: m,
+            carmen: c,
+            scans: a.scans,
+        },
+        _ => {
+            return Err(CliError::Argument {
+                flag: "--pairs".into(),
+                message: "give --pairs F --max-range R, or --map MAP with --carmen LOG".into(),
+            });
+        }
+    };
+    let plot = a.plot.as_deref().map(|path| FitPlot {
+        path,
+        z_star: a.plot_z_star,
+    });
+    learn_params(source, a.max_range, plot, a.output.json)
+}
 
 /// Parses `--z`: comma-separated readings, or `start:stop:count` (evenly spaced, inclusive).
 pub fn parse_readings(text: &str) -> Result<Vec<f64>, CliError> {
@@ -60,25 +211,6 @@ pub fn parse_readings(text: &str) -> Result<Vec<f64>, CliError> {
                 .ok_or_else(|| bad(format!("`{v}` is not a finite number")))
         })
         .collect()
-}
-
-/// Parses `--pose x,y,theta`.
-pub fn parse_pose(text: &str) -> Result<Pose2, CliError> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| CliError::Argument {
-            flag: "--pose".into(),
-            message: format!("`{text}` is not x,y,theta"),
-        })?;
-    match v[..] {
-        [x, y, t] if x.is_finite() && y.is_finite() && t.is_finite() => Ok(Pose2::new(x, y, t)),
-        _ => Err(CliError::Argument {
-            flag: "--pose".into(),
-            message: format!("`{text}` is not three finite numbers x,y,theta"),
-        }),
-    }
 }
 
 /// `beam density`.
@@ -136,31 +268,14 @@ pub fn density(
     Ok(())
 }
 
-/// What `beam score` needs.
-pub struct ScoreArgs<'a> {
-    /// The map.
-    pub map: &'a Path,
-    /// The parameters JSON.
-    pub params: &'a Path,
-    /// The scan JSON.
-    pub scan: &'a Path,
-    /// The poses JSON.
-    pub poses: &'a Path,
-    /// The caster.
-    pub method: CasterKind,
-    /// Every K-th beam.
-    pub beam_step: usize,
-    /// Exact density instead of the table.
-    pub exact: bool,
-}
-
 /// `beam score`.
-pub fn score(args: &ScoreArgs<'_>, json: bool) -> Result<(), CliError> {
-    let grid = load_map(args.map, LoadOptions::default())?;
-    let params = BeamParams::read(args.params)?;
+pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
+    let json = args.output.json;
+    let grid = load_map(&args.map, LoadOptions::default())?;
+    let params = BeamParams::read(&args.params)?;
     let model = BeamModel::new(params)?;
-    let scan = RangeScan::read(args.scan)?;
-    let poses = read_poses(args.poses)?;
+    let scan = RangeScan::read(&args.scan)?;
+    let poses = read_poses(&args.poses)?;
     let caster = build_caster(
         args.method,
         &grid,
@@ -173,7 +288,7 @@ pub fn score(args: &ScoreArgs<'_>, json: bool) -> Result<(), CliError> {
         Evaluation::Table
     };
     let scorer = BeamScorer::new(model, evaluation);
-    let beams = BeamSelection::Every(args.beam_step).indices(scan.geometry().beam_count());
+    let beams = BeamSelection::Every(args.beam_step.get()).indices(scan.geometry().beam_count());
     let mut out = vec![0.0; poses.len()];
     scorer.scan_log_likelihoods(caster.as_ref(), &scan, &beams, &poses, &mut out);
     let header = format!(
@@ -187,21 +302,14 @@ pub fn score(args: &ScoreArgs<'_>, json: bool) -> Result<(), CliError> {
 }
 
 /// `beam sample`: a scan JSON with the geometry of `scan`.
-pub fn sample(
-    map: &Path,
-    params: &Path,
-    scan: &Path,
-    pose: &str,
-    seed: u64,
-    method: CasterKind,
-) -> Result<(), CliError> {
-    let grid = load_map(map, LoadOptions::default())?;
-    let params = BeamParams::read(params)?;
+pub fn sample(a: &SampleArgs) -> Result<(), CliError> {
+    let grid = load_map(&a.map, LoadOptions::default())?;
+    let params = BeamParams::read(&a.params)?;
     let model = BeamModel::new(params)?;
-    let geometry = RangeScan::read(scan)?.geometry().clone();
-    let pose = parse_pose(pose)?;
-    let caster = build_caster(method, &grid, params.max_range, CasterOptions::default())?;
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let geometry = RangeScan::read(&a.scan)?.geometry().clone();
+    let pose = a.pose;
+    let caster = build_caster(a.method, &grid, params.max_range, CasterOptions::default())?;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(a.seed);
     let sampled = model.sample_scan(caster.as_ref(), &geometry, &pose, &mut rng);
     println!("{}", sampled.to_json_string());
     Ok(())

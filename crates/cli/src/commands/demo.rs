@@ -190,8 +190,25 @@ fn best_pose(scores: &Scores) -> (Pose2, f64, f64) {
     (pose, pose.distance(&TRUTH), heading_error)
 }
 
-/// Runs the demo, writing into `out`.
-pub fn run(out: &Path, json: bool) -> Result<(), CliError> {
+/// `demo [--out DIR]`.
+#[derive(clap::Args, Debug)]
+pub struct DemoArgs {
+    /// Folder to write into (created if missing).
+    #[arg(long, default_value = "sensor-models-demo")]
+    out: std::path::PathBuf,
+    #[command(flatten)]
+    output: crate::args::JsonOutput,
+}
+
+/// Runs the demo, writing into `--out`.
+pub fn run(args: &DemoArgs) -> Result<(), CliError> {
+    let (out, json) = (args.out.as_path(), args.output.json);
+    if out.is_file() {
+        return Err(CliError::Argument {
+            flag: "--out".into(),
+            message: format!("{} is a file, not a folder", out.display()),
+        });
+    }
     let total = Instant::now();
     std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
     let office = office();

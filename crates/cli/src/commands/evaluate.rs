@@ -1,7 +1,8 @@
 //! `sensor-models map build` and `sensor-models evaluate`: maps from logs, and every model
 //! scored on real scans.
 
-use std::path::Path;
+use std::num::NonZeroUsize;
+use std::path::PathBuf;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -9,37 +10,56 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use serde_json::json;
 
+use sensor_models::ScanModel;
 use sensor_models::beam::{
-    BeamModel, BeamParams, BeamScorer, EmOptions, Evaluation, learn, pairs_from_scans,
+    BeamModel, BeamParams, BeamScanModel, BeamScorer, EmOptions, Evaluation, learn,
+    pairs_from_scans,
 };
 use sensor_models::likelihood_field::{
-    AmclLikelihoodField, FieldOptions, LearnOptions, LikelihoodField, LikelihoodFieldParams,
-    learn_from_scans,
+    AmclAggregation, AmclLikelihoodField, FieldOptions, LearnOptions, LikelihoodField,
+    LikelihoodFieldParams, learn_from_scans,
 };
 use sensor_models::maps::{LoadOptions, OccupancyGrid, Pose2, load_map, save_map};
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, MapBuildOptions, RangeScan, Reading, build_caster,
-    build_map,
+    BeamSelection, CasterKind, CasterOptions, MapBuildOptions, RangeCaster, RangeScan, Reading,
+    build_caster, build_map,
 };
 
+use crate::args::{self, JsonOutput};
 use crate::commands::shared::{ScanSubset, log_scans};
 use crate::error::CliError;
 
 /// `map build --carmen LOG --resolution R [--scans ...] --out MAP.yaml`.
-pub fn map_build(
-    carmen: &Path,
+#[derive(clap::Args, Debug)]
+pub struct MapBuildArgs {
+    /// The CARMEN log (FLASER / ROBOTLASER1; .gz allowed).
+    #[arg(long)]
+    carmen: PathBuf,
+    /// Cell side, metres.
+    #[arg(long, value_parser = args::positive)]
     resolution: f64,
-    subset: ScanSubset,
+    /// Which scans to use.
+    #[arg(long, value_enum, default_value = "all")]
+    scans: ScanSubset,
+    /// Readings at or beyond this (metres) are max range (default 81.6).
+    #[arg(long, value_parser = args::positive)]
     max_range: Option<f64>,
-    out: &Path,
-    json: bool,
-) -> Result<(), CliError> {
-    let (scans, _) = log_scans(carmen, max_range, subset)?;
+    /// The map to write (.yaml + .pgm, or .json).
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// Runs `map build`.
+pub fn map_build(a: &MapBuildArgs) -> Result<(), CliError> {
+    let (json, out) = (a.output.json, a.out.as_path());
+    let (scans, _) = log_scans(&a.carmen, a.max_range, a.scans)?;
     let options = MapBuildOptions {
-        resolution,
+        resolution: a.resolution,
         ..MapBuildOptions::default()
     };
-    let grid = build_map(&scans, &options)?;
+    let grid = build_map(&scans, &options).map_err(crate::error::raycast_flags)?;
     save_map(&grid, out)?;
     if json {
         let mut s = crate::commands::map::summary(&grid);
@@ -55,13 +75,11 @@ pub fn map_build(
     Ok(())
 }
 
-type Scorer<'a> = Box<dyn Fn(&RangeScan, &[usize], &[Pose2], &mut [f64]) + 'a>;
-
 /// One model under evaluation.
 struct Candidate<'a> {
     name: String,
-    default: Scorer<'a>,
-    learned: Scorer<'a>,
+    default: Box<dyn ScanModel + 'a>,
+    learned: Box<dyn ScanModel + 'a>,
     /// Whether a max-range reading counts as a beam (the beam model scores it; the likelihood
     /// field skips it).
     counts_max_range: bool,
@@ -83,35 +101,39 @@ fn beams_counted(
         .count()
 }
 
-/// ln of nav2's `1 + sum pz^3` weight factor, per pose.
-fn cube(m: &AmclLikelihoodField, s: &RangeScan, b: &[usize], p: &[Pose2], o: &mut [f64]) {
-    for (o, w) in o.iter_mut().zip(m.cube_sum_weights(s, b, p)) {
-        *o = w.ln();
-    }
-}
-
-/// What `evaluate` is asked to do.
-pub struct EvaluateArgs<'a> {
-    /// The map.
-    pub map: &'a Path,
-    /// The log.
-    pub carmen: &'a Path,
-    /// Which scans to evaluate (the others train the learned parameters).
-    pub subset: ScanSubset,
-    /// Evaluate every k-th scan of the subset.
-    pub every: usize,
-    /// Use every k-th beam.
-    pub beam_step: usize,
-    /// Max range (metres).
-    pub max_range: Option<f64>,
-    /// Random seed of the perturbations.
-    pub seed: u64,
-}
-
 /// `evaluate --map MAP --carmen LOG`.
-pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
-    let grid: OccupancyGrid = load_map(args.map, LoadOptions::default())?;
-    let (all, range) = log_scans(args.carmen, args.max_range, ScanSubset::All)?;
+#[derive(clap::Args, Debug)]
+pub struct EvaluateArgs {
+    /// The map (built from other scans of the same log, e.g. `map build --scans even`).
+    #[arg(long)]
+    map: PathBuf,
+    /// The CARMEN log with corrected poses.
+    #[arg(long)]
+    carmen: PathBuf,
+    /// Which scans to evaluate; the others train the learned parameters.
+    #[arg(long = "scans", value_enum, default_value = "odd")]
+    subset: ScanSubset,
+    /// Evaluate every K-th scan of that half (K >= 1).
+    #[arg(long, default_value = "5")]
+    every: NonZeroUsize,
+    /// Use every K-th beam (K >= 1).
+    #[arg(long, default_value = "4")]
+    beam_step: NonZeroUsize,
+    /// Readings at or beyond this (metres) are max range (default 81.6).
+    #[arg(long, value_parser = args::positive)]
+    max_range: Option<f64>,
+    /// Random seed of the perturbed poses.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// Runs `evaluate`.
+pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
+    let json = args.output.json;
+    let grid: OccupancyGrid = load_map(&args.map, LoadOptions::default())?;
+    let (all, range) = log_scans(&args.carmen, args.max_range, ScanSubset::All)?;
     let max_range = range;
     let held_out: Vec<(Pose2, RangeScan)> = all
         .iter()
@@ -120,7 +142,7 @@ pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
         .map(|(_, s)| s.clone())
         .collect::<Vec<_>>()
         .into_iter()
-        .step_by(args.every.max(1))
+        .step_by(args.every.get())
         .collect();
     let training: Vec<(Pose2, RangeScan)> = all
         .iter()
@@ -204,25 +226,26 @@ pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
         },
     )?;
     let mut candidates: Vec<Candidate<'_>> = Vec::new();
+    // One caster serves both scorers (BeamScanModel borrows it).
     for (kind, caster) in &casters {
-        let (d, l, c) = (&default_scorer, &learned_scorer, caster.as_ref());
+        let c: &dyn RangeCaster = caster.as_ref();
         candidates.push(Candidate {
             name: format!("beam ({kind})"),
-            default: Box::new(move |s, b, p, o| d.scan_log_likelihoods(c, s, b, p, o)),
-            learned: Box::new(move |s, b, p, o| l.scan_log_likelihoods(c, s, b, p, o)),
+            default: Box::new(BeamScanModel::new(default_scorer.clone(), c)),
+            learned: Box::new(BeamScanModel::new(learned_scorer.clone(), c)),
             counts_max_range: true,
         });
     }
     candidates.push(Candidate {
         name: "likelihood field (book)".into(),
-        default: Box::new(|s, b, p, o| lf_d.scan_log_likelihoods(s, b, p, o)),
-        learned: Box::new(|s, b, p, o| lf_l.scan_log_likelihoods(s, b, p, o)),
+        default: Box::new(&lf_d),
+        learned: Box::new(&lf_l),
         counts_max_range: false,
     });
     candidates.push(Candidate {
         name: "likelihood field (AMCL cube sum)".into(),
-        default: Box::new(|s, b, p, o| cube(&amcl_d, s, b, p, o)),
-        learned: Box::new(|s, b, p, o| cube(&amcl_l, s, b, p, o)),
+        default: Box::new(amcl_d.with_aggregation(AmclAggregation::CubeSum)),
+        learned: Box::new(amcl_l.with_aggregation(AmclAggregation::CubeSum)),
         counts_max_range: false,
     });
 
@@ -253,7 +276,8 @@ pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
         let (mut ll_default, mut ll_learned, mut counted) = (0.0, 0.0, 0usize);
         let (mut score_time, mut scored) = (0.0f64, 0usize);
         for (pose, scan) in &held_out {
-            let beams = BeamSelection::Every(args.beam_step).indices(scan.geometry().beam_count());
+            let beams =
+                BeamSelection::Every(args.beam_step.get()).indices(scan.geometry().beam_count());
             // Discrimination.
             let mut poses = vec![*pose];
             for &(d, a) in &levels {
@@ -269,7 +293,8 @@ pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
             }
             let mut out = vec![0.0; poses.len()];
             let t = Instant::now();
-            (c.default)(scan, &beams, &poses, &mut out);
+            c.default
+                .scan_log_likelihoods(scan, &beams, &poses, &mut out);
             score_time += t.elapsed().as_secs_f64();
             scored += poses.len();
             for (level, chunk) in out[1..].chunks(20).enumerate() {
@@ -281,7 +306,8 @@ pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
             counted += n;
             ll_default += out[0];
             let mut one = [0.0];
-            (c.learned)(scan, &beams, &[*pose], &mut one);
+            c.learned
+                .scan_log_likelihoods(scan, &beams, &[*pose], &mut one);
             ll_learned += one[0];
             // Localization by a local grid search.
             let search: Vec<Pose2> = offsets
@@ -289,7 +315,8 @@ pub fn evaluate(args: &EvaluateArgs<'_>, json: bool) -> Result<(), CliError> {
                 .map(|&(dx, dy, dt)| Pose2::new(pose.x + dx, pose.y + dy, pose.theta + dt))
                 .collect();
             let mut scores = vec![0.0; search.len()];
-            (c.default)(scan, &beams, &search, &mut scores);
+            c.default
+                .scan_log_likelihoods(scan, &beams, &search, &mut scores);
             let best = scores
                 .iter()
                 .enumerate()

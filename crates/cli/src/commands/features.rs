@@ -1,6 +1,6 @@
 //! `sensor-models features likelihood | associate | sample-pose`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use rand::SeedableRng;
 use serde_json::json;
@@ -10,23 +10,146 @@ use sensor_models::features::{
 };
 use sensor_models::maps::{LandmarkMap, Pose2};
 
-use crate::commands::beam::parse_pose;
+use crate::args::{self, JsonOutput};
 use crate::error::CliError;
+
+/// `sensor-models features ...`.
+#[derive(clap::Subcommand, Debug)]
+pub enum FeaturesCommand {
+    /// The likelihood of measurements of given landmarks from a pose (Table 6.4).
+    Likelihood(LikelihoodArgs),
+    /// Which landmark each measurement saw.
+    Associate(AssociateArgs),
+    /// Round landmarks (with their diameters) and line segments found in a scan.
+    Extract(ExtractArgs),
+    /// Robot poses consistent with one measurement of a known landmark (Table 6.5); prints
+    /// `{"poses": [[x, y, theta], ...]}`.
+    SamplePose(SamplePoseArgs),
+}
+
+impl FeaturesCommand {
+    /// Runs the command.
+    pub fn run(self) -> Result<(), CliError> {
+        match self {
+            FeaturesCommand::Likelihood(a) => likelihood(
+                &a.landmarks,
+                &a.measurements,
+                a.pose,
+                &a.params,
+                &a.correspondences,
+                a.output.json,
+            ),
+            FeaturesCommand::Associate(a) => associate_cmd(
+                &a.landmarks,
+                &a.measurements,
+                a.pose,
+                &a.params,
+                a.method,
+                a.pose_cov.as_deref(),
+                a.output.json,
+            ),
+            FeaturesCommand::Extract(a) => extract_cmd(&a.scan, a.sigma_range, a.output.json),
+            FeaturesCommand::SamplePose(a) => sample_pose(
+                &a.landmarks,
+                &a.measurement,
+                a.landmark,
+                &a.params,
+                a.count,
+                a.seed,
+            ),
+        }
+    }
+}
+
+/// `features likelihood`.
+#[derive(clap::Args, Debug)]
+pub struct LikelihoodArgs {
+    /// Landmarks JSON {"landmarks": [{"id", "x", "y", "signature"}]}.
+    #[arg(long)]
+    landmarks: PathBuf,
+    /// Measurements JSON [{"range", "bearing", "signature"}].
+    #[arg(long)]
+    measurements: PathBuf,
+    /// The robot pose x,y,theta.
+    #[arg(long, value_parser = args::pose)]
+    pose: Pose2,
+    /// Parameters JSON {"sigma_range", "sigma_bearing", "sigma_signature"}.
+    #[arg(long)]
+    params: PathBuf,
+    /// The landmark id of each measurement: j1,j2,...
+    #[arg(long)]
+    correspondences: String,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// `features associate`.
+#[derive(clap::Args, Debug)]
+pub struct AssociateArgs {
+    /// Landmarks JSON.
+    #[arg(long)]
+    landmarks: PathBuf,
+    /// Measurements JSON.
+    #[arg(long)]
+    measurements: PathBuf,
+    /// The robot pose x,y,theta.
+    #[arg(long, value_parser = args::pose)]
+    pose: Pose2,
+    /// Parameters JSON.
+    #[arg(long)]
+    params: PathBuf,
+    /// ml, nn, gnn or jcbb.
+    #[arg(long, default_value = "jcbb")]
+    method: AssociationMethod,
+    /// The pose covariance, nine numbers row-major (default 0: a known pose).
+    #[arg(long)]
+    pose_cov: Option<String>,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// `features extract --scan S`.
+#[derive(clap::Args, Debug)]
+pub struct ExtractArgs {
+    /// The scan JSON.
+    #[arg(long)]
+    scan: PathBuf,
+    /// The sensor's range noise, metres (breakpoints and covariances).
+    #[arg(long, default_value_t = 0.01, value_parser = args::positive)]
+    sigma_range: f64,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// `features sample-pose`.
+#[derive(clap::Args, Debug)]
+pub struct SamplePoseArgs {
+    /// Landmarks JSON.
+    #[arg(long)]
+    landmarks: PathBuf,
+    /// The measurement r,phi,s (r > 0).
+    #[arg(long)]
+    measurement: String,
+    /// The id of the landmark measured.
+    #[arg(long)]
+    landmark: u32,
+    /// Parameters JSON.
+    #[arg(long)]
+    params: PathBuf,
+    /// How many poses (at most 10000000).
+    #[arg(long, default_value_t = 100)]
+    count: usize,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
 use crate::input::read_json;
 
 fn numbers(flag: &str, text: &str) -> Result<Vec<f64>, CliError> {
-    text.split(',')
-        .map(|v| {
-            v.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| CliError::Argument {
-                    flag: flag.into(),
-                    message: format!("`{v}` is not a finite number"),
-                })
-        })
-        .collect()
+    args::finite_numbers(text, None).map_err(|message| CliError::Argument {
+        flag: flag.into(),
+        message,
+    })
 }
 
 fn model_of(params: &Path) -> Result<FeatureModel, CliError> {
@@ -54,14 +177,13 @@ fn measurements_of(path: &Path) -> Result<Vec<Measurement>, CliError> {
 pub fn likelihood(
     landmarks: &Path,
     measurements: &Path,
-    pose: &str,
+    pose: Pose2,
     params: &Path,
     correspondences: &str,
     json: bool,
 ) -> Result<(), CliError> {
     let map = LandmarkMap::read(landmarks)?;
     let z = measurements_of(measurements)?;
-    let pose = parse_pose(pose)?;
     let model = model_of(params)?;
     let ids: Vec<u32> = correspondences
         .split(',')
@@ -109,7 +231,7 @@ pub fn likelihood(
 pub fn associate_cmd(
     landmarks: &Path,
     measurements: &Path,
-    pose: &str,
+    pose: Pose2,
     params: &Path,
     method: AssociationMethod,
     pose_cov: Option<&str>,
@@ -117,7 +239,6 @@ pub fn associate_cmd(
 ) -> Result<(), CliError> {
     let map = LandmarkMap::read(landmarks)?;
     let z = measurements_of(measurements)?;
-    let pose = parse_pose(pose)?;
     let model = model_of(params)?;
     let mut options = AssociationOptions {
         method,
@@ -187,6 +308,14 @@ pub fn sample_pose(
             message: format!("`{measurement}` is not r,phi,s"),
         });
     };
+    if range <= 0.0 {
+        return Err(CliError::Argument {
+            flag: "--measurement".into(),
+            message: format!(
+                "the range {range} is not > 0 (a landmark is measured from outside it)"
+            ),
+        });
+    }
     let m = map.get(landmark).ok_or_else(|| CliError::Argument {
         flag: "--landmark".into(),
         message: format!("landmark {landmark} is not in {}", landmarks.display()),
@@ -211,7 +340,7 @@ pub fn sample_pose(
     Ok(())
 }
 
-/// `features extract --scan S`.
+/// Runs `features extract --scan S`.
 pub fn extract_cmd(scan: &Path, sigma_range: f64, json: bool) -> Result<(), CliError> {
     let scan = sensor_models::raycast::RangeScan::read(scan)?;
     let g = scan.geometry();

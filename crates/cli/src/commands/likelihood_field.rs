@@ -1,6 +1,7 @@
 //! `sensor-models likelihood-field score | learn`.
 
-use std::path::Path;
+use std::num::NonZeroUsize;
+use std::path::{Path, PathBuf};
 
 use sensor_models::likelihood_field::{
     AmclLikelihoodField, EndpointLookup, FieldOptions, LearnOptions, LikelihoodField,
@@ -9,9 +10,87 @@ use sensor_models::likelihood_field::{
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
 use sensor_models::raycast::{BeamSelection, RangeScan};
 
+use crate::args::{self, JsonOutput};
 use crate::commands::shared::{ScanSubset, log_scans, print_log_likelihoods};
 use crate::error::CliError;
 use crate::input::read_poses;
+
+/// `sensor-models likelihood-field ...`.
+#[derive(clap::Subcommand, Debug)]
+pub enum LikelihoodFieldCommand {
+    /// Log-likelihood of a scan at each of a list of poses.
+    Score(ScoreArgs),
+    /// Learn z_hit, z_rand, sigma_hit by EM from a CARMEN log with corrected poses.
+    Learn(LearnArgs),
+}
+
+impl LikelihoodFieldCommand {
+    /// Runs the command.
+    pub fn run(self) -> Result<(), CliError> {
+        match self {
+            LikelihoodFieldCommand::Score(a) => score(
+                &a.map,
+                &a.params,
+                &a.scan,
+                &a.poses,
+                a.beam_step.get(),
+                a.mode,
+                a.bilinear,
+                a.output.json,
+            ),
+            LikelihoodFieldCommand::Learn(a) => {
+                learn(&a.map, &a.carmen, a.max_range, a.scans, a.output.json)
+            }
+        }
+    }
+}
+
+/// `likelihood-field score MAP --params L --scan S --poses POSES`.
+#[derive(clap::Args, Debug)]
+pub struct ScoreArgs {
+    /// The map: a map_server YAML or a map JSON.
+    map: PathBuf,
+    /// Parameters JSON {"z_hit", "z_rand", "sigma_hit", "max_range"[, "distance_cap"]}.
+    #[arg(long)]
+    params: PathBuf,
+    /// The scan JSON.
+    #[arg(long)]
+    scan: PathBuf,
+    /// JSON poses [[x, y, theta], ...].
+    #[arg(long)]
+    poses: PathBuf,
+    /// Use every K-th beam (K >= 1).
+    #[arg(long, default_value = "1")]
+    beam_step: NonZeroUsize,
+    /// The scoring rule.
+    #[arg(long, value_enum, default_value = "book")]
+    mode: ScoreMode,
+    /// Interpolate the distance bilinearly between cell centres.
+    #[arg(long)]
+    bilinear: bool,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// `likelihood-field learn --map MAP --carmen LOG`.
+#[derive(clap::Args, Debug)]
+pub struct LearnArgs {
+    /// The map the log's poses refer to.
+    #[arg(long)]
+    map: PathBuf,
+    /// The CARMEN log (FLASER / ROBOTLASER1; .gz allowed).
+    #[arg(long)]
+    carmen: PathBuf,
+    /// Readings at or beyond this (metres) are max range; default 81.6 (the SICK's
+    /// no-return sentinel is 81.83).
+    #[arg(long, value_parser = args::positive)]
+    max_range: Option<f64>,
+    /// Which scans to learn from.
+    #[arg(long, value_enum, default_value = "all")]
+    scans: ScanSubset,
+    #[command(flatten)]
+    output: JsonOutput,
+}
 
 /// The scoring rule of `likelihood-field score --mode`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

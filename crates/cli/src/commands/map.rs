@@ -1,15 +1,79 @@
 //! `sensor-models map info | convert | distance`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
+use sensor_models::core::f32_as_f64;
 use sensor_models::maps::{
     DistanceField, DistanceOptions, LoadOptions, OccupancyGrid, load_map, save_map,
 };
 
+use crate::args::JsonOutput;
 use crate::error::CliError;
 use crate::input::read_points;
+
+/// `sensor-models map ...`.
+#[derive(clap::Subcommand, Debug)]
+pub enum MapCommand {
+    /// Size, resolution, origin and cell counts of a map (ROS YAML or map JSON).
+    Info(InfoArgs),
+    /// Converts between map_server YAML + image and map JSON, by OUT's extension.
+    Convert(ConvertArgs),
+    /// Distance in metres from points to the nearest occupied cell (the exact EDT).
+    Distance(DistanceArgs),
+    /// An occupancy grid from a CARMEN log's scans at their corrected poses, as a ROS map.
+    Build(crate::commands::evaluate::MapBuildArgs),
+}
+
+impl MapCommand {
+    /// Runs the command.
+    pub fn run(self) -> Result<(), CliError> {
+        match self {
+            MapCommand::Info(a) => info(&a.map, a.output.json),
+            MapCommand::Convert(a) => convert(&a.input, &a.output, a.json.json),
+            MapCommand::Distance(a) => {
+                distance(&a.map, &a.points, a.unknown_occupied, a.output.json)
+            }
+            MapCommand::Build(a) => crate::commands::evaluate::map_build(&a),
+        }
+    }
+}
+
+/// `map info MAP`.
+#[derive(clap::Args, Debug)]
+pub struct InfoArgs {
+    /// The map: a map_server YAML (image relative to it) or a map JSON.
+    map: PathBuf,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// `map convert IN OUT`.
+#[derive(clap::Args, Debug)]
+pub struct ConvertArgs {
+    /// The map to read (.yaml, .yml or .json).
+    input: PathBuf,
+    /// The map to write: .yaml writes the YAML and a trinary PGM beside it; .json the map JSON.
+    output: PathBuf,
+    #[command(flatten)]
+    json: JsonOutput,
+}
+
+/// `map distance MAP --points P`.
+#[derive(clap::Args, Debug)]
+pub struct DistanceArgs {
+    /// The map.
+    map: PathBuf,
+    /// JSON points [[x, y], ...] in world metres.
+    #[arg(long)]
+    points: PathBuf,
+    /// Count unknown cells as obstacles.
+    #[arg(long)]
+    unknown_occupied: bool,
+    #[command(flatten)]
+    output: JsonOutput,
+}
 
 /// The summary of `map info`, as JSON.
 pub fn summary(grid: &OccupancyGrid) -> serde_json::Value {
@@ -94,9 +158,14 @@ pub fn distance(
             unknown_is_occupied: unknown_occupied,
         },
     );
-    let distances: Vec<Option<f32>> = points
+    let distances: Vec<Option<f64>> = points
         .iter()
-        .map(|p| field.at_world(p[0], p[1]).filter(|d| d.is_finite()))
+        .map(|p| {
+            field
+                .at_world(p[0], p[1])
+                .filter(|d| d.is_finite())
+                .map(f32_as_f64)
+        })
         .collect();
     if json {
         println!("{}", json!({ "distances": distances }));

@@ -42,13 +42,7 @@ pub fn log_scans(
     if let Some(r) = max_range {
         options.range_max = r;
     }
-    options.validate().map_err(|e| match e {
-        sensor_models::raycast::RaycastError::Invalid(source) => CliError::Invalid {
-            context: "--max-range".into(),
-            source,
-        },
-        other => other.into(),
-    })?;
+    options.validate().map_err(crate::error::raycast_flags)?;
     let scans = read_carmen(carmen, options)?
         .into_iter()
         .enumerate()

@@ -45,4 +45,8 @@ pub fn assert_bad_input(out: &Output, needle: &str) {
     assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
     assert!(stderr.contains(needle), "{needle:?} in {stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        !stderr.contains("<input>"),
+        "every message names its file or flag: {stderr}"
+    );
 }
