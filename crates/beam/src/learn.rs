@@ -19,7 +19,7 @@ pub enum EmVariant {
 
 /// Options of the EM iteration.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EmOptions {
+pub struct LearnOptions {
     /// The E-step.
     pub variant: EmVariant,
     /// Stop when the mean log-likelihood per pair changes by less than this.
@@ -28,7 +28,7 @@ pub struct EmOptions {
     pub max_iterations: usize,
 }
 
-impl Default for EmOptions {
+impl Default for LearnOptions {
     fn default() -> Self {
         Self {
             variant: EmVariant::Exact,
@@ -40,7 +40,7 @@ impl Default for EmOptions {
 
 /// What EM found.
 #[derive(Clone, Debug, PartialEq)]
-pub struct BeamLearned {
+pub struct Learned {
     /// The learned parameters.
     pub params: BeamParams,
     /// Iterations run.
@@ -67,8 +67,8 @@ pub fn learn(
     pairs: &[[f64; 2]],
     max_range: f64,
     start: BeamParams,
-    options: EmOptions,
-) -> Result<BeamLearned, BeamError> {
+    options: LearnOptions,
+) -> Result<Learned, BeamError> {
     let data: Vec<[f64; 2]> = pairs
         .iter()
         .copied()
@@ -156,7 +156,7 @@ pub fn learn(
         }
     }
     params.validate()?;
-    Ok(BeamLearned {
+    Ok(Learned {
         params,
         iterations,
         log_likelihood_trace: trace,

@@ -16,7 +16,7 @@
 //!
 //! ## Example
 //! ```
-//! use sensor_models_beam::{BeamModel, BeamParams, EmOptions, learn};
+//! use sensor_models_beam::{BeamModel, BeamParams, LearnOptions, learn};
 //! use rand::SeedableRng;
 //!
 //! let truth = BeamParams::default();
@@ -28,7 +28,7 @@
 //!         [model.sample(z_star, &mut rng), z_star]
 //!     })
 //!     .collect();
-//! let learned = learn(&pairs, 10.0, BeamParams { sigma_hit: 0.5, lambda_short: 0.3, ..truth }, EmOptions::default()).unwrap();
+//! let learned = learn(&pairs, 10.0, BeamParams { sigma_hit: 0.5, lambda_short: 0.3, ..truth }, LearnOptions::default()).unwrap();
 //! assert!((learned.params.z_hit - truth.z_hit).abs() < 0.03);
 //! ```
 #![deny(missing_docs)]
@@ -43,7 +43,7 @@ mod table;
 
 pub use density::{BeamModel, Components};
 pub use error::BeamError;
-pub use learn::{BeamLearned, EmOptions, EmVariant, learn, pairs_from_scans};
+pub use learn::{EmVariant, LearnOptions, Learned, learn, pairs_from_scans};
 pub use params::BeamParams;
 pub use score::{BeamScan, BeamScanModel, BeamScorer, Evaluation};
 pub use table::{BeamTable, MAX_TABLE_ENTRIES};

@@ -1,12 +1,8 @@
 //! The beam model's parameters: [`BeamParams`].
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
-use sensor_models_core::{
-    FileError, InvalidValue, JsonError, Validate, parse_json, read_json, to_json_string,
-};
+use sensor_models_core::{InvalidValue, Validate};
 
 /// The intrinsic parameters of the beam model (Table 6.1), with the book's and nav2's names;
 /// `max_range` is the sensor's range (the book's `z_max` as a distance).
@@ -111,31 +107,10 @@ impl BeamParams {
             ..*self
         }
     }
-
-    /// Parses and validates the parameters JSON (unknown keys are refused).
-    ///
-    /// # Errors
-    /// Text that is not the parameters JSON, or a value out of range
-    /// ([`BeamParams::validate`]).
-    pub fn from_json_str(text: &str) -> Result<Self, JsonError> {
-        parse_json(text)
-    }
-
-    /// Reads and validates a parameters JSON file.
-    ///
-    /// # Errors
-    /// The file's path with the operating system's error or the
-    /// [`BeamParams::from_json_str`] error.
-    pub fn read(path: impl AsRef<Path>) -> Result<Self, FileError> {
-        read_json(path)
-    }
-
-    /// The parameters JSON.
-    pub fn to_json_string(&self) -> String {
-        to_json_string(self, true)
-    }
 }
 
+/// The parameters JSON: [`JsonDocument`](sensor_models_core::JsonDocument)'s
+/// `from_json_str`, `read` and `to_json_string` (unknown keys refused, every field validated).
 impl Validate for BeamParams {
     fn validate(&self) -> Result<(), InvalidValue> {
         BeamParams::validate(self)

@@ -2,6 +2,7 @@
 
 use sensor_models_core::{
     PreparedScan, RangeScan, Reading, ScanGeometry, ScanModel, assert_beams_in_scan,
+    assert_one_output_per_pose,
 };
 use sensor_models_maps::Pose2;
 use sensor_models_raycast::RangeCaster;
@@ -215,13 +216,7 @@ impl<C: RangeCaster + ?Sized> PreparedScan for BeamScan<'_, C> {
     }
 
     fn log_likelihoods(&self, poses: &[Pose2], out: &mut [f64]) {
-        assert_eq!(
-            poses.len(),
-            out.len(),
-            "log_likelihoods: {} poses but {} outputs",
-            poses.len(),
-            out.len()
-        );
+        assert_one_output_per_pose(poses, out);
         let n = self.beams.len();
         if n == 0 {
             for (o, p) in out.iter_mut().zip(poses) {

@@ -4,7 +4,7 @@
 use rand::RngExt;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
-use sensor_models_beam::{BeamModel, BeamParams, EmOptions, EmVariant, learn};
+use sensor_models_beam::{BeamModel, BeamParams, EmVariant, LearnOptions, learn};
 
 /// Simpson's rule on [a, b] with n (even) intervals.
 fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
@@ -184,7 +184,7 @@ fn em_recovers_the_generating_parameters_and_the_book_variant_does_not() {
         lambda_short: 2.0,
         max_range: 10.0,
     };
-    let exact = learn(&pairs, 10.0, start, EmOptions::default()).unwrap();
+    let exact = learn(&pairs, 10.0, start, LearnOptions::default()).unwrap();
     let p = exact.params;
     for (name, got, want) in [
         ("z_hit", p.z_hit, truth.z_hit),
@@ -211,9 +211,9 @@ fn em_recovers_the_generating_parameters_and_the_book_variant_does_not() {
         &pairs,
         10.0,
         start,
-        EmOptions {
+        LearnOptions {
             variant: EmVariant::Book,
-            ..EmOptions::default()
+            ..LearnOptions::default()
         },
     )
     .unwrap();

@@ -4,7 +4,7 @@
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use sensor_models_beam::{
-    BeamModel, BeamParams, BeamScorer, BeamTable, EmOptions, Evaluation, learn, pairs_from_scans,
+    BeamModel, BeamParams, BeamScorer, BeamTable, Evaluation, LearnOptions, learn, pairs_from_scans,
 };
 use sensor_models_maps::{Pose2, office};
 use sensor_models_raycast::{
@@ -159,7 +159,7 @@ fn sampled_scans_have_every_failure_mode_and_learning_recovers_them() {
         lambda_short: 2.0,
         max_range: 10.0,
     };
-    let learned = learn(&pairs, 10.0, start, EmOptions::default())
+    let learned = learn(&pairs, 10.0, start, LearnOptions::default())
         .unwrap()
         .params;
     assert!(

@@ -1,6 +1,9 @@
 //! Typed flags that several commands share: value parsers for poses and casters, the
 //! `--unknown` choice, the `--json` switch.
 
+use std::num::NonZeroUsize;
+use std::path::PathBuf;
+
 use sensor_models::core::Pose2;
 use sensor_models::raycast::{CasterKind, UnknownCells};
 
@@ -10,6 +13,43 @@ pub struct JsonOutput {
     /// Print one JSON object on stdout instead of a summary for a person.
     #[arg(long)]
     pub json: bool,
+}
+
+/// What every `score` command reads: a map, a parameters file, a scan, poses, and which beams.
+#[derive(clap::Args, Debug)]
+pub struct ScoringInputs {
+    /// The map: a map_server YAML or a map JSON.
+    pub map: PathBuf,
+    /// Parameters JSON (see the group's help for its keys).
+    #[arg(long)]
+    pub params: PathBuf,
+    /// The scan JSON.
+    #[arg(long)]
+    pub scan: PathBuf,
+    /// JSON poses [[x, y, theta], ...].
+    #[arg(long)]
+    pub poses: PathBuf,
+    /// Use every K-th beam (K >= 1).
+    #[arg(long, default_value = "1")]
+    pub beam_step: NonZeroUsize,
+}
+
+/// What the landmark commands that score or associate read: landmarks, measurements, a pose,
+/// the sensor's noise.
+#[derive(clap::Args, Debug)]
+pub struct LandmarkInputs {
+    /// Landmarks JSON {"landmarks": [{"id", "x", "y", "signature"}]}.
+    #[arg(long)]
+    pub landmarks: PathBuf,
+    /// Measurements JSON [{"range", "bearing", "signature"}].
+    #[arg(long)]
+    pub measurements: PathBuf,
+    /// The robot pose x,y,theta.
+    #[arg(long, value_parser = pose)]
+    pub pose: Pose2,
+    /// Parameters JSON {"sigma_range", "sigma_bearing", "sigma_signature"}.
+    #[arg(long)]
+    pub params: PathBuf,
 }
 
 /// `--unknown free|occupied`: whether unknown cells stop rays.

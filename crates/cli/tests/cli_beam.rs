@@ -2,6 +2,7 @@
 //! library, and the bad-input contract.
 
 use sensor_models::beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
+use sensor_models::core::JsonDocument;
 use sensor_models::maps::{Pose2, office, save_map};
 use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, RangeScan, build_caster};
 use serde_json::Value;

@@ -1,6 +1,7 @@
 //! `sensor-models likelihood-field score | learn`: equal to the library, learn from a CARMEN log
 //! the test writes, bad input exits 2 with one line.
 
+use sensor_models::core::JsonDocument;
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
 use sensor_models::maps::{Pose2, office, save_map};
 use sensor_models::raycast::{

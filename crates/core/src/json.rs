@@ -55,3 +55,51 @@ pub fn to_json_string<T: serde::Serialize + ?Sized>(value: &T, pretty: bool) -> 
     };
     out.unwrap_or_else(|e| serde_json::Value::String(e.to_string()).to_string())
 }
+
+/// A JSON document type of the project: parameters files and the like. Every type that is
+/// `Validate` and serde-(de)serializable gets the three verbs, the same way in every crate.
+///
+/// ```
+/// use sensor_models_core::{InvalidValue, JsonDocument, Validate};
+/// #[derive(Debug, serde::Serialize, serde::Deserialize)]
+/// #[serde(deny_unknown_fields)]
+/// struct Gain { k: f64 }
+/// impl Validate for Gain {
+///     fn validate(&self) -> Result<(), InvalidValue> {
+///         if self.k > 0.0 { Ok(()) } else { Err(InvalidValue::new("k", self.k, "must be > 0")) }
+///     }
+/// }
+/// assert!(Gain::from_json_str(r#"{"k": 2.0}"#).is_ok());
+/// assert!(Gain::from_json_str(r#"{"k": -1}"#).unwrap_err().to_string().contains("`k` = -1"));
+/// assert!(Gain::from_json_str(r#"{"k": 1, "j": 2}"#).is_err());
+/// ```
+pub trait JsonDocument: Sized {
+    /// Parses and validates the document.
+    ///
+    /// # Errors
+    /// As [`parse_json`].
+    fn from_json_str(text: &str) -> Result<Self, JsonError>;
+
+    /// Reads and validates a document file.
+    ///
+    /// # Errors
+    /// As [`read_json`].
+    fn read(path: impl AsRef<Path>) -> Result<Self, FileError>;
+
+    /// The document as (pretty-printed) JSON.
+    fn to_json_string(&self) -> String;
+}
+
+impl<T: DeserializeOwned + serde::Serialize + Validate> JsonDocument for T {
+    fn from_json_str(text: &str) -> Result<Self, JsonError> {
+        parse_json(text)
+    }
+
+    fn read(path: impl AsRef<Path>) -> Result<Self, FileError> {
+        read_json(path)
+    }
+
+    fn to_json_string(&self) -> String {
+        to_json_string(self, true)
+    }
+}

@@ -50,8 +50,8 @@ mod weights;
 
 pub use contract::{ContractViolation, check_scan_model};
 pub use error::{FileError, FileErrorKind, InvalidValue, JsonError};
-pub use json::{Validate, parse_json, read_json, to_json_string};
-pub use model::{PreparedScan, ScanModel, assert_beams_in_scan};
+pub use json::{JsonDocument, Validate, parse_json, read_json, to_json_string};
+pub use model::{PreparedScan, ScanModel, assert_beams_in_scan, assert_one_output_per_pose};
 pub use pose::{Pose2, wrap_angle};
 pub use scan::{
     MAX_ANGLE, MAX_BEAMS, MAX_DISTANCE, RangeScan, Reading, ScanGeometry, ScanLayout, f32_as_f64,

@@ -104,17 +104,26 @@ pub trait PreparedScan: Send + Sync {
     /// # Panics
     /// If `poses` and `out` differ in length.
     fn log_likelihoods(&self, poses: &[Pose2], out: &mut [f64]) {
-        assert_eq!(
-            poses.len(),
-            out.len(),
-            "log_likelihoods: {} poses but {} outputs",
-            poses.len(),
-            out.len()
-        );
+        assert_one_output_per_pose(poses, out);
         for (o, p) in out.iter_mut().zip(poses) {
             *o = self.log_likelihood(p);
         }
     }
+}
+
+/// Panics unless `out` has one slot per pose: the check every `log_likelihoods` makes.
+///
+/// # Panics
+/// With a message giving both lengths.
+#[inline]
+pub fn assert_one_output_per_pose(poses: &[Pose2], out: &[f64]) {
+    assert_eq!(
+        poses.len(),
+        out.len(),
+        "log_likelihoods: {} poses but {} outputs",
+        poses.len(),
+        out.len()
+    );
 }
 
 /// Panics unless every beam index is a beam of the scan: the check every `prepare` makes.

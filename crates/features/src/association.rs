@@ -25,15 +25,17 @@ pub enum AssociationMethod {
 }
 
 impl std::str::FromStr for AssociationMethod {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = sensor_models_core::InvalidValue;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "ml" => Ok(Self::MaximumLikelihood),
             "nn" => Ok(Self::NearestNeighbor),
             "gnn" => Ok(Self::GlobalNearestNeighbor),
             "jcbb" => Ok(Self::Jcbb),
-            other => Err(format!(
-                "unknown method `{other}` (expected ml, nn, gnn or jcbb)"
+            other => Err(sensor_models_core::InvalidValue::new(
+                "method",
+                other,
+                "expected ml, nn, gnn or jcbb",
             )),
         }
     }

@@ -1,10 +1,10 @@
 //! The range-bearing-signature landmark model (Table 6.4) and its Jacobians: [`FeatureModel`].
 
-use std::path::{Path, PathBuf};
-
 use nalgebra::{Matrix3, Matrix3x2, Vector3};
 use sensor_models_maps::{Landmark, Pose2, wrap_angle};
 use serde::{Deserialize, Serialize};
+
+use sensor_models_core::{InvalidValue, Validate};
 
 use crate::error::FeatureError;
 
@@ -30,6 +30,7 @@ impl Measurement {
 ///
 /// JSON: `{"sigma_range", "sigma_bearing", "sigma_signature"}`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LandmarkParams {
     /// Range noise, metres.
     pub sigma_range: f64,
@@ -41,50 +42,20 @@ pub struct LandmarkParams {
 
 impl LandmarkParams {
     /// Every sigma must be finite and > 0.
-    pub fn validate(&self) -> Result<(), FeatureError> {
+    ///
+    /// # Errors
+    /// The first sigma that is not.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
         for (field, v) in [
             ("sigma_range", self.sigma_range),
             ("sigma_bearing", self.sigma_bearing),
             ("sigma_signature", self.sigma_signature),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(FeatureError::InvalidParameter {
-                    path: PathBuf::from("<input>"),
-                    field,
-                    value: v.to_string(),
-                    reason: "must be finite and > 0".into(),
-                });
+                return Err(InvalidValue::new(field, v, "must be finite and > 0"));
             }
         }
         Ok(())
-    }
-
-    /// Reads and validates a parameters JSON file.
-    pub fn read(path: impl AsRef<Path>) -> Result<Self, FeatureError> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| FeatureError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let p: Self = serde_json::from_str(&text).map_err(|e| FeatureError::Json {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        p.validate().map_err(|e| match e {
-            FeatureError::InvalidParameter {
-                field,
-                value,
-                reason,
-                ..
-            } => FeatureError::InvalidParameter {
-                path: path.to_path_buf(),
-                field,
-                value,
-                reason,
-            },
-            other => other,
-        })?;
-        Ok(p)
     }
 
     /// The measurement noise covariance `Q = diag(sigma_r^2, sigma_phi^2, sigma_s^2)`.
@@ -235,4 +206,12 @@ impl FeatureModel {
 pub fn mahalanobis_squared(v: &Vector3<f64>, s: &Matrix3<f64>) -> Option<f64> {
     let chol = s.cholesky()?;
     Some(v.dot(&chol.solve(v)))
+}
+
+/// The parameters JSON: [`JsonDocument`](sensor_models_core::JsonDocument)'s
+/// `from_json_str`, `read` and `to_json_string` (unknown keys refused, every field validated).
+impl Validate for LandmarkParams {
+    fn validate(&self) -> Result<(), InvalidValue> {
+        LandmarkParams::validate(self)
+    }
 }

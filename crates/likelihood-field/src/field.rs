@@ -1,6 +1,8 @@
 //! Table 6.3 of *Probabilistic Robotics* with a precomputed per-cell table: [`LikelihoodField`].
 
-use sensor_models_core::{PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan};
+use sensor_models_core::{
+    PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan, assert_one_output_per_pose,
+};
 use sensor_models_maps::{
     CellState, DistanceField, DistanceOptions, GridGeometry, OccupancyGrid, Pose2,
 };
@@ -302,13 +304,7 @@ impl PreparedScan for FieldScan<'_> {
     }
 
     fn log_likelihoods(&self, poses: &[Pose2], out: &mut [f64]) {
-        assert_eq!(
-            poses.len(),
-            out.len(),
-            "log_likelihoods: {} poses but {} outputs",
-            poses.len(),
-            out.len()
-        );
+        assert_one_output_per_pose(poses, out);
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;

@@ -1,12 +1,8 @@
 //! The parameters of the likelihood field: [`LikelihoodFieldParams`].
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
-use sensor_models_core::{
-    FileError, InvalidValue, JsonError, Validate, parse_json, read_json, to_json_string,
-};
+use sensor_models_core::{InvalidValue, Validate};
 
 /// The likelihood field's parameters, with nav2_amcl's names (Table 6.3: z_hit, z_rand,
 /// sigma_hit; z_max is not needed because max-range readings are skipped).
@@ -15,6 +11,7 @@ use sensor_models_core::{
 /// (metres; nav2's `laser_likelihood_max_dist`).
 ///
 /// ```
+/// use sensor_models_core::JsonDocument;
 /// use sensor_models_likelihood_field::LikelihoodFieldParams;
 /// let p = LikelihoodFieldParams::from_json_str(
 ///     r#"{"z_hit": 0.9, "z_rand": 0.1, "sigma_hit": 0.2, "max_range": 12.0}"#).unwrap();
@@ -86,29 +83,6 @@ impl LikelihoodFieldParams {
         Ok(())
     }
 
-    /// Parses and validates the parameters JSON (unknown keys are refused).
-    ///
-    /// # Errors
-    /// Text that is not the parameters JSON, or a value out of range
-    /// ([`LikelihoodFieldParams::validate`]).
-    pub fn from_json_str(text: &str) -> Result<Self, JsonError> {
-        parse_json(text)
-    }
-
-    /// Reads and validates a parameters JSON file.
-    ///
-    /// # Errors
-    /// The file's path with the operating system's error or the
-    /// [`LikelihoodFieldParams::from_json_str`] error.
-    pub fn read(path: impl AsRef<Path>) -> Result<Self, FileError> {
-        read_json(path)
-    }
-
-    /// The parameters JSON.
-    pub fn to_json_string(&self) -> String {
-        to_json_string(self, true)
-    }
-
     /// `q(d) = z_hit N(d; 0, sigma_hit^2) + z_rand / max_range`, Table 6.3's per-beam factor.
     #[inline]
     pub fn q(&self, distance: f64) -> f64 {
@@ -118,6 +92,8 @@ impl LikelihoodFieldParams {
     }
 }
 
+/// The parameters JSON: [`JsonDocument`](sensor_models_core::JsonDocument)'s
+/// `from_json_str`, `read` and `to_json_string` (unknown keys refused, every field validated).
 impl Validate for LikelihoodFieldParams {
     fn validate(&self) -> Result<(), InvalidValue> {
         LikelihoodFieldParams::validate(self)

@@ -2,6 +2,7 @@
 //! direct per-beam evaluation, the unknown-space rules, mounted sensors, discrimination on a
 //! simulated scan, EM sample-and-recover, and nav2's formulas on hand-computed cases.
 
+use sensor_models_core::JsonDocument;
 use std::f64::consts::PI;
 
 use rand::rngs::StdRng;

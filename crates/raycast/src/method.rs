@@ -8,9 +8,10 @@ use crate::bresenham::BresenhamCaster;
 use crate::caster::{RangeCaster, UnknownCells};
 use crate::cddt::{CddtCaster, DEFAULT_HEADING_BINS};
 use crate::dda::ExactCaster;
-use crate::error::{RaycastError, invalid};
+use crate::error::RaycastError;
 use crate::lut::{DEFAULT_LUT_BUDGET, LookupTableCaster};
 use crate::marching::MarchingCaster;
+use sensor_models_core::InvalidValue;
 
 /// The six casters, by the names the CLI uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -54,13 +55,13 @@ impl CasterKind {
 }
 
 impl FromStr for CasterKind {
-    type Err = RaycastError;
+    type Err = InvalidValue;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         CasterKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
             .ok_or_else(|| {
-                invalid(
+                InvalidValue::new(
                     "method",
                     s,
                     "expected bresenham, dda, ray-marching, cddt, pcddt or lut",

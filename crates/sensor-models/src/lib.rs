@@ -58,9 +58,9 @@ pub mod prelude {
     #[cfg(feature = "beam")]
     pub use sensor_models_beam::{BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
     pub use sensor_models_core::{
-        BeamSelection, Pose2, PreparedScan, RangeScan, Reading, ScanGeometry, ScanLayout,
-        ScanModel, add_log_likelihoods, effective_sample_size, log_sum_exp, normalize_log_weights,
-        wrap_angle,
+        BeamSelection, JsonDocument, Pose2, PreparedScan, RangeScan, Reading, ScanGeometry,
+        ScanLayout, ScanModel, add_log_likelihoods, effective_sample_size, log_sum_exp,
+        normalize_log_weights, wrap_angle,
     };
     #[cfg(feature = "features")]
     pub use sensor_models_features::{

@@ -1,13 +1,13 @@
 //! `sensor-models beam density | score | sample | learn`.
 
-use std::num::NonZeroUsize;
+use sensor_models::core::JsonDocument;
 use std::path::{Path, PathBuf};
 
 use rand::SeedableRng;
 use serde_json::json;
 
 use sensor_models::beam::{
-    BeamModel, BeamParams, BeamScorer, EmOptions, Evaluation, learn, pairs_from_scans,
+    BeamModel, BeamParams, BeamScorer, Evaluation, LearnOptions, learn, pairs_from_scans,
 };
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
 use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, RangeScan, build_caster};
@@ -67,23 +67,11 @@ pub struct DensityArgs {
 /// `beam score MAP --params B --scan S --poses POSES`.
 #[derive(clap::Args, Debug)]
 pub struct ScoreArgs {
-    /// The map: a map_server YAML or a map JSON.
-    map: PathBuf,
-    /// Parameters JSON.
-    #[arg(long)]
-    params: PathBuf,
-    /// The scan JSON.
-    #[arg(long)]
-    scan: PathBuf,
-    /// JSON poses [[x, y, theta], ...].
-    #[arg(long)]
-    poses: PathBuf,
+    #[command(flatten)]
+    inputs: args::ScoringInputs,
     /// The caster for z*.
     #[arg(long, default_value = "dda", value_parser = args::caster_kind)]
     method: CasterKind,
-    /// Use every K-th beam (K >= 1).
-    #[arg(long, default_value = "1")]
-    beam_step: NonZeroUsize,
     /// Evaluate the exact density per beam instead of the (z*, z) table.
     #[arg(long)]
     exact: bool,
@@ -270,12 +258,12 @@ pub fn density(
 
 /// `beam score`.
 pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
-    let json = args.output.json;
-    let grid = load_map(&args.map, LoadOptions::default())?;
-    let params = BeamParams::read(&args.params)?;
+    let (json, inputs) = (args.output.json, &args.inputs);
+    let grid = load_map(&inputs.map, LoadOptions::default())?;
+    let params = BeamParams::read(&inputs.params)?;
     let model = BeamModel::new(params)?;
-    let scan = RangeScan::read(&args.scan)?;
-    let poses = read_poses(&args.poses)?;
+    let scan = RangeScan::read(&inputs.scan)?;
+    let poses = read_poses(&inputs.poses)?;
     let caster = build_caster(
         args.method,
         &grid,
@@ -288,7 +276,7 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
         Evaluation::Table
     };
     let scorer = BeamScorer::new(model, evaluation);
-    let beams = BeamSelection::Every(args.beam_step.get()).indices(scan.geometry().beam_count());
+    let beams = BeamSelection::Every(inputs.beam_step.get()).indices(scan.geometry().beam_count());
     let mut out = vec![0.0; poses.len()];
     scorer.scan_log_likelihoods(caster.as_ref(), &scan, &beams, &poses, &mut out);
     let header = format!(
@@ -374,7 +362,7 @@ pub fn learn_params(
         lambda_short: 1.0,
         ..BeamParams::default()
     };
-    let learned = learn(&pairs, max_range, start, EmOptions::default())?;
+    let learned = learn(&pairs, max_range, start, LearnOptions::default())?;
     if let Some(plot) = &plot {
         let model = BeamModel::new(learned.params)?;
         let window = (0.02 * max_range).max(0.05);

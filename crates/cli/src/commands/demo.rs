@@ -17,7 +17,7 @@ use rand::SeedableRng;
 use serde_json::json;
 
 use sensor_models::beam::{
-    BeamModel, BeamParams, BeamScorer, EmOptions, Evaluation, learn, pairs_from_scans,
+    BeamModel, BeamParams, BeamScorer, Evaluation, LearnOptions, learn, pairs_from_scans,
 };
 use sensor_models::features::{FeatureModel, LandmarkParams, Measurement};
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
@@ -363,7 +363,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         lambda_short: 2.0,
         max_range: 10.0,
     };
-    let learned = learn(&pairs, 10.0, start, EmOptions::default())?;
+    let learned = learn(&pairs, 10.0, start, LearnOptions::default())?;
     let learn_time = learn_started.elapsed().as_secs_f64();
 
     let rows: Vec<(&str, &Scores, usize)> = vec![

@@ -12,8 +12,7 @@ use serde_json::json;
 
 use sensor_models::ScanModel;
 use sensor_models::beam::{
-    BeamModel, BeamParams, BeamScanModel, BeamScorer, EmOptions, Evaluation, learn,
-    pairs_from_scans,
+    BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation, learn, pairs_from_scans,
 };
 use sensor_models::likelihood_field::{
     AmclAggregation, AmclLikelihoodField, FieldOptions, LearnOptions, LikelihoodField,
@@ -193,7 +192,7 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
             &pairs_from_scans(exact, &training, max_range),
             max_range,
             beam_default,
-            EmOptions::default(),
+            sensor_models::beam::LearnOptions::default(),
         )?
         .params
     };

@@ -1,5 +1,6 @@
 //! `sensor-models features likelihood | associate | sample-pose`.
 
+use sensor_models::core::JsonDocument;
 use std::path::{Path, PathBuf};
 
 use rand::SeedableRng;
@@ -31,23 +32,12 @@ impl FeaturesCommand {
     /// Runs the command.
     pub fn run(self) -> Result<(), CliError> {
         match self {
-            FeaturesCommand::Likelihood(a) => likelihood(
-                &a.landmarks,
-                &a.measurements,
-                a.pose,
-                &a.params,
-                &a.correspondences,
-                a.output.json,
-            ),
-            FeaturesCommand::Associate(a) => associate_cmd(
-                &a.landmarks,
-                &a.measurements,
-                a.pose,
-                &a.params,
-                a.method,
-                a.pose_cov.as_deref(),
-                a.output.json,
-            ),
+            FeaturesCommand::Likelihood(a) => {
+                likelihood(&a.inputs, &a.correspondences, a.output.json)
+            }
+            FeaturesCommand::Associate(a) => {
+                associate_cmd(&a.inputs, a.method, a.pose_cov.as_deref(), a.output.json)
+            }
             FeaturesCommand::Extract(a) => extract_cmd(&a.scan, a.sigma_range, a.output.json),
             FeaturesCommand::SamplePose(a) => sample_pose(
                 &a.landmarks,
@@ -64,18 +54,8 @@ impl FeaturesCommand {
 /// `features likelihood`.
 #[derive(clap::Args, Debug)]
 pub struct LikelihoodArgs {
-    /// Landmarks JSON {"landmarks": [{"id", "x", "y", "signature"}]}.
-    #[arg(long)]
-    landmarks: PathBuf,
-    /// Measurements JSON [{"range", "bearing", "signature"}].
-    #[arg(long)]
-    measurements: PathBuf,
-    /// The robot pose x,y,theta.
-    #[arg(long, value_parser = args::pose)]
-    pose: Pose2,
-    /// Parameters JSON {"sigma_range", "sigma_bearing", "sigma_signature"}.
-    #[arg(long)]
-    params: PathBuf,
+    #[command(flatten)]
+    inputs: args::LandmarkInputs,
     /// The landmark id of each measurement: j1,j2,...
     #[arg(long)]
     correspondences: String,
@@ -86,18 +66,8 @@ pub struct LikelihoodArgs {
 /// `features associate`.
 #[derive(clap::Args, Debug)]
 pub struct AssociateArgs {
-    /// Landmarks JSON.
-    #[arg(long)]
-    landmarks: PathBuf,
-    /// Measurements JSON.
-    #[arg(long)]
-    measurements: PathBuf,
-    /// The robot pose x,y,theta.
-    #[arg(long, value_parser = args::pose)]
-    pose: Pose2,
-    /// Parameters JSON.
-    #[arg(long)]
-    params: PathBuf,
+    #[command(flatten)]
+    inputs: args::LandmarkInputs,
     /// ml, nn, gnn or jcbb.
     #[arg(long, default_value = "jcbb")]
     method: AssociationMethod,
@@ -175,13 +145,16 @@ fn measurements_of(path: &Path) -> Result<Vec<Measurement>, CliError> {
 
 /// `features likelihood`.
 pub fn likelihood(
-    landmarks: &Path,
-    measurements: &Path,
-    pose: Pose2,
-    params: &Path,
+    inputs: &args::LandmarkInputs,
     correspondences: &str,
     json: bool,
 ) -> Result<(), CliError> {
+    let (landmarks, measurements, pose, params) = (
+        &inputs.landmarks,
+        &inputs.measurements,
+        inputs.pose,
+        &inputs.params,
+    );
     let map = LandmarkMap::read(landmarks)?;
     let z = measurements_of(measurements)?;
     let model = model_of(params)?;
@@ -229,17 +202,15 @@ pub fn likelihood(
 
 /// `features associate`.
 pub fn associate_cmd(
-    landmarks: &Path,
-    measurements: &Path,
-    pose: Pose2,
-    params: &Path,
+    inputs: &args::LandmarkInputs,
     method: AssociationMethod,
     pose_cov: Option<&str>,
     json: bool,
 ) -> Result<(), CliError> {
-    let map = LandmarkMap::read(landmarks)?;
-    let z = measurements_of(measurements)?;
-    let model = model_of(params)?;
+    let pose = inputs.pose;
+    let map = LandmarkMap::read(&inputs.landmarks)?;
+    let z = measurements_of(&inputs.measurements)?;
+    let model = model_of(&inputs.params)?;
     let mut options = AssociationOptions {
         method,
         ..AssociationOptions::default()

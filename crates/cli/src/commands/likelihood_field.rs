@@ -1,6 +1,6 @@
 //! `sensor-models likelihood-field score | learn`.
 
-use std::num::NonZeroUsize;
+use sensor_models::core::JsonDocument;
 use std::path::{Path, PathBuf};
 
 use sensor_models::likelihood_field::{
@@ -28,16 +28,7 @@ impl LikelihoodFieldCommand {
     /// Runs the command.
     pub fn run(self) -> Result<(), CliError> {
         match self {
-            LikelihoodFieldCommand::Score(a) => score(
-                &a.map,
-                &a.params,
-                &a.scan,
-                &a.poses,
-                a.beam_step.get(),
-                a.mode,
-                a.bilinear,
-                a.output.json,
-            ),
+            LikelihoodFieldCommand::Score(a) => score(&a),
             LikelihoodFieldCommand::Learn(a) => {
                 learn(&a.map, &a.carmen, a.max_range, a.scans, a.output.json)
             }
@@ -48,20 +39,9 @@ impl LikelihoodFieldCommand {
 /// `likelihood-field score MAP --params L --scan S --poses POSES`.
 #[derive(clap::Args, Debug)]
 pub struct ScoreArgs {
-    /// The map: a map_server YAML or a map JSON.
-    map: PathBuf,
-    /// Parameters JSON {"z_hit", "z_rand", "sigma_hit", "max_range"[, "distance_cap"]}.
-    #[arg(long)]
-    params: PathBuf,
-    /// The scan JSON.
-    #[arg(long)]
-    scan: PathBuf,
-    /// JSON poses [[x, y, theta], ...].
-    #[arg(long)]
-    poses: PathBuf,
-    /// Use every K-th beam (K >= 1).
-    #[arg(long, default_value = "1")]
-    beam_step: NonZeroUsize,
+    /// (Parameters JSON: {"z_hit", "z_rand", "sigma_hit", "max_range"[, "distance_cap"]}.)
+    #[command(flatten)]
+    inputs: args::ScoringInputs,
     /// The scoring rule.
     #[arg(long, value_enum, default_value = "book")]
     mode: ScoreMode,
@@ -106,17 +86,15 @@ pub enum ScoreMode {
 }
 
 /// `likelihood-field score`.
-#[allow(clippy::too_many_arguments)]
-pub fn score(
-    map: &Path,
-    params: &Path,
-    scan: &Path,
-    poses: &Path,
-    beam_step: usize,
-    mode: ScoreMode,
-    bilinear: bool,
-    json: bool,
-) -> Result<(), CliError> {
+pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
+    let (json, mode, bilinear) = (args.output.json, args.mode, args.bilinear);
+    let (map, params, scan, poses) = (
+        &args.inputs.map,
+        &args.inputs.params,
+        &args.inputs.scan,
+        &args.inputs.poses,
+    );
+    let beam_step = args.inputs.beam_step.get();
     let grid = load_map(map, LoadOptions::default())?;
     let params = LikelihoodFieldParams::read(params)?;
     let scan = RangeScan::read(scan)?;
