@@ -70,6 +70,9 @@ pub struct BeamModel {
 
 impl BeamModel {
     /// The model of validated parameters.
+    ///
+    /// # Errors
+    /// A parameter out of range ([`BeamParams::validate`](crate::BeamParams::validate)).
     pub fn new(params: BeamParams) -> Result<Self, BeamError> {
         params.validate()?;
         Ok(Self { params })

@@ -63,6 +63,9 @@ pub struct Learned {
 /// `sigma^2 = sum r (z - z*)^2 / sum r (1 + (a phi(a) - b phi(b)) / (Phi(b) - Phi(a)))`,
 /// `a = -z*/sigma`, `b = (max - z*)/sigma`, by fixed-point iteration (the truncated Gaussian's
 /// likelihood equation).
+///
+/// # Errors
+/// Fewer than 20 usable pairs ([`BeamError::TooFewPairs`](crate::BeamError::TooFewPairs)), a `max_range` that is not finite and > 0, or a starting point out of range.
 pub fn learn(
     pairs: &[[f64; 2]],
     max_range: f64,

@@ -65,6 +65,9 @@ impl BeamParams {
 
     /// Checks every field: weights finite, >= 0 and summing to 1 within 1e-6; sigma_hit,
     /// lambda_short and max_range finite and > 0.
+    ///
+    /// # Errors
+    /// The first field out of range, named.
     pub fn validate(&self) -> Result<(), InvalidValue> {
         let names = ["z_hit", "z_short", "z_max", "z_rand"];
         for (name, w) in names.into_iter().zip(self.weights()) {

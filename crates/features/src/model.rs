@@ -99,6 +99,9 @@ fn log_normal(e: f64, sigma: f64) -> f64 {
 
 impl FeatureModel {
     /// A model with validated noise and a sensor mounting pose on the robot.
+    ///
+    /// # Errors
+    /// A sigma that is not finite and > 0.
     pub fn new(params: LandmarkParams, sensor_pose: Pose2) -> Result<Self, FeatureError> {
         params.validate()?;
         Ok(Self {

@@ -74,6 +74,9 @@ pub struct AmclLikelihoodField {
 impl AmclLikelihoodField {
     /// Builds nav2's distance map: obstacles are cells of value 100, distances capped at the
     /// parameters' `distance_cap` (nav2's `laser_likelihood_max_dist`, default 2 m).
+    ///
+    /// # Errors
+    /// A parameter out of range ([`LikelihoodFieldParams::validate`](crate::LikelihoodFieldParams::validate)).
     pub fn new(
         grid: &OccupancyGrid,
         params: LikelihoodFieldParams,

@@ -85,6 +85,9 @@ pub struct LikelihoodField {
 impl LikelihoodField {
     /// Builds the field of a grid: validates the parameters, computes the exact distance field
     /// (capped if the parameters say so) and the table.
+    ///
+    /// # Errors
+    /// A parameter out of range ([`LikelihoodFieldParams::validate`](crate::LikelihoodFieldParams::validate)).
     pub fn new(
         grid: &OccupancyGrid,
         params: LikelihoodFieldParams,

@@ -52,6 +52,9 @@ pub struct Learned {
 /// in a map, the map's largest obstacle distance ([`learn_from_scans`] uses it); `None` takes the
 /// largest distance in the data. Distances beyond `d_max` are dropped. docs/models.md explains
 /// how this maps onto Table 6.3's `q`.
+///
+/// # Errors
+/// Too few finite distances ([`LikelihoodFieldError::TooFewReadings`](crate::LikelihoodFieldError::TooFewReadings)), or options out of range.
 pub fn learn_from_distances(
     distances: &[f64],
     d_max: Option<f64>,
@@ -172,6 +175,9 @@ fn endpoint_distances_in(
 
 /// Learns the parameters from scans at known poses (e.g. a CARMEN log with corrected poses);
 /// the uniform component spans the map's obstacle distances.
+///
+/// # Errors
+/// Too few valid endpoints on the map to learn from ([`LikelihoodFieldError::TooFewReadings`](crate::LikelihoodFieldError::TooFewReadings)), or a `max_range` out of range.
 pub fn learn_from_scans(
     grid: &OccupancyGrid,
     scans: &[(Pose2, RangeScan)],

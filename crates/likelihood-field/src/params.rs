@@ -55,6 +55,9 @@ fn bad(field: &'static str, value: f64, reason: &str) -> InvalidValue {
 impl LikelihoodFieldParams {
     /// Checks every field: weights finite and >= 0 with `0 < z_hit + z_rand <= 1`,
     /// `sigma_hit > 0`, `max_range > 0`, a cap (if any) >= 0, all finite.
+    ///
+    /// # Errors
+    /// The first field out of range, named.
     pub fn validate(&self) -> Result<(), InvalidValue> {
         for (field, v) in [("z_hit", self.z_hit), ("z_rand", self.z_rand)] {
             if !(v.is_finite() && v >= 0.0) {

@@ -71,6 +71,9 @@ impl std::error::Error for GeometryError {}
 impl GridGeometry {
     /// A geometry of `width` x `height` cells of side `resolution` metres at `origin`, limited to
     /// [`DEFAULT_MAX_CELLS`].
+    ///
+    /// # Errors
+    /// A zero width or height, more cells than the limit, or a resolution or origin that is not finite (and positive).
     pub fn new(
         width: usize,
         height: usize,
@@ -81,6 +84,9 @@ impl GridGeometry {
     }
 
     /// As [`GridGeometry::new`], with a caller-chosen cell limit.
+    ///
+    /// # Errors
+    /// As [`GridGeometry::new`], against `max_cells`.
     pub fn with_limit(
         width: usize,
         height: usize,

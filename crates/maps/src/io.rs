@@ -38,6 +38,9 @@ fn format_of(path: &Path) -> Result<Format, MapError> {
 /// println!("{} x {} cells", grid.width(), grid.height());
 /// # Ok::<(), sensor_models_maps::MapError>(())
 /// ```
+///
+/// # Errors
+/// An unknown extension, a file that cannot be read, or one that is not a valid map of its format ([`MapError`]); `.yaml` without the `ros` feature is [`MapError::FeatureDisabled`].
 pub fn load_map(path: impl AsRef<Path>, options: LoadOptions) -> Result<OccupancyGrid, MapError> {
     let path = path.as_ref();
     match format_of(path)? {
@@ -60,6 +63,9 @@ pub fn load_map(path: impl AsRef<Path>, options: LoadOptions) -> Result<Occupanc
 
 /// Writes a map by extension: `.yaml` writes the YAML and a trinary PGM beside it (map_saver's
 /// format), `.json` the map JSON.
+///
+/// # Errors
+/// An unknown extension, or a file that cannot be written; `.yaml` without the `ros` feature is [`MapError::FeatureDisabled`].
 pub fn save_map(grid: &OccupancyGrid, path: impl AsRef<Path>) -> Result<(), MapError> {
     let path = path.as_ref();
     match format_of(path)? {

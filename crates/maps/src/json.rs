@@ -29,6 +29,9 @@ fn whole_number(path: &Path, key: &str, v: &Value) -> Result<u64, MapError> {
 }
 
 /// Parses map JSON text; `path` names the source in errors.
+///
+/// # Errors
+/// Text that is not a map JSON, a field out of range, a data length that is not width x height, or more cells than `options.max_cells`.
 pub fn parse_map_json(
     text: &str,
     path: &Path,

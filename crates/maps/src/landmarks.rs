@@ -44,6 +44,9 @@ struct LandmarkFile {
 
 impl LandmarkMap {
     /// A map from landmarks; ids must be unique and positions and signatures finite.
+    ///
+    /// # Errors
+    /// A duplicate id, or a non-finite position or signature.
     pub fn new(landmarks: Vec<Landmark>) -> Result<Self, MapError> {
         Self::validated(landmarks, &memory_path())
     }
@@ -102,6 +105,9 @@ impl LandmarkMap {
     }
 
     /// Parses the landmarks JSON.
+    ///
+    /// # Errors
+    /// Text that is not a landmarks JSON, a duplicate id, or a non-finite position or signature.
     pub fn from_json_str(text: &str) -> Result<Self, MapError> {
         Self::parse(text, &memory_path())
     }
@@ -116,6 +122,9 @@ impl LandmarkMap {
     }
 
     /// Reads a landmarks JSON file.
+    ///
+    /// # Errors
+    /// As [`LandmarkMap::from_json_str`], or the file cannot be read; the path is named.
     pub fn read(path: impl AsRef<Path>) -> Result<Self, MapError> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
@@ -131,6 +140,9 @@ impl LandmarkMap {
     }
 
     /// Writes the landmarks JSON file.
+    ///
+    /// # Errors
+    /// The file cannot be written; the path is named.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<(), MapError> {
         let path = path.as_ref();
         std::fs::write(path, self.to_json_string()).map_err(|source| MapError::Io {

@@ -82,6 +82,9 @@ impl OccupancyGrid {
 
     /// A grid from row-major cell values; the length must be width x height and every value in
     /// -1..=100.
+    ///
+    /// # Errors
+    /// A data length that is not width x height, or a value outside -1..=100.
     pub fn new(geometry: GridGeometry, data: Vec<i8>) -> Result<Self, MapError> {
         if data.len() != geometry.len() {
             return Err(MapError::DataLength {

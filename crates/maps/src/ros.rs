@@ -74,6 +74,9 @@ pub struct MapYaml {
 
 /// Parses map_server YAML text; `yaml_path` names the file (for errors) and the folder that
 /// the image path is relative to.
+///
+/// # Errors
+/// Text that is not a mapping, a missing or out-of-range field, or an unknown mode.
 pub fn parse_map_yaml(text: &str, yaml_path: &Path) -> Result<MapYaml, MapError> {
     let doc: Value = serde_saphyr::from_str(text).map_err(|e| MapError::Syntax {
         path: yaml_path.to_path_buf(),
@@ -258,6 +261,9 @@ fn pixels(image: &DynamicImage) -> (Vec<Pixel>, f64) {
 
 /// Applies map_server's pixel rules to a decoded image (row 0 at the top), giving a grid with
 /// row 0 at the bottom. `path` names the image in errors.
+///
+/// # Errors
+/// An image with no pixels, or more cells than `options.max_cells`.
 pub fn grid_from_image(
     image: &DynamicImage,
     meta: &MapYaml,
@@ -301,6 +307,9 @@ pub fn grid_from_image(
 }
 
 /// Reads a map_server YAML and its image.
+///
+/// # Errors
+/// The YAML or its image cannot be read, or either is not valid (each error names its file).
 pub fn read_ros_map(
     yaml_path: impl AsRef<Path>,
     options: LoadOptions,
@@ -332,6 +341,9 @@ fn saver_pixel(value: i8) -> u8 {
 
 /// Writes a grid as map_saver does: `<stem>.pgm` (binary, trinary 0 / 254 / 205) beside the
 /// YAML at `yaml_path`.
+///
+/// # Errors
+/// Either file cannot be written (the error names it).
 pub fn write_ros_map(grid: &OccupancyGrid, yaml_path: impl AsRef<Path>) -> Result<(), MapError> {
     let yaml_path = yaml_path.as_ref();
     let stem = yaml_path

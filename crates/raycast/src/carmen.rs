@@ -85,6 +85,9 @@ pub struct LoggedScan {
 }
 
 /// Reads a CARMEN log (plain text, or gzip when the name ends in `.gz`).
+///
+/// # Errors
+/// The file cannot be read or decompressed, is not UTF-8, or as [`parse_carmen`]; a `.gz` log without the `gzip` feature is [`RaycastError::FeatureDisabled`].
 pub fn read_carmen(
     path: impl AsRef<Path>,
     options: CarmenOptions,
@@ -130,6 +133,9 @@ fn gunzip(path: &Path, _bytes: &[u8]) -> Result<String, RaycastError> {
 }
 
 /// Parses CARMEN log text; `path` names the source in errors.
+///
+/// # Errors
+/// Options out of range ([`CarmenOptions::validate`]), or a malformed line (its number named).
 pub fn parse_carmen(
     text: &str,
     path: &Path,

@@ -82,6 +82,9 @@ pub(crate) fn heading_bin(heading: f64, scale: f64, bins: usize) -> usize {
 
 impl CastGrid {
     /// The cast grid of an occupancy grid, for rays of at most `max_range` metres.
+    ///
+    /// # Errors
+    /// A `max_range` that is not finite and > 0, or longer than [`MAX_RANGE_CELLS`] cells of the map.
     pub fn new(
         grid: &OccupancyGrid,
         max_range: f64,
@@ -128,10 +131,18 @@ impl CastGrid {
         &self.geometry
     }
 
-    /// True when cell (col, row) stops rays. Panics if the cell is off the grid.
+    /// True when cell (col, row) stops rays.
+    ///
+    /// # Panics
+    /// If the cell is off the grid.
     #[inline]
     pub fn is_obstacle(&self, col: usize, row: usize) -> bool {
-        assert!(col < self.geometry.width() && row < self.geometry.height());
+        assert!(
+            col < self.geometry.width() && row < self.geometry.height(),
+            "cell ({col}, {row}) is off a {} x {} grid",
+            self.geometry.width(),
+            self.geometry.height()
+        );
         self.padded[self.padded_index(col, row)] == OBSTACLE_CELL
     }
 

@@ -49,6 +49,9 @@ impl Default for MapBuildOptions {
 /// its endpoint updated as free and the endpoint's cell as occupied (Bresenham's cells), max-range
 /// readings clearing up to `max_range_clearing`; cells no beam touched stay unknown. The grid
 /// covers every sensor position and endpoint plus a margin (origin yaw 0).
+///
+/// # Errors
+/// A resolution that is not finite and > 0, no valid reading in the scans, or a grid larger than the cell limit.
 pub fn build_map(
     scans: &[(Pose2, RangeScan)],
     options: &MapBuildOptions,

@@ -135,6 +135,9 @@ impl Default for CasterOptions {
 /// assert_eq!(caster.name(), "pcddt");
 /// assert!(caster.cast(&Pose2::new(6.5, 7.5, 0.0)) > 0.0);
 /// ```
+///
+/// # Errors
+/// As the chosen caster's constructor: a `max_range` out of range, a bad heading bin count, or a lookup table over its budget.
 pub fn build_caster(
     kind: CasterKind,
     grid: &OccupancyGrid,

@@ -26,6 +26,9 @@ pub const MESSAGE: &str = r#"{
 }"#;
 
 /// Parses a LaserScan JSON and scores it at `poses`; also returns how many beams were valid.
+///
+/// # Errors
+/// A message that is not a valid scan JSON.
 pub fn score(text: &str, poses: &[Pose2]) -> Result<(usize, Vec<f64>), Box<dyn std::error::Error>> {
     let scan = RangeScan::from_json_str(text)?;
     let valid = (0..scan.geometry().beam_count())

@@ -22,6 +22,9 @@ pub struct FixedStepCaster {
 
 impl FixedStepCaster {
     /// The caster over a map, for rays of at most `max_range` metres.
+    ///
+    /// # Errors
+    /// A `max_range` out of range.
     pub fn new(
         map: &sensor_models::maps::OccupancyGrid,
         max_range: f64,

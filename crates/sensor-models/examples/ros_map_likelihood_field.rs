@@ -47,6 +47,9 @@ fn free_pose_near_centre(grid: &OccupancyGrid) -> Pose2 {
 }
 
 /// Loads `yaml`, simulates a 180-beam scan at a free pose with the exact caster, and scores it.
+///
+/// # Errors
+/// A map that cannot be read, or a scan or field that cannot be built.
 pub fn run(yaml: &Path) -> Result<Outcome, Box<dyn std::error::Error>> {
     let grid = load_map(yaml, LoadOptions::default())?;
     let truth = free_pose_near_centre(&grid);
