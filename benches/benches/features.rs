@@ -52,11 +52,9 @@ fn bench(c: &mut Criterion) {
         AssociationMethod::GlobalNearestNeighbor,
         AssociationMethod::Jcbb,
     ] {
-        let options = AssociationOptions {
-            method,
-            pose_covariance: cov,
-            ..Default::default()
-        };
+        let options = AssociationOptions::default()
+            .with_method(method)
+            .with_pose_covariance(cov);
         group.bench_function(format!("associate_20x100_{method:?}"), |b| {
             b.iter(|| associate(&model, &map, &pose, &z, &options))
         });

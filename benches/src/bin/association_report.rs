@@ -66,12 +66,10 @@ fn main() {
                 let z: Vec<Measurement> = seen.iter().map(|(_, z)| *z).collect();
                 total += z.len();
                 for (k, (_, method)) in methods.iter().enumerate() {
-                    let options = AssociationOptions {
-                        method: *method,
-                        pose_covariance: cov,
-                        node_budget: 20_000,
-                        ..Default::default()
-                    };
+                    let options = AssociationOptions::default()
+                        .with_method(*method)
+                        .with_pose_covariance(cov)
+                        .with_node_budget(20_000);
                     let a = associate(&model, &map, &estimate, &z, &options);
                     for ((id, _), got) in seen.iter().zip(&a.correspondences) {
                         match got {

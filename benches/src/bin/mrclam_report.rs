@@ -208,11 +208,9 @@ fn main() {
                     pose.theta + st * normal.sample(&mut rng),
                 );
                 let z: Vec<Measurement> = zs.iter().map(|(_, z)| *z).collect();
-                let options = AssociationOptions {
-                    method,
-                    pose_covariance: cov,
-                    ..Default::default()
-                };
+                let options = AssociationOptions::default()
+                    .with_method(method)
+                    .with_pose_covariance(cov);
                 let a = associate(&model, &map, &estimate, &z, &options);
                 for ((id, _), got) in zs.iter().zip(&a.correspondences) {
                     total += 1;

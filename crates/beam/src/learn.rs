@@ -19,6 +19,7 @@ pub enum EmVariant {
 
 /// Options of the EM iteration.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct LearnOptions {
     /// The E-step.
     pub variant: EmVariant,
@@ -270,3 +271,9 @@ pub fn pairs_from_scans(
     }
     pairs
 }
+
+sensor_models_core::option_setters!(LearnOptions {
+    with_variant => variant: EmVariant,
+    with_tolerance => tolerance: f64,
+    with_max_iterations => max_iterations: usize,
+});

@@ -211,10 +211,7 @@ fn em_recovers_the_generating_parameters_and_the_book_variant_does_not() {
         &pairs,
         10.0,
         start,
-        LearnOptions {
-            variant: EmVariant::Book,
-            ..LearnOptions::default()
-        },
+        LearnOptions::default().with_variant(EmVariant::Book),
     )
     .unwrap();
     let err = |q: &BeamParams| {

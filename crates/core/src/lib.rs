@@ -58,3 +58,33 @@ pub use scan::{
 };
 pub use selection::BeamSelection;
 pub use weights::{add_log_likelihoods, effective_sample_size, log_sum_exp, normalize_log_weights};
+
+/// Builder-style setters for an options struct whose fields are public but which is
+/// `#[non_exhaustive]` (so that it cannot be built by a struct literal outside its crate): for
+/// each `with_field => field: Type`, a method `with_field(self, value: Type) -> Self`.
+///
+/// ```
+/// #[derive(Default)]
+/// #[non_exhaustive]
+/// pub struct Options {
+///     /// Cells per metre.
+///     pub density: f64,
+/// }
+/// sensor_models_core::option_setters!(Options { with_density => density: f64 });
+/// assert_eq!(Options::default().with_density(2.0).density, 2.0);
+/// ```
+#[macro_export]
+macro_rules! option_setters {
+    ($options:ty { $($setter:ident => $field:ident: $type:ty),* $(,)? }) => {
+        impl $options {
+            $(
+                #[doc = concat!("These options with `", stringify!($field), "` set to `value`.")]
+                #[must_use]
+                pub fn $setter(mut self, value: $type) -> Self {
+                    self.$field = value;
+                    self
+                }
+            )*
+        }
+    };
+}

@@ -43,6 +43,7 @@ impl std::str::FromStr for AssociationMethod {
 
 /// Options of [`associate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct AssociationOptions {
     /// The method.
     pub method: AssociationMethod,
@@ -396,3 +397,10 @@ impl<'a> Jcbb<'a> {
         }
     }
 }
+
+sensor_models_core::option_setters!(AssociationOptions {
+    with_method => method: AssociationMethod,
+    with_gate_probability => gate_probability: f64,
+    with_pose_covariance => pose_covariance: Matrix3<f64>,
+    with_node_budget => node_budget: usize,
+});

@@ -24,6 +24,7 @@ pub struct ScanPoints<'a> {
 
 /// Settings of the extractor.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct ExtractOptions {
     /// Range noise of the sensor (metres): the breakpoint margin and the fits' covariances.
     pub sigma_range: f64,
@@ -418,3 +419,14 @@ fn circle_of(points: &[[f64; 2]], options: &ExtractOptions) -> Option<CircleLand
         rms: fit.rms,
     })
 }
+
+sensor_models_core::option_setters!(ExtractOptions {
+    with_sigma_range => sigma_range: f64,
+    with_breakpoint_lambda => breakpoint_lambda: f64,
+    with_radius_range => radius_range: (f64, f64),
+    with_circle_rms => circle_rms: f64,
+    with_circle_min_points => circle_min_points: usize,
+    with_line_tolerance => line_tolerance: f64,
+    with_line_min_points => line_min_points: usize,
+    with_line_min_length => line_min_length: f64,
+});

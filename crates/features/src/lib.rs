@@ -29,7 +29,7 @@
 //! let mut rng = rand::rngs::StdRng::seed_from_u64(1);
 //! let seen = model.sample_measurements(&pillars, &truth, std::f64::consts::TAU, 8.0, &mut rng);
 //! let z: Vec<_> = seen.iter().map(|(_, z)| *z).collect();
-//! let options = AssociationOptions { method: AssociationMethod::Jcbb, pose_covariance: Matrix3::from_diagonal_element(0.01), ..Default::default() };
+//! let options = AssociationOptions::default().with_method(AssociationMethod::Jcbb).with_pose_covariance(Matrix3::from_diagonal_element(0.01));
 //! let found = associate(&model, &pillars, &truth, &z, &options);
 //! for ((id, _), got) in seen.iter().zip(&found.correspondences) {
 //!     assert_eq!(Some(*id), *got);

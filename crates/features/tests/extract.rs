@@ -40,13 +40,7 @@ fn an_analytic_pole_and_wall_are_recovered() {
         range_min: 0.05,
         range_max: 29.0,
     };
-    let found = extract(
-        &scan,
-        &ExtractOptions {
-            sigma_range: 0.001,
-            ..ExtractOptions::default()
-        },
-    );
+    let found = extract(&scan, &ExtractOptions::default().with_sigma_range(0.001));
     assert_eq!(found.landmarks.len(), 1, "{found:?}");
     let c = found.landmarks[0];
     let (x, y) = (c.range * c.bearing.cos(), c.range * c.bearing.sin());
@@ -95,11 +89,9 @@ fn the_office_pillars_are_found_in_simulated_scans() {
         // test above shows the fit itself exact to 1 mm).
         let found = extract(
             &scan,
-            &ExtractOptions {
-                sigma_range: 0.01,
-                circle_rms: 0.03,
-                ..ExtractOptions::default()
-            },
+            &ExtractOptions::default()
+                .with_sigma_range(0.01)
+                .with_circle_rms(0.03),
         );
         for c in &found.landmarks {
             let [x, y] =
@@ -140,11 +132,9 @@ fn the_office_pillars_are_found_in_simulated_scans() {
     };
     let found = extract(
         &scan,
-        &ExtractOptions {
-            sigma_range: 0.01,
-            circle_rms: 0.03,
-            ..ExtractOptions::default()
-        },
+        &ExtractOptions::default()
+            .with_sigma_range(0.01)
+            .with_circle_rms(0.03),
     );
     for (px, py) in [(4.0, 7.5), (9.0, 7.5)] {
         assert!(

@@ -273,11 +273,9 @@ fn association_on_simulated_scenes() {
         let z: Vec<Measurement> = seen.iter().map(|(_, z)| *z).collect();
         total += z.len();
         for (k, &method) in methods.iter().enumerate() {
-            let options = AssociationOptions {
-                method,
-                pose_covariance: cov,
-                ..Default::default()
-            };
+            let options = AssociationOptions::default()
+                .with_method(method)
+                .with_pose_covariance(cov);
             let a = associate(&model, &map, &estimate, &z, &options);
             assert_eq!(a.correspondences.len(), z.len());
             for ((id, _), got) in seen.iter().zip(&a.correspondences) {
@@ -367,11 +365,9 @@ fn jcbb_rejects_what_is_individually_but_not_jointly_compatible() {
     let z: Vec<Measurement> = map.iter().map(|l| model.expected(&truth, l)).collect();
     let estimate = Pose2::new(0.0, 1.0, 0.0);
     let cov = Matrix3::from_diagonal(&Vector3::new(0.01, 0.3, 0.001));
-    let options = AssociationOptions {
-        method: AssociationMethod::Jcbb,
-        pose_covariance: cov,
-        ..Default::default()
-    };
+    let options = AssociationOptions::default()
+        .with_method(AssociationMethod::Jcbb)
+        .with_pose_covariance(cov);
     let a = associate(&model, &map, &estimate, &z, &options);
     assert_eq!(
         a.correspondences,
@@ -384,26 +380,14 @@ fn jcbb_rejects_what_is_individually_but_not_jointly_compatible() {
         &map,
         &estimate,
         &z,
-        &AssociationOptions {
-            method: AssociationMethod::NearestNeighbor,
-            ..options
-        },
+        &options.with_method(AssociationMethod::NearestNeighbor),
     );
     assert_ne!(
         nn.correspondences, a.correspondences,
         "the nearest neighbour is fooled here"
     );
     // A tiny budget falls back to the global nearest neighbour.
-    let tiny = associate(
-        &model,
-        &map,
-        &estimate,
-        &z,
-        &AssociationOptions {
-            node_budget: 1,
-            ..options
-        },
-    );
+    let tiny = associate(&model, &map, &estimate, &z, &options.with_node_budget(1));
     assert!(tiny.fell_back);
 }
 
@@ -473,10 +457,7 @@ fn global_nearest_neighbour_equals_brute_force() {
             &map,
             &pose,
             &z,
-            &AssociationOptions {
-                method: AssociationMethod::GlobalNearestNeighbor,
-                ..Default::default()
-            },
+            &AssociationOptions::default().with_method(AssociationMethod::GlobalNearestNeighbor),
         );
         let cost: f64 = a
             .correspondences

@@ -36,6 +36,7 @@ pub enum EndpointLookup {
 
 /// Options of a [`LikelihoodField`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct FieldOptions {
     /// Unknown space and off-map endpoints.
     pub unknown: UnknownSpace,
@@ -100,10 +101,9 @@ impl LikelihoodField {
         };
         let field = DistanceField::with_options(
             grid,
-            DistanceOptions {
-                cap,
-                unknown_is_occupied: false,
-            },
+            DistanceOptions::default()
+                .with_cap(cap)
+                .with_unknown_is_occupied(false),
         );
         let no_info = (1.0 / params.max_range).ln();
         let book = options.unknown == UnknownSpace::Book;
@@ -401,3 +401,8 @@ pub(crate) fn bilinear(field: &DistanceField, u: f64, v: f64) -> f64 {
     }
     (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (cc * (1.0 - fx) + dd * fx) * fy
 }
+
+sensor_models_core::option_setters!(FieldOptions {
+    with_unknown => unknown: UnknownSpace,
+    with_lookup => lookup: EndpointLookup,
+});

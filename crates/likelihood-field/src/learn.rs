@@ -10,6 +10,7 @@ use crate::params::LikelihoodFieldParams;
 
 /// Options of the EM iteration.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct LearnOptions {
     /// Stop when the mean log-likelihood per reading changes by less than this.
     pub tolerance: f64,
@@ -189,3 +190,8 @@ pub fn learn_from_scans(
     let distances = endpoint_distances_in(&field, grid, scans, max_range);
     learn_from_distances(&distances, Some(d_max), max_range, options)
 }
+
+sensor_models_core::option_setters!(LearnOptions {
+    with_tolerance => tolerance: f64,
+    with_max_iterations => max_iterations: usize,
+});

@@ -81,10 +81,9 @@ fn table_equals_the_formula_cell_by_cell() {
         if unknown == UnknownSpace::Amcl {
             p.distance_cap = Some(0.5);
         }
-        let options = FieldOptions {
-            unknown,
-            lookup: EndpointLookup::Cell,
-        };
+        let options = FieldOptions::default()
+            .with_unknown(unknown)
+            .with_lookup(EndpointLookup::Cell);
         let field = LikelihoodField::new(&grid, p, options).unwrap();
         for (i, (&t, &d)) in field.table().iter().zip(&brute).enumerate() {
             let want = if unknown == UnknownSpace::Book && grid.data()[i] == -1 {
@@ -201,10 +200,9 @@ fn unknown_space_and_off_map_rules() {
             distance_cap: Some(3.0),
             ..p
         },
-        FieldOptions {
-            unknown: UnknownSpace::Amcl,
-            lookup: EndpointLookup::Cell,
-        },
+        FieldOptions::default()
+            .with_unknown(UnknownSpace::Amcl)
+            .with_lookup(EndpointLookup::Cell),
     )
     .unwrap();
     // Unknown is free space: its distance counts (capped at 3).
@@ -216,10 +214,9 @@ fn unknown_space_and_off_map_rules() {
     let bilinear = LikelihoodField::new(
         &grid,
         p,
-        FieldOptions {
-            unknown: UnknownSpace::Book,
-            lookup: EndpointLookup::Bilinear,
-        },
+        FieldOptions::default()
+            .with_unknown(UnknownSpace::Book)
+            .with_lookup(EndpointLookup::Bilinear),
     )
     .unwrap();
     assert!((bilinear.log_q_at(7.0, 0.5) - q(&p, 2.5).ln()).abs() < 1e-9);

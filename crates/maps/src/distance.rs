@@ -14,6 +14,7 @@ use crate::occupancy::{OCCUPIED_THRESHOLD, OccupancyGrid};
 
 /// Options of the distance transform.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[non_exhaustive]
 pub struct DistanceOptions {
     /// Distances above this many metres are stored as the cap (Beluga and AMCL cap theirs at a
     /// few metres). `None`: exact everywhere.
@@ -479,10 +480,9 @@ mod tests {
         );
         let capped = DistanceField::with_options(
             &grid,
-            DistanceOptions {
-                cap: Some(2.5),
-                unknown_is_occupied: false,
-            },
+            DistanceOptions::default()
+                .with_cap(Some(2.5))
+                .with_unknown_is_occupied(false),
         );
         assert!(capped.distances().iter().all(|&d| d == 2.5));
     }
@@ -495,13 +495,17 @@ mod tests {
             DistanceField::new(&grid).distances(),
             &[4.0, 3.0, 2.0, 1.0, 0.0]
         );
-        let opts = DistanceOptions {
-            cap: None,
-            unknown_is_occupied: true,
-        };
+        let opts = DistanceOptions::default()
+            .with_cap(None)
+            .with_unknown_is_occupied(true);
         assert_eq!(
             DistanceField::with_options(&grid, opts).distances(),
             &[2.0, 1.0, 0.0, 1.0, 0.0]
         );
     }
 }
+
+sensor_models_core::option_setters!(DistanceOptions {
+    with_cap => cap: Option<f64>,
+    with_unknown_is_occupied => unknown_is_occupied: bool,
+});

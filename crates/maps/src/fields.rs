@@ -11,6 +11,7 @@ use sensor_models_core::Pose2;
 
 /// Options for reading maps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct LoadOptions {
     /// Grids with more cells than this are refused before allocating.
     pub max_cells: u64,
@@ -133,3 +134,7 @@ pub(crate) fn make_geometry(
     GridGeometry::with_limit(width, height, resolution, origin, options.max_cells)
         .map_err(|e| geometry_error(path, e, width, height))
 }
+
+sensor_models_core::option_setters!(LoadOptions {
+    with_max_cells => max_cells: u64,
+});

@@ -287,7 +287,7 @@ fn bad_images() {
     // A raised limit lets a small image through that a tiny limit refuses.
     spectrum().save(dir.join("s.png")).unwrap();
     let y = yaml(&dir, "s.yaml", &map_yaml("s.png", ""));
-    let tiny = LoadOptions { max_cells: 100 };
+    let tiny = LoadOptions::default().with_max_cells(100);
     assert!(matches!(
         read_ros_map(&y, tiny).unwrap_err(),
         MapError::TooLarge { .. }

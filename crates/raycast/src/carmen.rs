@@ -23,6 +23,7 @@ use sensor_models_core::{RangeScan, ScanGeometry, ScanLayout};
 
 /// How to read a CARMEN log.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct CarmenOptions {
     /// Readings at or beyond this are "no return" (FLASER lines; ROBOTLASER1 lines carry their
     /// own `max_range`, and the smaller of the two is used). The SICK's no-return sentinel is
@@ -318,3 +319,8 @@ fn robotlaser(values: &[f64], options: CarmenOptions, line: usize) -> Result<Log
     });
     logged(line, pose, timestamp, geometry, ranges)
 }
+
+sensor_models_core::option_setters!(CarmenOptions {
+    with_range_max => range_max: f64,
+    with_range_min => range_min: f64,
+});

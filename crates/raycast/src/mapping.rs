@@ -8,6 +8,7 @@ use sensor_models_core::{RangeScan, Reading};
 
 /// Settings of [`build_map`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct MapBuildOptions {
     /// Cell side, metres.
     pub resolution: f64,
@@ -161,3 +162,15 @@ pub fn build_map(
         .collect();
     OccupancyGrid::new(geometry, data).map_err(|e| invalid("map", e, "cannot be made"))
 }
+
+sensor_models_core::option_setters!(MapBuildOptions {
+    with_resolution => resolution: f64,
+    with_log_odds_hit => log_odds_hit: f32,
+    with_log_odds_miss => log_odds_miss: f32,
+    with_log_odds_limit => log_odds_limit: f32,
+    with_max_range_clearing => max_range_clearing: f64,
+    with_occupied_above => occupied_above: f64,
+    with_free_below => free_below: f64,
+    with_margin => margin: f64,
+    with_max_cells => max_cells: u64,
+});

@@ -48,10 +48,9 @@ impl MarchingCaster {
         let cast = CastGrid::new(grid, max_range, unknown)?;
         let field = DistanceField::with_options(
             grid,
-            DistanceOptions {
-                cap: None,
-                unknown_is_occupied: unknown == UnknownCells::Occupied,
-            },
+            DistanceOptions::default()
+                .with_cap(None)
+                .with_unknown_is_occupied(unknown == UnknownCells::Occupied),
         );
         let inv = (1.0 / grid.geometry().resolution()) as f32;
         let clearance = field

@@ -95,25 +95,11 @@ pub struct CasterOptions {
     pub lut_budget: u64,
 }
 
-impl CasterOptions {
-    /// These options with unknown cells treated as `unknown`.
-    pub fn with_unknown(mut self, unknown: UnknownCells) -> Self {
-        self.unknown = unknown;
-        self
-    }
-
-    /// These options with `bins` heading bins.
-    pub fn with_heading_bins(mut self, bins: usize) -> Self {
-        self.heading_bins = bins;
-        self
-    }
-
-    /// These options with a lookup-table budget of `bytes`.
-    pub fn with_lut_budget(mut self, bytes: u64) -> Self {
-        self.lut_budget = bytes;
-        self
-    }
-}
+sensor_models_core::option_setters!(CasterOptions {
+    with_unknown => unknown: UnknownCells,
+    with_heading_bins => heading_bins: usize,
+    with_lut_budget => lut_budget: u64,
+});
 
 impl Default for CasterOptions {
     fn default() -> Self {

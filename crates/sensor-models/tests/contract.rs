@@ -29,8 +29,14 @@ fn every_model() -> Vec<(String, Box<dyn ScanModel>)> {
     let mut models: Vec<(String, Box<dyn ScanModel>)> = Vec::new();
     for unknown in [UnknownSpace::Book, UnknownSpace::Amcl] {
         for lookup in [EndpointLookup::Cell, EndpointLookup::Bilinear] {
-            let field =
-                LikelihoodField::new(&map.grid, lf, FieldOptions { unknown, lookup }).unwrap();
+            let field = LikelihoodField::new(
+                &map.grid,
+                lf,
+                FieldOptions::default()
+                    .with_unknown(unknown)
+                    .with_lookup(lookup),
+            )
+            .unwrap();
             models.push((
                 format!("likelihood field {unknown:?} {lookup:?}"),
                 Box::new(field),

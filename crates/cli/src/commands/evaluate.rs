@@ -54,10 +54,7 @@ pub struct MapBuildArgs {
 pub fn map_build(a: &MapBuildArgs) -> Result<(), CliError> {
     let (json, out) = (a.output.json, a.out.as_path());
     let (scans, _) = log_scans(&a.carmen, a.max_range, a.scans)?;
-    let options = MapBuildOptions {
-        resolution: a.resolution,
-        ..MapBuildOptions::default()
-    };
+    let options = MapBuildOptions::default().with_resolution(a.resolution);
     let grid = build_map(&scans, &options).map_err(crate::error::raycast_flags)?;
     save_map(&grid, out)?;
     if json {

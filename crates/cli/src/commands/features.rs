@@ -211,10 +211,7 @@ pub fn associate_cmd(
     let map = LandmarkMap::read(&inputs.landmarks)?;
     let z = measurements_of(&inputs.measurements)?;
     let model = model_of(&inputs.params)?;
-    let mut options = AssociationOptions {
-        method,
-        ..AssociationOptions::default()
-    };
+    let mut options = AssociationOptions::default().with_method(method);
     if let Some(text) = pose_cov {
         let v = numbers("--pose-cov", text)?;
         if v.len() != 9 {
@@ -328,10 +325,7 @@ pub fn extract_cmd(scan: &Path, sigma_range: f64, json: bool) -> Result<(), CliE
         range_min: g.range_min(),
         range_max: g.range_max(),
     };
-    let options = sensor_models::features::ExtractOptions {
-        sigma_range,
-        ..Default::default()
-    };
+    let options = sensor_models::features::ExtractOptions::default().with_sigma_range(sigma_range);
     let found = sensor_models::features::extract(&points, &options);
     // Sensor frame -> robot frame: the scan's mounting pose.
     let mount = g.sensor_pose();

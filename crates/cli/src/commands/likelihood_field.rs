@@ -102,18 +102,17 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
     let beams = BeamSelection::Every(beam_step).indices(scan.geometry().beam_count());
     let lls: Vec<f64> = match mode {
         ScoreMode::Book | ScoreMode::AmclUnknown => {
-            let options = FieldOptions {
-                unknown: if mode == ScoreMode::Book {
+            let options = FieldOptions::default()
+                .with_unknown(if mode == ScoreMode::Book {
                     UnknownSpace::Book
                 } else {
                     UnknownSpace::Amcl
-                },
-                lookup: if bilinear {
+                })
+                .with_lookup(if bilinear {
                     EndpointLookup::Bilinear
                 } else {
                     EndpointLookup::Cell
-                },
-            };
+                });
             let field = LikelihoodField::new(&grid, params, options)?;
             let mut out = vec![0.0; poses.len()];
             field.scan_log_likelihoods(&scan, &beams, &poses, &mut out);

@@ -153,10 +153,9 @@ pub fn distance(
     let points = read_points(points)?;
     let field = DistanceField::with_options(
         &grid,
-        DistanceOptions {
-            cap: None,
-            unknown_is_occupied: unknown_occupied,
-        },
+        DistanceOptions::default()
+            .with_cap(None)
+            .with_unknown_is_occupied(unknown_occupied),
     );
     let distances: Vec<Option<f64>> = points
         .iter()
