@@ -44,6 +44,6 @@ mod table;
 pub use density::{BeamModel, Components};
 pub use error::BeamError;
 pub use learn::{EmVariant, LearnOptions, Learned, learn, pairs_from_scans};
-pub use params::BeamParams;
+pub use params::{BeamParams, MAX_SCALE, MIN_SCALE};
 pub use score::{BeamScan, BeamScanModel, BeamScorer, Evaluation};
 pub use table::{BeamTable, MAX_TABLE_ENTRIES};

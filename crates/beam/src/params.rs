@@ -38,6 +38,12 @@ pub struct BeamParams {
     pub max_range: f64,
 }
 
+/// The smallest sigma_hit, lambda_short and max_range accepted (a micrometre, a micro-inverse
+/// metre).
+pub const MIN_SCALE: f64 = 1e-6;
+/// The largest sigma_hit and lambda_short accepted.
+pub const MAX_SCALE: f64 = 1e6;
+
 impl Default for BeamParams {
     /// Typical laser weights (as in the book's Fig. 6.3 discussion), 10 m range.
     fn default() -> Self {
@@ -63,8 +69,10 @@ impl BeamParams {
         [self.z_hit, self.z_short, self.z_max, self.z_rand]
     }
 
-    /// Checks every field: weights finite, >= 0 and summing to 1 within 1e-6; sigma_hit,
-    /// lambda_short and max_range finite and > 0.
+    /// Checks every field: weights finite, >= 0 and summing to 1 within 1e-6; sigma_hit
+    /// (metres) and lambda_short (per metre) from [`MIN_SCALE`] to [`MAX_SCALE`]; max_range from
+    /// [`MIN_SCALE`] to [`sensor_models_core::MAX_DISTANCE`] metres. Outside these ranges the
+    /// model's numbers stop being meaningful in f64 (a sigma of 1e-300 overflows the density).
     ///
     /// # Errors
     /// The first field out of range, named.
@@ -83,15 +91,14 @@ impl BeamParams {
                 &format!("the four weights sum to {sum}, not 1 (renormalize them on purpose)"),
             ));
         }
-        for (name, v) in [
-            ("sigma_hit", self.sigma_hit),
-            ("lambda_short", self.lambda_short),
-            ("max_range", self.max_range),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad(name, v, "must be finite and > 0"));
-            }
-        }
+        InvalidValue::check_range("sigma_hit", self.sigma_hit, MIN_SCALE, MAX_SCALE)?;
+        InvalidValue::check_range("lambda_short", self.lambda_short, MIN_SCALE, MAX_SCALE)?;
+        InvalidValue::check_range(
+            "max_range",
+            self.max_range,
+            MIN_SCALE,
+            sensor_models_core::MAX_DISTANCE,
+        )?;
         Ok(())
     }
 

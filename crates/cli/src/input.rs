@@ -30,9 +30,10 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 2]>, CliError> {
     Ok(points)
 }
 
-/// Writes text to a file, naming the file on failure.
+/// Writes text to a file atomically (a temporary file renamed into place), naming the file on
+/// failure.
 pub fn write_text(path: &Path, text: &str) -> Result<(), CliError> {
-    std::fs::write(path, text).map_err(|e| CliError::io(path, e))
+    sensor_models::core::write_atomically(path, text.as_bytes()).map_err(|e| CliError::io(path, e))
 }
 
 /// Reads a poses JSON `[[x, y, theta], ...]`.

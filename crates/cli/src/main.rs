@@ -7,6 +7,8 @@
 //! Each command's flags are a `clap::Args` struct next to its code in `commands/`; this file
 //! only names the groups and reports errors.
 
+#[macro_use]
+mod output;
 mod args;
 mod commands;
 mod error;
@@ -103,11 +105,19 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+    let result = run(cli);
+    let written = output::finish();
+    match (result, written) {
+        (Err(e), _) => {
             eprintln!("sensor-models: {}", one_line(&e));
             ExitCode::from(2)
         }
+        // A reader that stopped early (`| head -1`) is not an error.
+        (Ok(()), Err(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        (Ok(()), Err(e)) => {
+            eprintln!("sensor-models: stdout: {e}");
+            ExitCode::from(2)
+        }
+        (Ok(()), Ok(())) => ExitCode::SUCCESS,
     }
 }

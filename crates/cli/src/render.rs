@@ -7,11 +7,15 @@ use sensor_models::maps::{CellState, DistanceField, OccupancyGrid};
 
 use crate::error::CliError;
 
-fn save(img: &RgbImage, path: &Path) -> Result<(), CliError> {
-    img.save(path).map_err(|e| CliError::Image {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
+/// Encodes a PNG in memory, then writes it atomically (a temporary file renamed into place).
+pub fn save(img: &RgbImage, path: &Path) -> Result<(), CliError> {
+    let mut png = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut png, image::ImageFormat::Png)
+        .map_err(|e| CliError::Image {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    sensor_models::core::write_atomically(path, png.get_ref()).map_err(|e| CliError::io(path, e))
 }
 
 /// The map as map_saver shades it: occupied black, free white, unknown grey.
@@ -92,74 +96,79 @@ pub fn plot_beam_density(
         .fold(0.0f64, f64::max)
         .max(p.z_max)
         * 1.1;
-    let root = SVGBackend::new(path, (800, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "beam model: z* = {z_star} m, z_hit {} z_short {} z_max {} z_rand {}",
-                p.z_hit, p.z_short, p.z_max, p.z_rand
-            ),
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(56)
-        .build_cartesian_2d(0.0..p.max_range * 1.02, 0.0..top)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("measurement z (m)")
-        .y_desc("p(z | z*)")
-        .draw()
-        .map_err(|e| err(&e))?;
-    type Pick = fn(&sensor_models::beam::Components) -> f64;
-    let series: [(&str, RGBColor, Pick); 4] = [
-        ("z_hit p_hit", RGBColor(31, 119, 180), |c| c.hit),
-        ("z_short p_short", RGBColor(255, 127, 14), |c| c.short),
-        ("z_rand p_rand", RGBColor(44, 160, 44), |c| c.rand),
-        ("mixture", BLACK, |c| c.total()),
-    ];
-    for (name, colour, f) in series {
-        let style = if name == "mixture" {
-            colour.stroke_width(2)
-        } else {
-            colour.stroke_width(1)
-        };
+    // Drawn into memory, then written atomically: a failed plot leaves no partial SVG.
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (800, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "beam model: z* = {z_star} m, z_hit {} z_short {} z_max {} z_rand {}",
+                    p.z_hit, p.z_short, p.z_max, p.z_rand
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..p.max_range * 1.02, 0.0..top)
+            .map_err(|e| err(&e))?;
         chart
-            .draw_series(LineSeries::new(
-                zs.iter().zip(&comps).map(|(&z, c)| (z, f(c))),
-                style,
-            ))
+            .configure_mesh()
+            .x_desc("measurement z (m)")
+            .y_desc("p(z | z*)")
+            .draw()
+            .map_err(|e| err(&e))?;
+        type Pick = fn(&sensor_models::beam::Components) -> f64;
+        let series: [(&str, RGBColor, Pick); 4] = [
+            ("z_hit p_hit", RGBColor(31, 119, 180), |c| c.hit),
+            ("z_short p_short", RGBColor(255, 127, 14), |c| c.short),
+            ("z_rand p_rand", RGBColor(44, 160, 44), |c| c.rand),
+            ("mixture", BLACK, |c| c.total()),
+        ];
+        for (name, colour, f) in series {
+            let style = if name == "mixture" {
+                colour.stroke_width(2)
+            } else {
+                colour.stroke_width(1)
+            };
+            chart
+                .draw_series(LineSeries::new(
+                    zs.iter().zip(&comps).map(|(&z, c)| (z, f(c))),
+                    style,
+                ))
+                .map_err(|e| err(&e))?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour));
+        }
+        let red = RGBColor(214, 39, 40);
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(p.max_range, 0.0), (p.max_range, p.z_max)],
+                red.stroke_width(3),
+            )))
             .map_err(|e| err(&e))?
-            .label(name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour));
+            .label(format!("P(z = max_range) = z_max = {}", p.z_max))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red));
+        let grey = RGBColor(120, 120, 120);
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(z_star, 0.0), (z_star, top)],
+                grey.stroke_width(1),
+            )))
+            .map_err(|e| err(&e))?
+            .label("z*")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
     }
-    let red = RGBColor(214, 39, 40);
-    chart
-        .draw_series(std::iter::once(PathElement::new(
-            vec![(p.max_range, 0.0), (p.max_range, p.z_max)],
-            red.stroke_width(3),
-        )))
-        .map_err(|e| err(&e))?
-        .label(format!("P(z = max_range) = z_max = {}", p.z_max))
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red));
-    let grey = RGBColor(120, 120, 120);
-    chart
-        .draw_series(std::iter::once(PathElement::new(
-            vec![(z_star, 0.0), (z_star, top)],
-            grey.stroke_width(1),
-        )))
-        .map_err(|e| err(&e))?
-        .label("z*")
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
+    crate::input::write_text(path, &svg)?;
     Ok(())
 }
 
@@ -217,9 +226,12 @@ pub fn plot_beam_fit(
         .chain(curve.iter().map(|c| c.1))
         .fold(0.0f64, f64::max)
         * 1.1;
-    let root = SVGBackend::new(path, (800, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
+    // Drawn into memory, then written atomically: a failed plot leaves no partial SVG.
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (800, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
         .caption(
             format!(
                 "{} readings with z* in {:.2} +- {window} m (shifted to z*), learned density at z* = {z_star}",
@@ -233,45 +245,47 @@ pub fn plot_beam_fit(
         .y_label_area_size(56)
         .build_cartesian_2d(0.0..p.max_range * 1.02, 0.0..top.max(1e-9))
         .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("measurement z (m)")
-        .y_desc("density")
-        .draw()
-        .map_err(|e| err(&e))?;
-    let bar = RGBColor(158, 202, 225);
-    chart
-        .draw_series(heights.iter().enumerate().map(|(i, &hgt)| {
-            let x0 = i as f64 * width;
-            Rectangle::new([(x0, 0.0), (x0 + width, hgt)], bar.filled())
-        }))
-        .map_err(|e| err(&e))?
-        .label("measured readings (histogram)")
-        .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 18, y + 4)], bar.filled()));
-    chart
-        .draw_series(LineSeries::new(curve, BLACK.stroke_width(2)))
-        .map_err(|e| err(&e))?
-        .label("learned p(z | z*)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
-    let red = RGBColor(214, 39, 40);
-    let share = at_max as f64 / total;
-    chart
-        .draw_series(std::iter::once(PathElement::new(
-            vec![(p.max_range, 0.0), (p.max_range, share.min(top))],
-            red.stroke_width(3),
-        )))
-        .map_err(|e| err(&e))?
-        .label(format!(
-            "max-range share {share:.3} (learned z_max {:.3})",
-            p.z_max
-        ))
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("measurement z (m)")
+            .y_desc("density")
+            .draw()
+            .map_err(|e| err(&e))?;
+        let bar = RGBColor(158, 202, 225);
+        chart
+            .draw_series(heights.iter().enumerate().map(|(i, &hgt)| {
+                let x0 = i as f64 * width;
+                Rectangle::new([(x0, 0.0), (x0 + width, hgt)], bar.filled())
+            }))
+            .map_err(|e| err(&e))?
+            .label("measured readings (histogram)")
+            .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 18, y + 4)], bar.filled()));
+        chart
+            .draw_series(LineSeries::new(curve, BLACK.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label("learned p(z | z*)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+        let red = RGBColor(214, 39, 40);
+        let share = at_max as f64 / total;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(p.max_range, 0.0), (p.max_range, share.min(top))],
+                red.stroke_width(3),
+            )))
+            .map_err(|e| err(&e))?
+            .label(format!(
+                "max-range share {share:.3} (learned z_max {:.3})",
+                p.z_max
+            ))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    crate::input::write_text(path, &svg)?;
     Ok(chosen.len())
 }

@@ -27,6 +27,29 @@ pub struct InvalidValue {
 }
 
 impl InvalidValue {
+    /// `Ok` when `value` is finite and in `lo..=hi`, else the error saying so.
+    ///
+    /// ```
+    /// use sensor_models_core::InvalidValue;
+    /// assert!(InvalidValue::check_range("sigma_hit", 0.1, 1e-6, 1e6).is_ok());
+    /// let e = InvalidValue::check_range("sigma_hit", 1e-300, 1e-6, 1e6).unwrap_err();
+    /// assert_eq!(e.to_string(), "`sigma_hit` = 1e-300: must be finite, from 0.000001 to 1000000");
+    /// ```
+    ///
+    /// # Errors
+    /// The value outside the range (or NaN).
+    pub fn check_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), InvalidValue> {
+        if (lo..=hi).contains(&value) {
+            Ok(())
+        } else {
+            Err(InvalidValue::new(
+                field,
+                DisplayG(value),
+                format!("must be finite, from {} to {}", DisplayG(lo), DisplayG(hi)),
+            ))
+        }
+    }
+
     /// An invalid value of `field`.
     pub fn new(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
         Self {
@@ -98,5 +121,20 @@ impl From<serde_json::Error> for FileErrorKind {
 impl From<InvalidValue> for FileErrorKind {
     fn from(e: InvalidValue) -> Self {
         FileErrorKind::Json(JsonError::Invalid(e))
+    }
+}
+
+/// A number as a person writes it: plain decimals for ordinary magnitudes, exponent form for
+/// the very large and the very small (so that 1e-300 is not 301 digits).
+struct DisplayG(f64);
+
+impl std::fmt::Display for DisplayG {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v != 0.0 && v.is_finite() && !(1e-6..1e15).contains(&v.abs()) {
+            write!(f, "{v:e}")
+        } else {
+            write!(f, "{v}")
+        }
     }
 }

@@ -14,6 +14,8 @@
 //!   `Box<T>` and `Arc<T>`.
 //! - Log-space weights: [`log_sum_exp`], [`normalize_log_weights`], [`effective_sample_size`],
 //!   [`add_log_likelihoods`].
+//! - Files written so that nothing is lost ([`write_atomically`], [`AtomicFile`]): a temporary
+//!   file beside the target, renamed into place only when complete.
 //! - The shared errors ([`InvalidValue`], [`JsonError`], [`FileError`]) and JSON reader
 //!   ([`parse_json`], [`read_json`], [`Validate`]).
 //!
@@ -41,6 +43,7 @@
 
 mod contract;
 mod error;
+mod files;
 mod json;
 mod model;
 mod pose;
@@ -50,6 +53,7 @@ mod weights;
 
 pub use contract::{ContractViolation, check_scan_model};
 pub use error::{FileError, FileErrorKind, InvalidValue, JsonError};
+pub use files::{AtomicFile, same_file, write_all_atomically, write_atomically};
 pub use json::{JsonDocument, Validate, parse_json, read_json, to_json_string};
 pub use model::{PreparedScan, ScanModel, assert_beams_in_scan, assert_one_output_per_pose};
 pub use pose::{Pose2, wrap_angle};

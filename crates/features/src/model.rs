@@ -10,6 +10,7 @@ use crate::error::FeatureError;
 
 /// One landmark measurement: range (m), bearing (rad, in the sensor frame) and signature.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Measurement {
     /// Distance to the landmark, metres.
     pub range: f64,
@@ -41,7 +42,8 @@ pub struct LandmarkParams {
 }
 
 impl LandmarkParams {
-    /// Every sigma must be finite and > 0.
+    /// Every sigma must be finite, from 1e-12 to 1e12 (beyond, the Gaussians underflow or
+    /// overflow f64).
     ///
     /// # Errors
     /// The first sigma that is not.
@@ -51,9 +53,7 @@ impl LandmarkParams {
             ("sigma_bearing", self.sigma_bearing),
             ("sigma_signature", self.sigma_signature),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(InvalidValue::new(field, v, "must be finite and > 0"));
-            }
+            InvalidValue::check_range(field, v, 1e-12, 1e12)?;
         }
         Ok(())
     }

@@ -54,7 +54,7 @@ fn bad(field: &'static str, value: f64, reason: &str) -> InvalidValue {
 
 impl LikelihoodFieldParams {
     /// Checks every field: weights finite and >= 0 with `0 < z_hit + z_rand <= 1`,
-    /// `sigma_hit > 0`, `max_range > 0`, a cap (if any) >= 0, all finite.
+    /// `sigma_hit` from 1e-6 to 1e6 m, `max_range` from 1e-6 to 1e7 m, a cap (if any) from 0 to 1e7 m, all finite.
     ///
     /// # Errors
     /// The first field out of range, named.
@@ -72,16 +72,21 @@ impl LikelihoodFieldParams {
                 &format!("z_hit + z_rand = {sum} must lie in (0, 1]"),
             ));
         }
-        if !(self.sigma_hit.is_finite() && self.sigma_hit > 0.0) {
-            return Err(bad("sigma_hit", self.sigma_hit, "must be finite and > 0"));
-        }
-        if !(self.max_range.is_finite() && self.max_range > 0.0) {
-            return Err(bad("max_range", self.max_range, "must be finite and > 0"));
-        }
+        InvalidValue::check_range("sigma_hit", self.sigma_hit, 1e-6, 1e6)?;
+        InvalidValue::check_range(
+            "max_range",
+            self.max_range,
+            1e-6,
+            sensor_models_core::MAX_DISTANCE,
+        )?;
         if let Some(c) = self.distance_cap
-            && !(c.is_finite() && c >= 0.0)
+            && !(0.0..=sensor_models_core::MAX_DISTANCE).contains(&c)
         {
-            return Err(bad("distance_cap", c, "must be finite and >= 0"));
+            return Err(bad(
+                "distance_cap",
+                c,
+                "must be finite, from 0 to 10000000 metres",
+            ));
         }
         Ok(())
     }

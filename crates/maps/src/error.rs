@@ -150,17 +150,3 @@ pub enum MapError {
 pub(crate) fn memory_path() -> PathBuf {
     PathBuf::from("<input>")
 }
-
-/// A short rendering of a JSON value for error messages.
-pub(crate) fn abbreviate(value: &serde_json::Value) -> String {
-    let text = value.to_string();
-    if text.len() > 40 {
-        let cut = (0..=40)
-            .rev()
-            .find(|&i| text.is_char_boundary(i))
-            .unwrap_or(0);
-        format!("{}...", &text[..cut])
-    } else {
-        text
-    }
-}

@@ -66,14 +66,36 @@ pub(crate) fn origin_of(path: &Path, value: &Value) -> Result<Pose2, MapError> {
     let mut o = [0.0; 3];
     for (i, item) in items.iter().enumerate() {
         o[i] = finite_number(path, &format!("origin[{i}]"), item)?;
+        let limit = if i == 2 {
+            sensor_models_core::MAX_ANGLE
+        } else {
+            sensor_models_core::MAX_DISTANCE
+        };
+        if o[i].abs() > limit {
+            return Err(invalid(
+                path,
+                &format!("origin[{i}]"),
+                item,
+                &format!("must be within {limit} of 0"),
+            ));
+        }
     }
     Ok(Pose2::from(o))
 }
 
 pub(crate) fn resolution_of(path: &Path, value: &Value) -> Result<f64, MapError> {
     let r = finite_number(path, "resolution", value)?;
-    if r <= 0.0 {
-        return Err(invalid(path, "resolution", value, "must be positive"));
+    if !(crate::grid::MIN_RESOLUTION..=crate::grid::MAX_RESOLUTION).contains(&r) {
+        return Err(invalid(
+            path,
+            "resolution",
+            value,
+            &format!(
+                "must be from {} to {} metres per cell",
+                crate::grid::MIN_RESOLUTION,
+                crate::grid::MAX_RESOLUTION
+            ),
+        ));
     }
     Ok(r)
 }

@@ -58,7 +58,15 @@ impl std::fmt::Display for GeometryError {
             GeometryError::Resolution(r) => {
                 write!(f, "resolution {r} is not a finite positive number")
             }
-            GeometryError::Origin(o) => write!(f, "origin {o:?} is not finite"),
+            GeometryError::Origin(o) => write!(
+                f,
+                "origin [{}, {}, {}] must be finite, within {} m of the world's origin and a yaw within {} rad",
+                o.x,
+                o.y,
+                o.theta,
+                sensor_models_core::MAX_DISTANCE,
+                sensor_models_core::MAX_ANGLE
+            ),
             GeometryError::TooLarge { cells, limit } => {
                 write!(f, "{cells} cells exceed the limit of {limit}")
             }
@@ -68,12 +76,19 @@ impl std::fmt::Display for GeometryError {
 
 impl std::error::Error for GeometryError {}
 
+/// The finest cell side a grid may have, metres (a micrometre).
+pub const MIN_RESOLUTION: f64 = 1e-6;
+/// The coarsest cell side a grid may have, metres (a kilometre).
+pub const MAX_RESOLUTION: f64 = 1e3;
+
 impl GridGeometry {
     /// A geometry of `width` x `height` cells of side `resolution` metres at `origin`, limited to
     /// [`DEFAULT_MAX_CELLS`].
     ///
     /// # Errors
-    /// A zero width or height, more cells than the limit, or a resolution or origin that is not finite (and positive).
+    /// A zero width or height, more cells than the limit, a resolution outside
+    /// [`MIN_RESOLUTION`]..=[`MAX_RESOLUTION`], or an origin that is not finite or lies beyond
+    /// [`sensor_models_core::MAX_DISTANCE`] (yaw beyond [`sensor_models_core::MAX_ANGLE`]).
     pub fn new(
         width: usize,
         height: usize,
@@ -97,10 +112,14 @@ impl GridGeometry {
         if width == 0 || height == 0 {
             return Err(GeometryError::Empty);
         }
-        if !(resolution.is_finite() && resolution > 0.0) {
+        if !(MIN_RESOLUTION..=MAX_RESOLUTION).contains(&resolution) {
             return Err(GeometryError::Resolution(resolution));
         }
-        if !origin.is_finite() {
+        let far = sensor_models_core::MAX_DISTANCE;
+        if !(origin.x.abs() <= far
+            && origin.y.abs() <= far
+            && origin.theta.abs() <= sensor_models_core::MAX_ANGLE)
+        {
             return Err(GeometryError::Origin(origin));
         }
         check_cell_count(width as u64, height as u64, max_cells)?;

@@ -62,7 +62,9 @@ pub fn load_map(path: impl AsRef<Path>, options: LoadOptions) -> Result<Occupanc
 }
 
 /// Writes a map by extension: `.yaml` writes the YAML and a trinary PGM beside it (map_saver's
-/// format), `.json` the map JSON.
+/// format), `.json` the map JSON. Atomically: each file goes to a temporary file beside it and
+/// is renamed into place once complete, the image before the YAML that names it; on failure
+/// every existing file is as it was and no temporary file is left.
 ///
 /// # Errors
 /// An unknown extension, or a file that cannot be written; `.yaml` without the `ros` feature is [`MapError::FeatureDisabled`].
@@ -80,10 +82,12 @@ pub fn save_map(grid: &OccupancyGrid, path: impl AsRef<Path>) -> Result<(), MapE
             })
         }
         Format::Json => {
-            std::fs::write(path, map_json_string(grid)).map_err(|source| MapError::Io {
-                path: path.to_path_buf(),
-                source,
-            })
+            sensor_models_core::write_atomically(path, map_json_string(grid).as_bytes()).map_err(
+                |source| MapError::Io {
+                    path: path.to_path_buf(),
+                    source,
+                },
+            )
         }
     }
 }

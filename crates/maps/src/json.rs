@@ -3,11 +3,12 @@
 
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::error::MapError;
-use crate::fields::{LoadOptions, as_mapping, make_geometry, origin_of, required, resolution_of};
+use crate::fields::{LoadOptions, make_geometry, origin_of, resolution_of};
+use crate::grid::DEFAULT_MAX_CELLS;
 use crate::occupancy::OccupancyGrid;
 
 #[derive(Serialize)]
@@ -28,37 +29,111 @@ fn whole_number(path: &Path, key: &str, v: &Value) -> Result<u64, MapError> {
     })
 }
 
+/// The map JSON as read: the small fields as JSON values (checked one by one below, with the
+/// same messages as the YAML's), the cells straight into a byte array. No tree of the whole
+/// document is built: a 200 MB file costs its text and one byte per cell.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MapJsonIn {
+    resolution: Value,
+    width: Value,
+    height: Value,
+    origin: Value,
+    data: Cells,
+}
+
+/// The `data` array, parsed element by element.
+struct Cells {
+    values: Vec<i8>,
+    /// Elements seen (also those past the first bad one).
+    len: usize,
+    /// The first element that is not a whole number in -1..=100, and its index.
+    first_bad: Option<(usize, Value)>,
+}
+
+impl<'de> Deserialize<'de> for Cells {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = Cells;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a list of cell values")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Cells, A::Error> {
+                let mut cells = Cells {
+                    values: Vec::new(),
+                    len: 0,
+                    first_bad: None,
+                };
+                while let Some(v) = seq.next_element::<Value>()? {
+                    if cells.len as u64 >= DEFAULT_MAX_CELLS {
+                        return Err(serde::de::Error::custom(format!(
+                            "`data` has more than {DEFAULT_MAX_CELLS} cells"
+                        )));
+                    }
+                    match v.as_i64() {
+                        Some(x) if cells.first_bad.is_none() && (-1..=100).contains(&x) => {
+                            cells.values.push(x as i8)
+                        }
+                        _ if cells.first_bad.is_some() => {}
+                        _ => cells.first_bad = Some((cells.len, v)),
+                    }
+                    cells.len += 1;
+                }
+                Ok(cells)
+            }
+        }
+        deserializer.deserialize_seq(Visit)
+    }
+}
+
 /// Parses map JSON text; `path` names the source in errors.
 ///
 /// # Errors
-/// Text that is not a map JSON, a field out of range, a data length that is not width x height, or more cells than `options.max_cells`.
+/// Text that is not a map JSON (unknown keys included), a field out of range, a data length
+/// that is not width x height, or more cells than `options.max_cells`.
 pub fn parse_map_json(
     text: &str,
     path: &Path,
     options: LoadOptions,
 ) -> Result<OccupancyGrid, MapError> {
-    let syntax = |e: serde_json::Error| MapError::Syntax {
-        path: path.to_path_buf(),
-        format: "JSON",
-        message: e.to_string(),
-    };
-    let doc: Value = serde_json::from_str(text).map_err(syntax)?;
-    let map = as_mapping(path, &doc)?;
-    let resolution = resolution_of(path, required(path, map, "resolution")?)?;
-    let width = whole_number(path, "width", required(path, map, "width")?)?;
-    let height = whole_number(path, "height", required(path, map, "height")?)?;
-    let origin = origin_of(path, required(path, map, "origin")?)?;
-    let data = match required(path, map, "data")? {
-        Value::Array(items) => items,
-        v => {
-            return Err(MapError::InvalidField {
+    let first = text.trim_start().chars().next();
+    if matches!(first, Some(c) if c != '{') {
+        return Err(MapError::NotAMapping {
+            path: path.to_path_buf(),
+            found: match first {
+                Some('[') => "a list".into(),
+                _ => "a scalar".into(),
+            },
+        });
+    }
+    let doc: MapJsonIn = serde_json::from_str(text).map_err(|e| {
+        let message = e.to_string();
+        // serde names a missing key a "field"; the YAML reader calls it a key.
+        let missing = message.strip_prefix("missing field `").and_then(|rest| {
+            ["resolution", "width", "height", "origin", "data"]
+                .into_iter()
+                .find(|k| rest.starts_with(&format!("{k}`")))
+        });
+        match missing {
+            Some(key) => MapError::MissingKey {
                 path: path.to_path_buf(),
-                field: "data".into(),
-                value: crate::error::abbreviate(v),
-                reason: "must be a list of cell values".into(),
-            });
+                key,
+            },
+            None => MapError::Syntax {
+                path: path.to_path_buf(),
+                format: "JSON",
+                message,
+            },
         }
-    };
+    })?;
+    let resolution = resolution_of(path, &doc.resolution)?;
+    let width = whole_number(path, "width", &doc.width)?;
+    let height = whole_number(path, "height", &doc.height)?;
+    let origin = origin_of(path, &doc.origin)?;
     if width == 0 || height == 0 {
         return Err(MapError::Empty {
             path: path.to_path_buf(),
@@ -82,35 +157,30 @@ pub fn parse_map_json(
         origin,
         options,
     )?;
-    if data.len() != geometry.len() {
+    let cells = doc.data;
+    if cells.len != geometry.len() {
         return Err(MapError::DataLength {
             path: path.to_path_buf(),
             expected: geometry.len(),
-            actual: data.len(),
+            actual: cells.len,
         });
     }
-    let mut cells = Vec::with_capacity(data.len());
-    for (index, v) in data.iter().enumerate() {
-        match v.as_i64() {
-            Some(x) if (-1..=100).contains(&x) => cells.push(x as i8),
-            Some(x) => {
-                return Err(MapError::CellValue {
-                    path: path.to_path_buf(),
-                    index,
-                    value: x,
-                });
-            }
-            None => {
-                return Err(MapError::InvalidField {
-                    path: path.to_path_buf(),
-                    field: format!("data[{index}]"),
-                    value: v.to_string(),
-                    reason: "must be a whole number in -1..=100".into(),
-                });
-            }
-        }
+    if let Some((index, v)) = cells.first_bad {
+        return Err(match v.as_i64() {
+            Some(value) => MapError::CellValue {
+                path: path.to_path_buf(),
+                index,
+                value,
+            },
+            None => MapError::InvalidField {
+                path: path.to_path_buf(),
+                field: format!("data[{index}]"),
+                value: v.to_string(),
+                reason: "must be a whole number in -1..=100".into(),
+            },
+        });
     }
-    OccupancyGrid::new(geometry, cells)
+    OccupancyGrid::new(geometry, cells.values)
 }
 
 /// The map JSON text of a grid.

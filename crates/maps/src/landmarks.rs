@@ -9,6 +9,7 @@ use crate::error::{MapError, memory_path};
 /// One landmark: an id, a position in the world (metres) and a signature (e.g. a pillar's
 /// diameter, a beacon's code).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Landmark {
     /// The landmark's id (unique in its map).
     pub id: u32,
@@ -38,6 +39,7 @@ pub struct LandmarkMap {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct LandmarkFile {
     landmarks: Vec<Landmark>,
 }
@@ -139,16 +141,18 @@ impl LandmarkMap {
         serde_json::to_string_pretty(self).unwrap_or_default()
     }
 
-    /// Writes the landmarks JSON file.
+    /// Writes the landmarks JSON file (atomically: a temporary file renamed into place).
     ///
     /// # Errors
     /// The file cannot be written; the path is named.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<(), MapError> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_json_string()).map_err(|source| MapError::Io {
-            path: path.to_path_buf(),
-            source,
-        })
+        sensor_models_core::write_atomically(path, self.to_json_string().as_bytes()).map_err(
+            |source| MapError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+        )
     }
 }
 

@@ -53,7 +53,7 @@ pub use builtin::{OFFICE_START_POSE, OfficeMap, office};
 pub use distance::{DistanceField, DistanceOptions};
 pub use error::MapError;
 pub use fields::LoadOptions;
-pub use grid::{DEFAULT_MAX_CELLS, GeometryError, GridGeometry};
+pub use grid::{DEFAULT_MAX_CELLS, GeometryError, GridGeometry, MAX_RESOLUTION, MIN_RESOLUTION};
 pub use io::{load_map, save_map};
 pub use json::{map_json_string, parse_map_json};
 pub use landmarks::{Landmark, LandmarkMap};
@@ -61,5 +61,8 @@ pub use occupancy::{
     CellCounts, CellState, FREE, OCCUPIED, OCCUPIED_THRESHOLD, OccupancyGrid, UNKNOWN,
 };
 #[cfg(feature = "ros")]
-pub use ros::{MapMode, MapYaml, grid_from_image, parse_map_yaml, read_ros_map, write_ros_map};
+pub use ros::{
+    MapMode, MapYaml, decode_map_image, grid_from_image, parse_map_yaml, read_ros_map,
+    ros_image_path, write_ros_map,
+};
 pub use sensor_models_core::{Pose2, wrap_angle};

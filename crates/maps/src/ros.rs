@@ -18,7 +18,7 @@
 
 use std::path::{Path, PathBuf};
 
-use image::{DynamicImage, GenericImageView, ImageReader};
+use image::{DynamicImage, ImageReader};
 use serde_json::Value;
 
 use crate::error::MapError;
@@ -162,23 +162,51 @@ pub fn parse_map_yaml(text: &str, yaml_path: &Path) -> Result<MapYaml, MapError>
 
 /// Decodes an image file, refusing empty or over-limit images before decoding the pixels.
 fn decode_image(path: &Path, options: LoadOptions) -> Result<DynamicImage, MapError> {
-    let open = || -> Result<ImageReader<std::io::BufReader<std::fs::File>>, MapError> {
-        ImageReader::open(path)
-            .map_err(|source| MapError::Io {
-                path: path.to_path_buf(),
-                source,
-            })?
-            .with_guessed_format()
-            .map_err(|source| MapError::Io {
-                path: path.to_path_buf(),
-                source,
-            })
+    let io = |source| MapError::Io {
+        path: path.to_path_buf(),
+        source,
     };
+    let file = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?);
+    decode_from(ImageReader::new(file), path, options)
+}
+
+/// Decodes a map image held in memory (PGM, PNG or BMP, by its content); `path` names it in
+/// errors. The size in the image's header is checked against `options.max_cells` before any
+/// pixel is decoded.
+///
+/// # Errors
+/// Data that is not an image of those formats, an image with no pixels, or one with more cells
+/// than the limit.
+pub fn decode_map_image(
+    bytes: &[u8],
+    path: &Path,
+    options: LoadOptions,
+) -> Result<DynamicImage, MapError> {
+    decode_from(ImageReader::new(std::io::Cursor::new(bytes)), path, options)
+}
+
+fn decode_from<R: std::io::BufRead + std::io::Seek>(
+    reader: ImageReader<R>,
+    path: &Path,
+    options: LoadOptions,
+) -> Result<DynamicImage, MapError> {
+    let mut reader = reader
+        .with_guessed_format()
+        .map_err(|source| MapError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
     let decode_err = |e: image::ImageError| MapError::ImageDecode {
         path: path.to_path_buf(),
         message: e.to_string(),
     };
-    let (w, h) = open()?.into_dimensions().map_err(decode_err)?;
+    // Decoders allocate at most the decoded image (8 bytes a pixel for 16-bit RGBA) and their
+    // own buffers: refuse anything bigger than that for the largest map allowed.
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(options.max_cells.saturating_mul(8).saturating_add(64 << 20));
+    reader.limits(limits);
+    let decoder = reader.into_decoder().map_err(decode_err)?;
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
     if w == 0 || h == 0 {
         return Err(MapError::Empty {
             path: path.to_path_buf(),
@@ -192,70 +220,52 @@ fn decode_image(path: &Path, options: LoadOptions) -> Result<DynamicImage, MapEr
         height: h.into(),
         limit: options.max_cells,
     })?;
-    open()?.decode().map_err(decode_err)
+    DynamicImage::from_decoder(decoder).map_err(decode_err)
 }
 
-/// One pixel reduced to what map_server looks at.
-struct Pixel {
-    /// Mean of the colour channels in [0, max].
-    mean: f64,
-    /// Fully opaque (or no alpha channel).
-    opaque: bool,
-}
-
-fn pixels(image: &DynamicImage) -> (Vec<Pixel>, f64) {
-    let has_alpha = image.color().has_alpha();
-    let colour = image.color().channel_count() as usize - usize::from(has_alpha);
-    let wide =
-        image.color().bytes_per_pixel() as usize / image.color().channel_count() as usize > 1;
-    let reduce = |c: &[f64], max: f64| Pixel {
-        mean: c[..colour].iter().sum::<f64>() / colour as f64,
-        opaque: !has_alpha || c[colour] >= max,
-    };
-    if wide {
-        let max = f64::from(u16::MAX);
-        let (w, h) = image.dimensions();
-        let mut out = Vec::with_capacity((w * h) as usize);
-        match image {
-            DynamicImage::ImageLuma16(b) => {
-                out.extend(b.pixels().map(|p| reduce(&[f64::from(p.0[0])], max)))
-            }
-            DynamicImage::ImageLumaA16(b) => {
-                out.extend(b.pixels().map(|p| reduce(&p.0.map(f64::from), max)))
-            }
-            DynamicImage::ImageRgb16(b) => {
-                out.extend(b.pixels().map(|p| reduce(&p.0.map(f64::from), max)))
-            }
-            _ => out.extend(
-                image
-                    .to_rgba16()
-                    .pixels()
-                    .map(|p| reduce(&p.0.map(f64::from), max)),
-            ),
+/// Calls `f(index, mean, opaque)` for every pixel in image order, with `mean` the mean of the
+/// colour channels in `[0, max]` and `opaque` false only for a pixel with alpha below full;
+/// returns `max` (255, or 65535 for 16-bit images). Reads the decoded buffer in place: no copy
+/// of the image for the formats PGM, PNG and BMP decode to.
+fn for_each_pixel(image: &DynamicImage, mut f: impl FnMut(usize, f64, bool)) -> f64 {
+    fn run<const N: usize, T: Copy + Into<f64>>(
+        pixels: impl Iterator<Item = [T; N]>,
+        colour: usize,
+        max: f64,
+        f: &mut impl FnMut(usize, f64, bool),
+    ) {
+        for (i, p) in pixels.enumerate() {
+            let mean = p[..colour].iter().map(|&c| c.into()).sum::<f64>() / colour as f64;
+            let opaque = colour == N || p[colour].into() >= max;
+            f(i, mean, opaque);
         }
-        (out, max)
+    }
+    let (b8, b16) = (255.0, f64::from(u16::MAX));
+    match image {
+        DynamicImage::ImageLuma8(b) => run(b.pixels().map(|p| p.0), 1, b8, &mut f),
+        DynamicImage::ImageLumaA8(b) => run(b.pixels().map(|p| p.0), 1, b8, &mut f),
+        DynamicImage::ImageRgb8(b) => run(b.pixels().map(|p| p.0), 3, b8, &mut f),
+        DynamicImage::ImageRgba8(b) => run(b.pixels().map(|p| p.0), 3, b8, &mut f),
+        DynamicImage::ImageLuma16(b) => run(b.pixels().map(|p| p.0), 1, b16, &mut f),
+        DynamicImage::ImageLumaA16(b) => run(b.pixels().map(|p| p.0), 1, b16, &mut f),
+        DynamicImage::ImageRgb16(b) => run(b.pixels().map(|p| p.0), 3, b16, &mut f),
+        DynamicImage::ImageRgba16(b) => run(b.pixels().map(|p| p.0), 3, b16, &mut f),
+        other => {
+            // Formats none of the map decoders produce (floating point): converted once.
+            let has_alpha = other.color().has_alpha();
+            let rgba = other.to_rgba16();
+            let colour = 3;
+            for (i, p) in rgba.pixels().enumerate() {
+                let mean = p.0[..colour].iter().map(|&c| f64::from(c)).sum::<f64>() / 3.0;
+                f(i, mean, !has_alpha || f64::from(p.0[3]) >= b16);
+            }
+            return b16;
+        }
+    }
+    if image.color().bytes_per_pixel() / image.color().channel_count() > 1 {
+        b16
     } else {
-        let max = 255.0;
-        let out = match image {
-            DynamicImage::ImageLuma8(b) => b
-                .pixels()
-                .map(|p| reduce(&[f64::from(p.0[0])], max))
-                .collect(),
-            DynamicImage::ImageLumaA8(b) => b
-                .pixels()
-                .map(|p| reduce(&p.0.map(f64::from), max))
-                .collect(),
-            DynamicImage::ImageRgb8(b) => b
-                .pixels()
-                .map(|p| reduce(&p.0.map(f64::from), max))
-                .collect(),
-            _ => image
-                .to_rgba8()
-                .pixels()
-                .map(|p| reduce(&p.0.map(f64::from), max))
-                .collect(),
-        };
-        (out, max)
+        b8
     }
 }
 
@@ -272,19 +282,24 @@ pub fn grid_from_image(
 ) -> Result<OccupancyGrid, MapError> {
     let (w, h) = (image.width() as usize, image.height() as usize);
     let geometry = make_geometry(path, w, h, meta.resolution, meta.origin, options)?;
-    let (px, max) = pixels(image);
     let mut data = vec![-1i8; w * h];
-    for (img_row, chunk) in px.chunks(w).enumerate() {
+    let max = if image.color().bytes_per_pixel() / image.color().channel_count() > 1 {
+        f64::from(u16::MAX)
+    } else {
+        255.0
+    };
+    for_each_pixel(image, |i, mean, opaque| {
+        let (img_row, col) = (i / w, i % w);
         let row = h - 1 - img_row;
-        for (col, p) in chunk.iter().enumerate() {
+        {
             let occ = if meta.negate {
-                p.mean / max
+                mean / max
             } else {
-                (max - p.mean) / max
+                (max - mean) / max
             };
             let value = match meta.mode {
                 MapMode::Raw => {
-                    let v = p.mean.round();
+                    let v = mean.round();
                     if (0.0..=100.0).contains(&v) {
                         v as i8
                     } else {
@@ -294,7 +309,7 @@ pub fn grid_from_image(
                 _ if occ > meta.occupied_thresh => 100,
                 _ if occ < meta.free_thresh => 0,
                 MapMode::Trinary => -1,
-                MapMode::Scale if !p.opaque => -1,
+                MapMode::Scale if !opaque => -1,
                 MapMode::Scale => {
                     let r = (occ - meta.free_thresh) / (meta.occupied_thresh - meta.free_thresh);
                     (r * 100.0).round_ties_even().clamp(0.0, 100.0) as i8
@@ -302,7 +317,7 @@ pub fn grid_from_image(
             };
             data[row * w + col] = value;
         }
-    }
+    });
     OccupancyGrid::new(geometry, data)
 }
 
@@ -320,6 +335,15 @@ pub fn read_ros_map(
         source,
     })?;
     let meta = parse_map_yaml(&text, yaml_path)?;
+    if meta.image.is_dir() {
+        return Err(MapError::Io {
+            path: meta.image.clone(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                format!("is a folder, not the image {} names", yaml_path.display()),
+            ),
+        });
+    }
     if !meta.image.is_file() {
         return Err(MapError::ImageMissing {
             yaml: yaml_path.to_path_buf(),
@@ -340,18 +364,18 @@ fn saver_pixel(value: i8) -> u8 {
 }
 
 /// Writes a grid as map_saver does: `<stem>.pgm` (binary, trinary 0 / 254 / 205) beside the
-/// YAML at `yaml_path`.
+/// YAML at `yaml_path`, both atomically (temporary files renamed into place only when both are
+/// complete, the image first), the image name quoted so that any file name reads back.
 ///
 /// # Errors
 /// Either file cannot be written (the error names it).
 pub fn write_ros_map(grid: &OccupancyGrid, yaml_path: impl AsRef<Path>) -> Result<(), MapError> {
     let yaml_path = yaml_path.as_ref();
-    let stem = yaml_path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "map".into());
-    let image_name = format!("{stem}.pgm");
-    let image_path = yaml_path.with_file_name(&image_name);
+    let image_path = ros_image_path(yaml_path);
+    let image_name = image_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let (w, h) = (grid.width(), grid.height());
     let mut pixels = Vec::with_capacity(w * h);
     for img_row in 0..h {
@@ -368,20 +392,29 @@ pub fn write_ros_map(grid: &OccupancyGrid, yaml_path: impl AsRef<Path>) -> Resul
     )
     .into_bytes();
     pgm.extend_from_slice(&pixels);
-    std::fs::write(&image_path, pgm).map_err(|source| MapError::Io {
-        path: image_path.clone(),
-        source,
-    })?;
     let o = grid.geometry().origin();
+    // A JSON string is a YAML double-quoted scalar: any file name (`#`, `: `, `[`, quotes,
+    // non-ASCII) reads back as itself.
+    let quoted = serde_json::Value::String(image_name).to_string();
     let yaml = format!(
-        "image: {image_name}\nmode: trinary\nresolution: {}\norigin: [{}, {}, {}]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+        "image: {quoted}\nmode: trinary\nresolution: {}\norigin: [{}, {}, {}]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
         grid.geometry().resolution(),
         o.x,
         o.y,
         o.theta
     );
-    std::fs::write(yaml_path, yaml).map_err(|source| MapError::Io {
-        path: yaml_path.to_path_buf(),
-        source,
-    })
+    // Both files complete before either replaces anything; the YAML, which names the image,
+    // goes last.
+    sensor_models_core::write_all_atomically(&[(&image_path, &pgm), (yaml_path, yaml.as_bytes())])
+        .map_err(|(path, source)| MapError::Io { path, source })
+}
+
+/// The image file [`write_ros_map`] writes beside `yaml_path`: `<stem>.pgm`.
+pub fn ros_image_path(yaml_path: impl AsRef<Path>) -> PathBuf {
+    let yaml_path = yaml_path.as_ref();
+    let stem = yaml_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "map".into());
+    yaml_path.with_file_name(format!("{stem}.pgm"))
 }

@@ -12,8 +12,7 @@
 //! Other lines (ODOM, PARAM, comments) are skipped; a malformed FLASER or ROBOTLASER1 line is an
 //! error naming the file and the line number.
 
-#[cfg(feature = "gzip")]
-use std::io::Read;
+use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
 use sensor_models_maps::Pose2;
@@ -31,6 +30,9 @@ pub struct CarmenOptions {
     pub range_max: f64,
     /// Readings below this are invalid.
     pub range_min: f64,
+    /// Logs with more text than this (bytes, after decompression) are refused
+    /// ([`DEFAULT_MAX_LOG_BYTES`] by default).
+    pub max_bytes: u64,
 }
 
 impl CarmenOptions {
@@ -68,6 +70,7 @@ impl Default for CarmenOptions {
         Self {
             range_max: 81.6,
             range_min: 0.0,
+            max_bytes: DEFAULT_MAX_LOG_BYTES,
         }
     }
 }
@@ -85,48 +88,56 @@ pub struct LoggedScan {
     pub timestamp: f64,
 }
 
-/// Reads a CARMEN log (plain text, or gzip when the name ends in `.gz`).
+/// Logs longer than this (decompressed) are refused unless the caller raises
+/// [`CarmenOptions::max_bytes`]: the Intel, ACES and Freiburg logs are 20 to 80 MB of text.
+pub const DEFAULT_MAX_LOG_BYTES: u64 = 1 << 30;
+
+/// Reads a CARMEN log (plain text, or gzip when the name ends in `.gz`: every member, as
+/// `zcat` reads it), streaming: a line is read, parsed and dropped, so memory holds the scans
+/// and one line, whatever the file's size; past [`CarmenOptions::max_bytes`] of text the log is
+/// refused.
 ///
 /// # Errors
-/// The file cannot be read or decompressed, is not UTF-8, or as [`parse_carmen`]; a `.gz` log without the `gzip` feature is [`RaycastError::FeatureDisabled`].
+/// The file cannot be read or decompressed, a line is not UTF-8, the text exceeds
+/// `max_bytes`, or as [`parse_carmen`]; a `.gz` log without the `gzip` feature is
+/// [`RaycastError::FeatureDisabled`].
 pub fn read_carmen(
     path: impl AsRef<Path>,
     options: CarmenOptions,
 ) -> Result<Vec<LoggedScan>, RaycastError> {
     let path = path.as_ref();
+    options.validate()?;
     let io = |source| RaycastError::Io {
         path: path.to_path_buf(),
         source,
     };
-    let bytes = std::fs::read(path).map_err(io)?;
-    let text = if path.extension().is_some_and(|e| e == "gz") {
-        gunzip(path, &bytes)?
+    let file = std::fs::File::open(path).map_err(io)?;
+    if file.metadata().map_err(io)?.is_dir() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::IsADirectory,
+            "is a folder, not a log",
+        )));
+    }
+    let file = BufReader::new(file);
+    if path.extension().is_some_and(|e| e == "gz") {
+        parse_lines(gunzip(path, file)?, path, options)
     } else {
-        String::from_utf8(bytes).map_err(|e| RaycastError::LogLine {
-            path: path.to_path_buf(),
-            line: 0,
-            message: format!("not UTF-8 text: {e}"),
-        })?
-    };
-    parse_carmen(&text, path, options)
+        parse_lines(file, path, options)
+    }
 }
 
-/// Every member of a gzip file (bgzip, `pigz --independent` and `cat a.gz b.gz` write several),
-/// as UTF-8 text.
+/// Every member of a gzip stream (bgzip, `pigz --independent` and `cat a.gz b.gz` write
+/// several); bytes after the last member that are not a gzip member are an error.
 #[cfg(feature = "gzip")]
-fn gunzip(path: &Path, bytes: &[u8]) -> Result<String, RaycastError> {
-    let mut out = String::new();
-    flate2::read::MultiGzDecoder::new(bytes)
-        .read_to_string(&mut out)
-        .map_err(|source| RaycastError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-    Ok(out)
+fn gunzip<R: BufRead>(
+    _path: &Path,
+    file: R,
+) -> Result<BufReader<flate2::bufread::MultiGzDecoder<R>>, RaycastError> {
+    Ok(BufReader::new(flate2::bufread::MultiGzDecoder::new(file)))
 }
 
 #[cfg(not(feature = "gzip"))]
-fn gunzip(path: &Path, _bytes: &[u8]) -> Result<String, RaycastError> {
+fn gunzip<R: BufRead>(path: &Path, _file: R) -> Result<R, RaycastError> {
     Err(RaycastError::FeatureDisabled {
         path: path.to_path_buf(),
         feature: "gzip",
@@ -136,17 +147,59 @@ fn gunzip(path: &Path, _bytes: &[u8]) -> Result<String, RaycastError> {
 /// Parses CARMEN log text; `path` names the source in errors.
 ///
 /// # Errors
-/// Options out of range ([`CarmenOptions::validate`]), or a malformed line (its number named).
+/// Options out of range ([`CarmenOptions::validate`]), the text longer than
+/// [`CarmenOptions::max_bytes`], or a malformed line (its number named).
 pub fn parse_carmen(
     text: &str,
     path: &Path,
     options: CarmenOptions,
 ) -> Result<Vec<LoggedScan>, RaycastError> {
     options.validate()?;
+    parse_lines(text.as_bytes(), path, options)
+}
+
+/// The line parser over any reader, counting the bytes it reads against the limit.
+fn parse_lines<R: BufRead>(
+    mut reader: R,
+    path: &Path,
+    options: CarmenOptions,
+) -> Result<Vec<LoggedScan>, RaycastError> {
     let mut offset = 0.0;
     let mut scans = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let number = i + 1;
+    let mut line = String::new();
+    let mut total: u64 = 0;
+    for number in 1.. {
+        line.clear();
+        // At most the bytes left under the limit, plus one to notice going past it.
+        let left = options.max_bytes.saturating_sub(total).saturating_add(1);
+        let read = (&mut reader)
+            .take(left)
+            .read_line(&mut line)
+            .map_err(|e| match e.kind() {
+                std::io::ErrorKind::InvalidData => RaycastError::LogLine {
+                    path: path.to_path_buf(),
+                    line: number,
+                    message: "not UTF-8 text".into(),
+                },
+                _ => RaycastError::Io {
+                    path: path.to_path_buf(),
+                    source: e,
+                },
+            })?;
+        if read == 0 {
+            break;
+        }
+        total += read as u64;
+        if total > options.max_bytes {
+            return Err(RaycastError::LogLine {
+                path: path.to_path_buf(),
+                line: number,
+                message: format!(
+                    "the log is longer than {} bytes of text (raise CarmenOptions::max_bytes to read it)",
+                    options.max_bytes
+                ),
+            });
+        }
         let bad = |message: String| RaycastError::LogLine {
             path: path.to_path_buf(),
             line: number,
@@ -323,4 +376,5 @@ fn robotlaser(values: &[f64], options: CarmenOptions, line: usize) -> Result<Log
 sensor_models_core::option_setters!(CarmenOptions {
     with_range_max => range_max: f64,
     with_range_min => range_min: f64,
+    with_max_bytes => max_bytes: u64,
 });

@@ -63,7 +63,7 @@ mod marching;
 mod method;
 
 pub use bresenham::BresenhamCaster;
-pub use carmen::{CarmenOptions, LoggedScan, parse_carmen, read_carmen};
+pub use carmen::{CarmenOptions, DEFAULT_MAX_LOG_BYTES, LoggedScan, parse_carmen, read_carmen};
 pub use caster::{CastGrid, GridRay, MAX_RANGE_CELLS, RangeCaster, UnknownCells};
 pub use cddt::{CddtCaster, DEFAULT_HEADING_BINS};
 pub use dda::ExactCaster;

@@ -88,18 +88,21 @@ pub fn build_map(
         }
     }
     let origin = Pose2::new(lo[0] - options.margin, lo[1] - options.margin, 0.0);
-    let cols = ((hi[0] - lo[0] + 2.0 * options.margin) / r).ceil() as u64 + 1;
-    let rows = ((hi[1] - lo[1] + 2.0 * options.margin) / r).ceil() as u64 + 1;
-    if cols.saturating_mul(rows) > options.max_cells {
+    // Sizes in f64 first: extents of 1e30 m must give an error, not an overflow.
+    let cols_f = ((hi[0] - lo[0] + 2.0 * options.margin) / r).ceil() + 1.0;
+    let rows_f = ((hi[1] - lo[1] + 2.0 * options.margin) / r).ceil() + 1.0;
+    let cells = cols_f * rows_f;
+    if !(cells.is_finite() && cells <= options.max_cells as f64) {
         return Err(invalid(
             "resolution",
             r,
             &format!(
-                "a {cols} x {rows} map exceeds the limit of {} cells",
+                "a {cols_f:.0} x {rows_f:.0} map exceeds the limit of {} cells",
                 options.max_cells
             ),
         ));
     }
+    let (cols, rows) = (cols_f as u64, rows_f as u64);
     let geometry =
         GridGeometry::with_limit(cols as usize, rows as usize, r, origin, options.max_cells)
             .map_err(|e| invalid("map", e, "cannot be made"))?;

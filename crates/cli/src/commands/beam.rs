@@ -10,7 +10,9 @@ use sensor_models::beam::{
     BeamModel, BeamParams, BeamScorer, Evaluation, LearnOptions, learn, pairs_from_scans,
 };
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
-use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, RangeScan, build_caster};
+use sensor_models::raycast::{
+    BeamSelection, CasterKind, CasterOptions, RangeScan, Reading, build_caster,
+};
 
 use crate::args::{self, JsonOutput};
 use crate::commands::shared::{ScanSubset, log_scans, print_log_likelihoods};
@@ -211,10 +213,13 @@ pub fn density(
 ) -> Result<(), CliError> {
     let params = BeamParams::read(params)?;
     let model = BeamModel::new(params)?;
-    if !z_star.is_finite() {
+    if !(0.0..=params.max_range).contains(&z_star) {
         return Err(CliError::Argument {
             flag: "--z-star".into(),
-            message: format!("{z_star} is not finite"),
+            message: format!(
+                "{z_star} is not an expected range from 0 to max_range {} m",
+                params.max_range
+            ),
         });
     }
     let zs = parse_readings(readings)?;
@@ -223,7 +228,7 @@ pub fn density(
         plot_beam_density(&model, z_star, path)?;
     }
     if json {
-        println!(
+        outln!(
             "{}",
             json!({
                 "density": c.iter().map(|c| c.total()).collect::<Vec<_>>(),
@@ -234,13 +239,18 @@ pub fn density(
             })
         );
     } else {
-        println!("z*  = {z_star} m, max_range = {} m", params.max_range);
-        println!(
+        outln!("z*  = {z_star} m, max_range = {} m", params.max_range);
+        outln!(
             "{:>10} {:>12} {:>12} {:>12} {:>12} {:>12}",
-            "z", "p", "hit", "short", "max", "rand"
+            "z",
+            "p",
+            "hit",
+            "short",
+            "max",
+            "rand"
         );
         for (z, c) in zs.iter().zip(&c) {
-            println!(
+            outln!(
                 "{z:>10.4} {:>12.6} {:>12.6} {:>12.6} {:>12.6} {:>12.6}",
                 c.total(),
                 c.hit,
@@ -250,7 +260,7 @@ pub fn density(
             );
         }
         if let Some(p) = plot {
-            println!("plot written to {}", p.display());
+            outln!("plot written to {}", p.display());
         }
     }
     Ok(())
@@ -277,6 +287,15 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
     };
     let scorer = BeamScorer::new(model, evaluation);
     let beams = BeamSelection::Every(inputs.beam_step.get()).indices(scan.geometry().beam_count());
+    if beams.iter().all(|&k| scan.reading(k) == Reading::Invalid) {
+        return Err(CliError::Argument {
+            flag: inputs.scan.display().to_string(),
+            message: format!(
+                "none of the {} beams used has a reading (all NaN or below range_min): every pose would score 0",
+                beams.len()
+            ),
+        });
+    }
     let mut out = vec![0.0; poses.len()];
     scorer.scan_log_likelihoods(caster.as_ref(), &scan, &beams, &poses, &mut out);
     let header = format!(
@@ -299,7 +318,7 @@ pub fn sample(a: &SampleArgs) -> Result<(), CliError> {
     let caster = build_caster(a.method, &grid, params.max_range, CasterOptions::default())?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(a.seed);
     let sampled = model.sample_scan(caster.as_ref(), &geometry, &pose, &mut rng);
-    println!("{}", sampled.to_json_string());
+    outln!("{}", sampled.to_json_string());
     Ok(())
 }
 
@@ -333,6 +352,10 @@ pub fn learn_params(
     plot: Option<FitPlot<'_>>,
     json: bool,
 ) -> Result<(), CliError> {
+    let source_name = match &source {
+        LearnSource::Pairs(path) => path.display().to_string(),
+        LearnSource::Log { carmen, .. } => carmen.display().to_string(),
+    };
     let (pairs, max_range) = match source {
         LearnSource::Pairs(path) => {
             let pairs: Vec<[f64; 2]> = read_json(path)?;
@@ -362,20 +385,25 @@ pub fn learn_params(
         lambda_short: 1.0,
         ..BeamParams::default()
     };
-    let learned = learn(&pairs, max_range, start, LearnOptions::default())?;
+    let learned = learn(&pairs, max_range, start, LearnOptions::default()).map_err(|e| {
+        CliError::Argument {
+            flag: source_name,
+            message: e.to_string(),
+        }
+    })?;
     if let Some(plot) = &plot {
         let model = BeamModel::new(learned.params)?;
         let window = (0.02 * max_range).max(0.05);
         crate::render::plot_beam_fit(&model, &pairs, plot.z_star, window, plot.path)?;
     }
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string(&learned.params).unwrap_or_default()
         );
     } else {
         let p = learned.params;
-        println!(
+        outln!(
             "learned from {} pairs in {} EM iterations (mean log-likelihood {:.4})",
             learned.pairs,
             learned.iterations,
@@ -385,11 +413,16 @@ pub fn learn_params(
                 .copied()
                 .unwrap_or(f64::NAN)
         );
-        println!(
+        outln!(
             "  z_hit {:.4}  z_short {:.4}  z_max {:.4}  z_rand {:.4}  sigma_hit {:.4} m  lambda_short {:.4} /m",
-            p.z_hit, p.z_short, p.z_max, p.z_rand, p.sigma_hit, p.lambda_short
+            p.z_hit,
+            p.z_short,
+            p.z_max,
+            p.z_rand,
+            p.sigma_hit,
+            p.lambda_short
         );
-        println!("{}", p.to_json_string());
+        outln!("{}", p.to_json_string());
     }
     Ok(())
 }

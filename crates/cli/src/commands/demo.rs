@@ -166,10 +166,7 @@ fn save_heat_map(scores: &Scores, grid: &OccupancyGrid, path: &Path) -> Result<(
             img.put_pixel(x as u32, y as u32, red);
         }
     }
-    img.save(path).map_err(|e| CliError::Image {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
+    crate::render::save(&img, path)
 }
 
 /// The best pose of a score grid and its error from the truth.
@@ -395,38 +392,43 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
                 .map(|f| f.display().to_string())
                 .collect::<Vec<_>>()
         );
-        println!("{s}");
+        outln!("{s}");
         return Ok(());
     }
     print_summary("built-in office map", grid);
-    println!("  pillars     {}", office.pillars.len());
-    println!(
+    outln!("  pillars     {}", office.pillars.len());
+    outln!(
         "  distance    exact EDT in {:.2} ms, farthest free cell {:.2} m from a wall",
         edt_time.as_secs_f64() * 1e3,
         field.max_finite()
     );
-    println!();
-    println!(
+    outln!();
+    outln!(
         "true pose ({:.2}, {:.2}, {:.2}); a 360-beam scan sampled from the beam model, {} pillars seen",
         TRUTH.x,
         TRUTH.y,
         TRUTH.theta,
         seen.len()
     );
-    println!(
+    outln!(
         "{} x {} positions every {STEP} m x {HEADINGS} headings = {} poses, {} of the beams:",
         beam_scores.cols,
         beam_scores.rows,
         beam_scores.poses,
         beams.len()
     );
-    println!(
+    outln!(
         "{:<26} {:>22} {:>10} {:>10} {:>12} {:>16}",
-        "model", "best pose", "error m", "error deg", "ns per pose", "per second"
+        "model",
+        "best pose",
+        "error m",
+        "error deg",
+        "ns per pose",
+        "per second"
     );
     for (name, sc, n) in &rows {
         let (p, e, he) = best_pose(sc);
-        println!(
+        outln!(
             "{name:<26} {:>22} {e:>10.3} {:>10.1} {:>12.1} {:>16}",
             format!("({:.2}, {:.2}, {:.2})", p.x, p.y, p.theta),
             he.to_degrees(),
@@ -442,31 +444,42 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
             )
         );
     }
-    println!();
-    println!(
+    outln!();
+    outln!(
         "beam parameters learned by EM from {} scans along a path ({} pairs, {} iterations, {:.2} s):",
         scans.len(),
         learned.pairs,
         learned.iterations,
         learn_time
     );
-    println!(
+    outln!(
         "{:<10} {:>8} {:>8} {:>8} {:>8} {:>10} {:>13}",
-        "", "z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short"
+        "",
+        "z_hit",
+        "z_short",
+        "z_max",
+        "z_rand",
+        "sigma_hit",
+        "lambda_short"
     );
     for (name, p) in [("truth", truth_params), ("learned", learned.params)] {
-        println!(
+        outln!(
             "{name:<10} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>10.4} {:>13.4}",
-            p.z_hit, p.z_short, p.z_max, p.z_rand, p.sigma_hit, p.lambda_short
+            p.z_hit,
+            p.z_short,
+            p.z_max,
+            p.z_rand,
+            p.sigma_hit,
+            p.lambda_short
         );
     }
-    println!();
-    println!(
+    outln!();
+    outln!(
         "finished in {:.1} s; files written:",
         total.elapsed().as_secs_f64()
     );
     for f in &files {
-        println!("  {}", f.display());
+        outln!("  {}", f.display());
     }
     Ok(())
 }

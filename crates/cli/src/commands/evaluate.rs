@@ -53,6 +53,7 @@ pub struct MapBuildArgs {
 /// Runs `map build`.
 pub fn map_build(a: &MapBuildArgs) -> Result<(), CliError> {
     let (json, out) = (a.output.json, a.out.as_path());
+    crate::commands::map::refuse_overwriting_inputs(&[a.carmen.as_path()], out)?;
     let (scans, _) = log_scans(&a.carmen, a.max_range, a.scans)?;
     let options = MapBuildOptions::default().with_resolution(a.resolution);
     let grid = build_map(&scans, &options).map_err(crate::error::raycast_flags)?;
@@ -61,7 +62,7 @@ pub fn map_build(a: &MapBuildArgs) -> Result<(), CliError> {
         let mut s = crate::commands::map::summary(&grid);
         s["scans"] = json!(scans.len());
         s["written"] = json!(out.display().to_string());
-        println!("{s}");
+        outln!("{s}");
     } else {
         crate::commands::map::print_summary(
             &format!("{} (from {} scans)", out.display(), scans.len()),
@@ -366,10 +367,10 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         "models": results,
     });
     if json {
-        println!("{report}");
+        outln!("{report}");
         return Ok(());
     }
-    println!(
+    outln!(
         "{} scans evaluated (every {} of the chosen half), {} scans for learning, every {} beam(s), max range {} m",
         held_out.len(),
         args.every,
@@ -377,15 +378,15 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         args.beam_step,
         max_range
     );
-    println!(
+    outln!(
         "| model | beats (0.1 m, 2 deg) | (0.3 m, 5 deg) | (1 m, 15 deg) | grid search error: mean m / median m / mean deg | ll per beam: default / learned | us per scan |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    outln!("|---|---|---|---|---|---|---|");
     for r in report["models"].as_array().into_iter().flatten() {
         let d = &r["discrimination"];
         let l = &r["localization"];
         let p = &r["log_likelihood_per_beam"];
-        println!(
+        outln!(
             "| {} | {:.1}% | {:.1}% | {:.1}% | {:.3} / {:.3} / {:.2} | {:.3} / {:.3} | {:.2} |",
             r["model"].as_str().unwrap_or(""),
             100.0 * d["0.1 m, 2 deg"].as_f64().unwrap_or(f64::NAN),

@@ -184,18 +184,19 @@ pub fn likelihood(
     let total: f64 = logs.iter().sum();
     let likelihoods: Vec<f64> = logs.iter().map(|l| l.exp()).collect();
     if json {
-        println!(
+        outln!(
             "{}",
             json!({ "likelihoods": likelihoods, "log_likelihood": total })
         );
     } else {
         for ((m, id), p) in z.iter().zip(&ids).zip(&likelihoods) {
-            println!(
+            outln!(
                 "landmark {id:>4}: range {:.3} bearing {:.4}  p = {p:.6e}",
-                m.range, m.bearing
+                m.range,
+                m.bearing
             );
         }
-        println!("log-likelihood {total:.6}");
+        outln!("log-likelihood {total:.6}");
     }
     Ok(())
 }
@@ -233,19 +234,19 @@ pub fn associate_cmd(
     }
     let a = associate(&model, &map, &pose, &z, &options);
     if json {
-        println!(
+        outln!(
             "{}",
             json!({ "correspondences": a.correspondences, "nodes": a.nodes, "fell_back": a.fell_back })
         );
     } else {
         for (i, c) in a.correspondences.iter().enumerate() {
             match c {
-                Some(id) => println!("measurement {i:>3} -> landmark {id}"),
-                None => println!("measurement {i:>3} -> none"),
+                Some(id) => outln!("measurement {i:>3} -> landmark {id}"),
+                None => outln!("measurement {i:>3} -> none"),
             }
         }
         if a.nodes > 0 {
-            println!(
+            outln!(
                 "JCBB visited {} nodes{}",
                 a.nodes,
                 if a.fell_back {
@@ -304,7 +305,7 @@ pub fn sample_pose(
     let poses: Vec<[f64; 3]> = (0..count)
         .map(|_| model.sample_pose(&z, m, &mut rng).into())
         .collect();
-    println!("{}", json!({ "poses": poses }));
+    outln!("{}", json!({ "poses": poses }));
     Ok(())
 }
 
@@ -330,26 +331,36 @@ pub fn extract_cmd(scan: &Path, sigma_range: f64, json: bool) -> Result<(), CliE
     // Sensor frame -> robot frame: the scan's mounting pose.
     let mount = g.sensor_pose();
     if json {
-        println!(
+        outln!(
             "{}",
             json!({ "landmarks": found.landmarks, "lines": found.lines, "sensor_pose": [mount.x, mount.y, mount.theta] })
         );
     } else {
-        println!(
+        outln!(
             "{} round landmarks, {} line segments (sensor frame)",
             found.landmarks.len(),
             found.lines.len()
         );
         for c in &found.landmarks {
-            println!(
+            outln!(
                 "  landmark: range {:.3} m, bearing {:.4} rad, diameter {:.3} m ({} points, rms {:.4} m)",
-                c.range, c.bearing, c.signature, c.points, c.rms
+                c.range,
+                c.bearing,
+                c.signature,
+                c.points,
+                c.rms
             );
         }
         for l in &found.lines {
-            println!(
+            outln!(
                 "  line: rho {:.3} m, alpha {:.4} rad, from ({:.3}, {:.3}) to ({:.3}, {:.3}), {} points",
-                l.rho, l.alpha, l.start[0], l.start[1], l.end[0], l.end[1], l.points
+                l.rho,
+                l.alpha,
+                l.start[0],
+                l.start[1],
+                l.end[0],
+                l.end[1],
+                l.points
             );
         }
     }

@@ -8,7 +8,7 @@ use sensor_models::likelihood_field::{
     LikelihoodFieldParams, UnknownSpace, learn_from_scans,
 };
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
-use sensor_models::raycast::{BeamSelection, RangeScan};
+use sensor_models::raycast::{BeamSelection, RangeScan, Reading};
 
 use crate::args::{self, JsonOutput};
 use crate::commands::shared::{ScanSubset, log_scans, print_log_likelihoods};
@@ -97,9 +97,26 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
     let beam_step = args.inputs.beam_step.get();
     let grid = load_map(map, LoadOptions::default())?;
     let params = LikelihoodFieldParams::read(params)?;
+    let scan_path = scan;
     let scan = RangeScan::read(scan)?;
     let poses: Vec<Pose2> = read_poses(poses)?;
     let beams = BeamSelection::Every(beam_step).indices(scan.geometry().beam_count());
+    let usable = beams
+        .iter()
+        .filter(
+            |&&k| matches!(scan.reading(k), Reading::Valid(z) if f64::from(z) < params.max_range),
+        )
+        .count();
+    if usable == 0 {
+        return Err(CliError::Argument {
+            flag: scan_path.display().to_string(),
+            message: format!(
+                "none of the {} beams used has a valid reading below max_range {} m: every pose would score 0",
+                beams.len(),
+                params.max_range
+            ),
+        });
+    }
     let lls: Vec<f64> = match mode {
         ScoreMode::Book | ScoreMode::AmclUnknown => {
             let options = FieldOptions::default()
@@ -145,15 +162,21 @@ pub fn learn(
 ) -> Result<(), CliError> {
     let grid = load_map(map, LoadOptions::default())?;
     let (logged, range_max) = log_scans(carmen, max_range, scans)?;
-    let learned = learn_from_scans(&grid, &logged, range_max, LearnOptions::default())?;
+    let learned =
+        learn_from_scans(&grid, &logged, range_max, LearnOptions::default()).map_err(|e| {
+            CliError::Argument {
+                flag: carmen.display().to_string(),
+                message: e.to_string(),
+            }
+        })?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string(&learned.params).unwrap_or_default()
         );
     } else {
         let p = learned.params;
-        println!(
+        outln!(
             "learned from {} endpoints of {} scans in {} EM iterations (mean log-likelihood {:.4})",
             learned.readings,
             logged.len(),
@@ -164,11 +187,14 @@ pub fn learn(
                 .copied()
                 .unwrap_or(f64::NAN)
         );
-        println!(
+        outln!(
             "  z_hit {:.4}  z_rand {:.4}  sigma_hit {:.4} m  max_range {} m",
-            p.z_hit, p.z_rand, p.sigma_hit, p.max_range
+            p.z_hit,
+            p.z_rand,
+            p.sigma_hit,
+            p.max_range
         );
-        println!("{}", p.to_json_string());
+        outln!("{}", p.to_json_string());
     }
     Ok(())
 }

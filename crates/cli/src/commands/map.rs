@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use sensor_models::core::f32_as_f64;
+use sensor_models::core::{f32_as_f64, same_file};
 use sensor_models::maps::{
     DistanceField, DistanceOptions, LoadOptions, OccupancyGrid, load_map, save_map,
 };
@@ -97,17 +97,19 @@ pub fn print_summary(name: &str, grid: &OccupancyGrid) {
     let o = g.origin();
     let c = grid.counts();
     let [ex, ey] = g.extent();
-    println!("{name}");
-    println!(
+    outln!("{name}");
+    outln!(
         "  size        {} x {} cells at {} m ({ex:.2} m x {ey:.2} m)",
         g.width(),
         g.height(),
         g.resolution()
     );
-    println!("  origin      [{}, {}, {}]", o.x, o.y, o.theta);
-    println!(
+    outln!("  origin      [{}, {}, {}]", o.x, o.y, o.theta);
+    outln!(
         "  cells       {} occupied, {} free, {} unknown",
-        c.occupied, c.free, c.unknown
+        c.occupied,
+        c.free,
+        c.unknown
     );
 }
 
@@ -115,7 +117,7 @@ pub fn print_summary(name: &str, grid: &OccupancyGrid) {
 pub fn info(map: &Path, json: bool) -> Result<(), CliError> {
     let grid = load_map(map, LoadOptions::default())?;
     if json {
-        println!("{}", summary(&grid));
+        outln!("{}", summary(&grid));
     } else {
         print_summary(&map.display().to_string(), &grid);
     }
@@ -125,18 +127,63 @@ pub fn info(map: &Path, json: bool) -> Result<(), CliError> {
 /// `map convert IN OUT`.
 pub fn convert(input: &Path, output: &Path, json: bool) -> Result<(), CliError> {
     let grid = load_map(input, LoadOptions::default())?;
+    refuse_overwriting_inputs(&[input], output)?;
     save_map(&grid, output)?;
     if json {
         let mut s = summary(&grid);
         s["written"] = json!(output.display().to_string());
-        println!("{s}");
+        outln!("{s}");
     } else {
-        println!(
+        outln!(
             "wrote {} ({} x {} cells)",
             output.display(),
             grid.width(),
             grid.height()
         );
+    }
+    Ok(())
+}
+
+/// The files a map file consists of: the file, and for a map_server YAML the image it names.
+fn map_files(path: &Path) -> Vec<PathBuf> {
+    let mut files = vec![path.to_path_buf()];
+    let is_yaml = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"));
+    if is_yaml
+        && let Ok(text) = std::fs::read_to_string(path)
+        && let Ok(yaml) = sensor_models::maps::parse_map_yaml(&text, path)
+    {
+        files.push(yaml.image);
+    }
+    files
+}
+
+/// Refuses to write a map at `output` (and, for a YAML, the image beside it) over any file of
+/// the maps or logs being read.
+pub fn refuse_overwriting_inputs(inputs: &[&Path], output: &Path) -> Result<(), CliError> {
+    let mut written = vec![output.to_path_buf()];
+    let is_yaml = output
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"));
+    if is_yaml {
+        written.push(sensor_models::maps::ros_image_path(output));
+    }
+    for input in inputs {
+        for read in map_files(input) {
+            if let Some(w) = written.iter().find(|w| same_file(w, &read)) {
+                return Err(CliError::Argument {
+                    flag: output.display().to_string(),
+                    message: format!(
+                        "writing {} would overwrite {}, which this command reads; choose another output name",
+                        w.display(),
+                        read.display()
+                    ),
+                });
+            }
+        }
     }
     Ok(())
 }
@@ -167,12 +214,12 @@ pub fn distance(
         })
         .collect();
     if json {
-        println!("{}", json!({ "distances": distances }));
+        outln!("{}", json!({ "distances": distances }));
     } else {
         for (p, d) in points.iter().zip(&distances) {
             match d {
-                Some(d) => println!("({:.3}, {:.3})  {d:.4} m", p[0], p[1]),
-                None => println!("({:.3}, {:.3})  -", p[0], p[1]),
+                Some(d) => outln!("({:.3}, {:.3})  {d:.4} m", p[0], p[1]),
+                None => outln!("({:.3}, {:.3})  -", p[0], p[1]),
             }
         }
     }

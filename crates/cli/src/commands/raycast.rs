@@ -60,9 +60,9 @@ pub fn run(args: &RaycastArgs) -> Result<(), CliError> {
     let cast = started.elapsed();
     if json {
         let ranges: Vec<f64> = ranges.iter().copied().map(f32_as_f64).collect();
-        println!("{}", json!({ "ranges": ranges }));
+        outln!("{}", json!({ "ranges": ranges }));
     } else {
-        println!(
+        outln!(
             "{} on {} ({} x {} cells), max range {} m: built in {:.1} ms, {} KiB",
             caster.name(),
             args.map.display(),
@@ -73,9 +73,9 @@ pub fn run(args: &RaycastArgs) -> Result<(), CliError> {
             caster.memory_bytes() / 1024
         );
         for (p, r) in poses.iter().zip(&ranges) {
-            println!("({:.3}, {:.3}, {:.4})  {r:.4} m", p.x, p.y, p.theta);
+            outln!("({:.3}, {:.3}, {:.4})  {r:.4} m", p.x, p.y, p.theta);
         }
-        println!("{} rays in {:.3} ms", poses.len(), cast.as_secs_f64() * 1e3);
+        outln!("{} rays in {:.3} ms", poses.len(), cast.as_secs_f64() * 1e3);
     }
     Ok(())
 }

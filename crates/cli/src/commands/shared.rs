@@ -57,14 +57,14 @@ pub fn log_scans(
 pub fn print_log_likelihoods(poses: &[Pose2], values: &[f64], header: &str, json: bool) {
     let values: Vec<Option<f64>> = values.iter().map(|v| v.is_finite().then_some(*v)).collect();
     if json {
-        println!("{}", json!({ "log_likelihoods": values }));
+        outln!("{}", json!({ "log_likelihoods": values }));
         return;
     }
-    println!("{header}");
+    outln!("{header}");
     for (p, v) in poses.iter().zip(&values) {
         match v {
-            Some(v) => println!("({:.3}, {:.3}, {:.4})  {v:.4}", p.x, p.y, p.theta),
-            None => println!("({:.3}, {:.3}, {:.4})  -", p.x, p.y, p.theta),
+            Some(v) => outln!("({:.3}, {:.3}, {:.4})  {v:.4}", p.x, p.y, p.theta),
+            None => outln!("({:.3}, {:.3}, {:.4})  -", p.x, p.y, p.theta),
         }
     }
 }
