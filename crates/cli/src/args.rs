@@ -45,7 +45,7 @@ pub struct LandmarkInputs {
     #[arg(long)]
     pub measurements: PathBuf,
     /// The robot pose x,y,theta.
-    #[arg(long, value_parser = pose)]
+    #[arg(long, value_parser = pose, allow_hyphen_values = true)]
     pub pose: Pose2,
     /// Parameters JSON {"sigma_range", "sigma_bearing", "sigma_signature"}.
     #[arg(long)]

@@ -12,7 +12,10 @@ impl FeatureModel {
     /// `landmark`: a uniform direction gamma from the landmark, a noisy range and bearing, the
     /// sensor at `m + r_hat (cos gamma, sin gamma)` facing `gamma + pi - phi_hat`, then the robot
     /// pose that carries the sensor there. A noisy range that is not positive is drawn again
-    /// (the book's listing would place the sensor on the wrong side).
+    /// (the book's listing would place the sensor on the wrong side), at most 64 times: for a
+    /// measured range > 0 each draw is kept with probability above one half, so the bound is
+    /// never met in practice; for a measured range <= 0 (no sensor reports one; the CLI refuses
+    /// it) the work stays bounded and the sensor lands next to the landmark.
     pub fn sample_pose<R: Rng + ?Sized>(
         &self,
         z: &Measurement,
@@ -26,7 +29,7 @@ impl FeatureModel {
             Normal::new(0.0, p.sigma_bearing).unwrap_or_else(|_| unreachable!("sigma > 0"));
         let gamma: f64 = rng.random_range(0.0..std::f64::consts::TAU);
         let mut r_hat = -1.0;
-        for _ in 0..10_000 {
+        for _ in 0..64 {
             r_hat = z.range + range_noise.sample(rng);
             if r_hat > 0.0 {
                 break;

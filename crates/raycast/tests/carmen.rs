@@ -86,3 +86,58 @@ fn gzipped_logs_read_too() {
     let e = read_carmen(dir.join("missing.log"), CarmenOptions::default()).unwrap_err();
     assert!(e.to_string().contains("missing.log"), "{e}");
 }
+
+fn gzip(text: &str) -> Vec<u8> {
+    use std::io::Write;
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    gz.write_all(text.as_bytes()).unwrap();
+    gz.finish().unwrap()
+}
+
+#[test]
+fn every_gzip_member_is_read_and_trailing_garbage_is_an_error() {
+    let dir = std::env::temp_dir().join(format!("sm-carmen-multi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // Two members, as bgzip, `pigz --independent` or `cat a.gz b.gz` write.
+    let lines: Vec<String> = (0..40)
+        .map(|i| format!("FLASER 3 1.0 2.0 3.0 {i} 0 0 0 0 0 {i}.0 host {i}.0"))
+        .collect();
+    let (a, b) = lines.split_at(17);
+    let mut two = gzip(&(a.join("\n") + "\n"));
+    two.extend(gzip(&(b.join("\n") + "\n")));
+    let path = dir.join("two.log.gz");
+    std::fs::write(&path, &two).unwrap();
+    let scans = read_carmen(&path, CarmenOptions::default()).unwrap();
+    assert_eq!(scans.len(), 40, "both members");
+    assert_eq!(scans[39].pose.x, 39.0);
+    // Bytes after the last member that are not a member: an error naming the file.
+    two.extend_from_slice(b"this is not gzip");
+    std::fs::write(&path, &two).unwrap();
+    let e = read_carmen(&path, CarmenOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("two.log.gz"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn logs_past_the_size_limit_are_refused_while_streaming() {
+    let dir = std::env::temp_dir().join(format!("sm-carmen-big-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // 2 MB of newlines compressed to a few KB: refused at a 1 MB limit, read at the default.
+    let path = dir.join("newlines.log.gz");
+    std::fs::write(&path, gzip(&"\n".repeat(2 << 20))).unwrap();
+    let small = CarmenOptions::default().with_max_bytes(1 << 20);
+    let e = read_carmen(&path, small).unwrap_err().to_string();
+    assert!(
+        e.contains("newlines.log.gz") && e.contains("longer than 1048576 bytes"),
+        "{e}"
+    );
+    assert!(
+        read_carmen(&path, CarmenOptions::default())
+            .unwrap()
+            .is_empty()
+    );
+    // A bad limit is the option's error, not a line's.
+    let e = read_carmen(&path, CarmenOptions::default().with_range_max(1e31)).unwrap_err();
+    assert!(e.to_string().starts_with("`max_range` = "), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

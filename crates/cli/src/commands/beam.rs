@@ -57,7 +57,7 @@ pub struct DensityArgs {
     #[arg(long, value_parser = args::finite)]
     z_star: f64,
     /// Readings: comma-separated (1,2.5,3) or start:stop:count (0:10:101).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     z: String,
     /// Also draw the density and its components (SVG).
     #[arg(long)]
@@ -93,7 +93,7 @@ pub struct SampleArgs {
     #[arg(long)]
     scan: PathBuf,
     /// The robot pose x,y,theta.
-    #[arg(long, value_parser = args::pose)]
+    #[arg(long, value_parser = args::pose, allow_hyphen_values = true)]
     pose: Pose2,
     /// Random seed.
     #[arg(long, default_value_t = 0)]

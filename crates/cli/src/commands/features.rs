@@ -57,7 +57,7 @@ pub struct LikelihoodArgs {
     #[command(flatten)]
     inputs: args::LandmarkInputs,
     /// The landmark id of each measurement: j1,j2,...
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     correspondences: String,
     #[command(flatten)]
     output: JsonOutput,
@@ -72,7 +72,7 @@ pub struct AssociateArgs {
     #[arg(long, default_value = "jcbb")]
     method: AssociationMethod,
     /// The pose covariance, nine numbers row-major (default 0: a known pose).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pose_cov: Option<String>,
     #[command(flatten)]
     output: JsonOutput,
@@ -98,7 +98,7 @@ pub struct SamplePoseArgs {
     #[arg(long)]
     landmarks: PathBuf,
     /// The measurement r,phi,s (r > 0).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     measurement: String,
     /// The id of the landmark measured.
     #[arg(long)]
