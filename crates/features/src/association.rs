@@ -1,9 +1,9 @@
 //! Data association: which landmark did each measurement see? [`associate`].
 
-use nalgebra::{DMatrix, DVector, Matrix3};
+use nalgebra::{Matrix3, Vector3};
 use sensor_models_maps::{LandmarkMap, Pose2};
 
-use crate::chi2::chi_square_quantile;
+use crate::chi2::{JointGates, chi_square_quantile};
 use crate::model::{FeatureModel, Measurement, mahalanobis_squared};
 
 /// The association methods.
@@ -77,15 +77,36 @@ pub struct Association {
     pub fell_back: bool,
 }
 
-/// Per (measurement, landmark): the innovation, its covariance and the squared distance.
-struct Pairing {
-    innovation: nalgebra::Vector3<f64>,
+/// One measurement's pairing with one landmark inside the individual gate.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    /// Index of the landmark in the map.
+    landmark: usize,
+    /// `z - z_hat`, bearing wrapped.
+    innovation: Vector3<f64>,
+    /// The pose Jacobian of the expected measurement.
+    h: Matrix3<f64>,
+    /// The squared Mahalanobis distance under `S = H P H^T + Q`.
     d2: f64,
-    log_det: f64,
 }
 
 /// Associates each measurement, taken from robot pose `pose` (covariance in `options`), with a
 /// landmark of `map`.
+///
+/// Cost: every (measurement, landmark) pair's expected measurement is computed once (O(n m)
+/// cheap operations; pairs outside the gate by range or bearing alone are dropped before their
+/// covariance is formed, exactly). The gated methods then work on the pairs inside the gate
+/// only: GNN and JCBB split the measurements into clusters that share no candidate landmark and
+/// solve each alone (exact for GNN, whose assignment problem separates; for JCBB see below), and
+/// JCBB's joint test is incremental, a 3 x 3 solve per node whatever the hypothesis' size.
+///
+/// JCBB: the largest jointly compatible hypothesis over all measurements (ties broken by the
+/// joint distance), by branch and bound within `node_budget` nodes; past the budget, cluster by
+/// cluster, each the largest hypothesis jointly compatible with the pairings already chosen in
+/// the clusters before it (exact within a cluster, greedy across clusters; with a known pose,
+/// `P = 0`, clusters are independent and this is exact too). A cluster whose search exceeds
+/// `node_budget` nodes, and every cluster once 8 x `node_budget` nodes have been visited in
+/// all, is answered by GNN (`fell_back`).
 pub fn associate(
     model: &FeatureModel,
     map: &LandmarkMap,
@@ -94,127 +115,246 @@ pub fn associate(
     options: &AssociationOptions,
 ) -> Association {
     let landmarks = map.landmarks();
-    let gate = chi_square_quantile(options.gate_probability, 3);
-    // The gated methods never use a pairing outside the gate. Since d^2 >= v_k^2 / S_kk for each
-    // component k of an SPD S, and S_kk <= |H_k|^2 trace(P) + Q_kk, a pairing whose range or
-    // bearing innovation alone exceeds the gate under that bound is skipped exactly, before S is
-    // formed.
-    let prefilter = options.method != AssociationMethod::MaximumLikelihood;
-    let trace_p = options.pose_covariance.trace().max(0.0);
-    let q = model.params().noise();
-    let pairings: Vec<Vec<Option<Pairing>>> = measurements
-        .iter()
-        .map(|z| {
-            landmarks
-                .iter()
-                .map(|l| {
-                    let v = model.innovation(z, &model.expected(pose, l));
-                    if prefilter {
-                        let h = model.jacobian_pose(pose, l);
-                        for k in 0..2 {
-                            let bound = h.row(k).norm_squared() * trace_p + q[(k, k)];
-                            if v[k] * v[k] > gate * bound {
-                                return None;
-                            }
-                        }
-                    }
-                    let s = model.innovation_covariance(pose, l, &options.pose_covariance);
-                    let d2 = mahalanobis_squared(&v, &s)?;
-                    Some(Pairing {
-                        innovation: v,
-                        d2,
-                        log_det: s.determinant().ln(),
-                    })
-                })
-                .collect()
-        })
-        .collect();
     let ids: Vec<u32> = landmarks.iter().map(|l| l.id).collect();
+    let gate = chi_square_quantile(options.gate_probability, 3);
+    let p = &options.pose_covariance;
     let plain = |correspondences| Association {
         correspondences,
         nodes: 0,
         fell_back: false,
     };
+    if options.method == AssociationMethod::MaximumLikelihood {
+        // Every landmark is a candidate: streamed, nothing stored.
+        let choose = |z: &Measurement| -> Option<u32> {
+            let mut best: Option<(usize, f64)> = None;
+            for (j, l) in landmarks.iter().enumerate() {
+                let v = model.innovation(z, &model.expected(pose, l));
+                let s = model.innovation_covariance(pose, l, p);
+                let Some(d2) = mahalanobis_squared(&v, &s) else {
+                    continue;
+                };
+                let cost = 0.5 * d2 + 0.5 * s.determinant().ln();
+                if best.is_none_or(|(_, c)| cost < c) {
+                    best = Some((j, cost));
+                }
+            }
+            best.map(|(j, _)| ids[j])
+        };
+        return plain(measurements.iter().map(choose).collect());
+    }
+    let candidates = gated_candidates(model, landmarks, pose, measurements, p, gate);
     match options.method {
-        AssociationMethod::MaximumLikelihood => plain(
-            pairings
-                .iter()
-                .map(|row| best(row, |p| 0.5 * p.d2 + 0.5 * p.log_det).map(|j| ids[j]))
-                .collect(),
-        ),
         AssociationMethod::NearestNeighbor => plain(
-            pairings
+            candidates
                 .iter()
                 .map(|row| {
-                    best(row, |p| p.d2)
-                        .filter(|&j| row[j].as_ref().is_some_and(|p| p.d2 <= gate))
-                        .map(|j| ids[j])
+                    row.iter()
+                        .min_by(|a, b| a.d2.total_cmp(&b.d2))
+                        .map(|c| ids[c.landmark])
                 })
                 .collect(),
         ),
-        AssociationMethod::GlobalNearestNeighbor => plain(
-            global_nearest(&pairings, gate)
-                .into_iter()
-                .map(|j| j.map(|j| ids[j]))
-                .collect(),
-        ),
-        AssociationMethod::Jcbb => {
-            let mut search = Jcbb::new(model, map, pose, &pairings, options, gate);
-            search.run();
-            if search.nodes > options.node_budget {
+        AssociationMethod::GlobalNearestNeighbor => {
+            let mut out = vec![None; measurements.len()];
+            for cluster in clusters(&candidates, landmarks.len()) {
+                for (i, j) in global_nearest(&candidates, &cluster, gate) {
+                    out[i] = j.map(|j| ids[j]);
+                }
+            }
+            plain(out)
+        }
+        _ => {
+            let noise_inverse = model
+                .params()
+                .noise()
+                .try_inverse()
+                .unwrap_or_else(Matrix3::zeros);
+            let mut out = vec![None; measurements.len()];
+            let mut fell_back = false;
+            let gates = JointGates::new(options.gate_probability);
+            let groups = clusters(&candidates, landmarks.len());
+            // First the exact search over every measurement at once (cluster after cluster, so
+            // that the shared pose couples all pairings), within the budget.
+            let everyone: Vec<usize> = groups.concat();
+            let mut whole = Jcbb::new(
+                &candidates,
+                &everyone,
+                p,
+                &noise_inverse,
+                &gates,
+                options.node_budget,
+            );
+            whole.run(Joint::EMPTY, 0);
+            let mut nodes = whole.nodes;
+            if nodes <= options.node_budget {
+                for (&i, j) in everyone.iter().zip(&whole.best) {
+                    out[i] = j.map(|j| ids[j]);
+                }
                 return Association {
-                    correspondences: global_nearest(&pairings, gate)
-                        .into_iter()
-                        .map(|j| j.map(|j| ids[j]))
-                        .collect(),
-                    nodes: search.nodes,
-                    fell_back: true,
+                    correspondences: out,
+                    nodes,
+                    fell_back,
                 };
             }
+            // Past the budget: cluster by cluster, each search starting from the pairings the
+            // clusters before it chose, so that every pairing made is jointly compatible with
+            // all the others; a cluster past its own budget, or any once 8 budgets are spent,
+            // takes GNN.
+            let total_budget = options.node_budget.saturating_mul(8);
+            let (mut decided, mut decided_pairs) = (Joint::EMPTY, 0usize);
+            for cluster in groups {
+                let budget = options.node_budget.min(total_budget.saturating_sub(nodes));
+                let mut search =
+                    Jcbb::new(&candidates, &cluster, p, &noise_inverse, &gates, budget);
+                search.run(decided, decided_pairs);
+                nodes += search.nodes;
+                let chosen: Vec<(usize, Option<usize>)> = if search.nodes > budget {
+                    fell_back = true;
+                    global_nearest(&candidates, &cluster, gate)
+                } else {
+                    cluster
+                        .iter()
+                        .copied()
+                        .zip(search.best.iter().copied())
+                        .collect()
+                };
+                for (i, j) in chosen {
+                    out[i] = j.map(|j| ids[j]);
+                    if let Some(c) = j.and_then(|j| candidates[i].iter().find(|c| c.landmark == j))
+                    {
+                        decided = decided.with(c, &noise_inverse);
+                        decided_pairs += 1;
+                    }
+                }
+            }
             Association {
-                correspondences: search.best.iter().map(|j| j.map(|j| ids[j])).collect(),
-                nodes: search.nodes,
-                fell_back: false,
+                correspondences: out,
+                nodes,
+                fell_back,
             }
         }
     }
 }
 
-/// The index of the pairing of least `cost`.
-fn best(row: &[Option<Pairing>], cost: impl Fn(&Pairing) -> f64) -> Option<usize> {
-    row.iter()
-        .enumerate()
-        .filter_map(|(j, p)| p.as_ref().map(|p| (j, cost(p))))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(j, _)| j)
+/// Each measurement's candidates: the landmarks inside its individual gate, nearest first.
+fn gated_candidates(
+    model: &FeatureModel,
+    landmarks: &[sensor_models_maps::Landmark],
+    pose: &Pose2,
+    measurements: &[Measurement],
+    p: &Matrix3<f64>,
+    gate: f64,
+) -> Vec<Vec<Candidate>> {
+    // Since d^2 >= v_k^2 / S_kk for each component k of an SPD S, and
+    // S_kk <= |H_k|^2 trace(P) + Q_kk, a pair whose range or bearing innovation alone exceeds
+    // the gate under that bound is outside the gate: skipped exactly, before S is formed.
+    let trace_p = p.trace().max(0.0);
+    let q = model.params().noise();
+    measurements
+        .iter()
+        .map(|z| {
+            let mut row: Vec<Candidate> = landmarks
+                .iter()
+                .enumerate()
+                .filter_map(|(j, l)| {
+                    let v = model.innovation(z, &model.expected(pose, l));
+                    let h = model.jacobian_pose(pose, l);
+                    for k in 0..2 {
+                        let bound = h.row(k).norm_squared() * trace_p + q[(k, k)];
+                        if v[k] * v[k] > gate * bound {
+                            return None;
+                        }
+                    }
+                    let s = h * p * h.transpose() + q;
+                    let d2 = mahalanobis_squared(&v, &s)?;
+                    (d2 <= gate).then_some(Candidate {
+                        landmark: j,
+                        innovation: v,
+                        h,
+                        d2,
+                    })
+                })
+                .collect();
+            row.sort_by(|a, b| a.d2.total_cmp(&b.d2));
+            row
+        })
+        .collect()
 }
 
-/// The one-to-one assignment of least total d^2: measurements x (landmarks + one "none" per
-/// measurement, priced at the gate); pairings outside the gate are not allowed.
-fn global_nearest(pairings: &[Vec<Option<Pairing>>], gate: f64) -> Vec<Option<usize>> {
-    let n = pairings.len();
-    if n == 0 {
-        return Vec::new();
+/// The measurements grouped so that no two groups share a candidate landmark (connected
+/// components of the candidate graph), each group in measurement order; measurements with no
+/// candidate are left out (they stay unassigned).
+fn clusters(candidates: &[Vec<Candidate>], landmark_count: usize) -> Vec<Vec<usize>> {
+    let n = candidates.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
     }
-    let m = pairings[0].len();
-    const FORBIDDEN: f64 = 1e12;
-    let cols = m + n;
-    let cost = |i: usize, j: usize| -> f64 {
-        if j < m {
-            match &pairings[i][j] {
-                Some(p) if p.d2 <= gate => p.d2,
-                _ => FORBIDDEN,
+    let mut owner = vec![usize::MAX; landmark_count];
+    for (i, row) in candidates.iter().enumerate() {
+        for c in row {
+            match owner[c.landmark] {
+                usize::MAX => owner[c.landmark] = i,
+                k => {
+                    let (a, b) = (find(&mut parent, i), find(&mut parent, k));
+                    parent[a.max(b)] = a.min(b);
+                }
             }
-        } else if j - m == i {
+        }
+    }
+    let mut index_of_root = vec![usize::MAX; n];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, row) in candidates.iter().enumerate() {
+        if row.is_empty() {
+            continue;
+        }
+        let r = find(&mut parent, i);
+        if index_of_root[r] == usize::MAX {
+            index_of_root[r] = groups.len();
+            groups.push(Vec::new());
+        }
+        groups[index_of_root[r]].push(i);
+    }
+    groups
+}
+
+/// GNN within one cluster: the one-to-one assignment of least total d^2 over the cluster's
+/// measurements x (its landmarks + one "none" per measurement, priced at the gate).
+fn global_nearest(
+    candidates: &[Vec<Candidate>],
+    cluster: &[usize],
+    gate: f64,
+) -> Vec<(usize, Option<usize>)> {
+    let mut columns: Vec<usize> = cluster
+        .iter()
+        .flat_map(|&i| candidates[i].iter().map(|c| c.landmark))
+        .collect();
+    columns.sort_unstable();
+    columns.dedup();
+    let r = cluster.len();
+    let m = columns.len();
+    const FORBIDDEN: f64 = 1e12;
+    let cost = |row: usize, col: usize| -> f64 {
+        if col < m {
+            let j = columns[col];
+            candidates[cluster[row]]
+                .iter()
+                .find(|c| c.landmark == j)
+                .map_or(FORBIDDEN, |c| c.d2)
+        } else if col - m == row {
             gate
         } else {
             FORBIDDEN
         }
     };
-    let assignment = hungarian(n, cols, cost);
-    assignment
+    hungarian(r, m + r, cost)
         .into_iter()
-        .map(|j| (j < m).then_some(j))
+        .enumerate()
+        .map(|(row, col)| (cluster[row], (col < m).then(|| columns[col])))
         .collect()
 }
 
@@ -280,121 +420,150 @@ fn hungarian(rows: usize, cols: usize, cost: impl Fn(usize, usize) -> f64) -> Ve
     out
 }
 
-/// Joint Compatibility Branch and Bound.
+/// The sufficient statistics of a hypothesis for the joint test: with `D = blockdiag(Q)` and
+/// the stacked pose Jacobian `H`, `S = H P H^T + D` and, by the Woodbury identity,
+/// `nu^T S^-1 nu = a - b^T (I + P C)^-1 P b` with `a = sum nu_i^T Q^-1 nu_i`,
+/// `b = sum H_i^T Q^-1 nu_i`, `C = sum H_i^T Q^-1 H_i`. Adding a pairing adds to each: the joint
+/// test of a hypothesis of any size is one 3 x 3 solve.
+#[derive(Clone, Copy, Debug)]
+struct Joint {
+    a: f64,
+    b: Vector3<f64>,
+    c: Matrix3<f64>,
+}
+
+impl Joint {
+    const EMPTY: Joint = Joint {
+        a: 0.0,
+        b: Vector3::new(0.0, 0.0, 0.0),
+        c: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    fn with(&self, candidate: &Candidate, q_inv: &Matrix3<f64>) -> Joint {
+        let qv = q_inv * candidate.innovation;
+        let ht = candidate.h.transpose();
+        Joint {
+            a: self.a + candidate.innovation.dot(&qv),
+            b: self.b + ht * qv,
+            c: self.c + ht * q_inv * candidate.h,
+        }
+    }
+
+    /// The joint squared Mahalanobis distance, or `None` if the system is singular.
+    fn d2(&self, p: &Matrix3<f64>) -> Option<f64> {
+        let m = Matrix3::identity() + p * self.c;
+        let pb = p * self.b;
+        let x = m.lu().solve(&pb)?;
+        Some(self.a - self.b.dot(&x))
+    }
+}
+
+/// Joint Compatibility Branch and Bound over one cluster.
 struct Jcbb<'a> {
-    model: &'a FeatureModel,
-    map: &'a LandmarkMap,
-    pose: &'a Pose2,
-    pairings: &'a [Vec<Option<Pairing>>],
-    pose_cov: Matrix3<f64>,
-    gate_probability: f64,
-    individual_gate: f64,
+    candidates: &'a [Vec<Candidate>],
+    cluster: &'a [usize],
+    pose_cov: &'a Matrix3<f64>,
+    noise_inverse: &'a Matrix3<f64>,
+    /// The joint chi-square gates by number of pairings.
+    gates: &'a JointGates,
+    /// How many measurements from position i on in the cluster can still be paired.
+    pairable_after: Vec<usize>,
     budget: usize,
     nodes: usize,
+    used: Vec<bool>,
     current: Vec<Option<usize>>,
     best: Vec<Option<usize>>,
     best_pairs: usize,
     best_d2: f64,
+    /// Pairings already made in earlier clusters (they count toward the joint gate).
+    base_pairs: usize,
 }
 
 impl<'a> Jcbb<'a> {
     fn new(
-        model: &'a FeatureModel,
-        map: &'a LandmarkMap,
-        pose: &'a Pose2,
-        pairings: &'a [Vec<Option<Pairing>>],
-        options: &AssociationOptions,
-        gate: f64,
+        candidates: &'a [Vec<Candidate>],
+        cluster: &'a [usize],
+        pose_cov: &'a Matrix3<f64>,
+        noise_inverse: &'a Matrix3<f64>,
+        gates: &'a JointGates,
+        budget: usize,
     ) -> Self {
-        let n = pairings.len();
+        let n = cluster.len();
+        let mut pairable_after = vec![0usize; n + 1];
+        for i in (0..n).rev() {
+            pairable_after[i] =
+                pairable_after[i + 1] + usize::from(!candidates[cluster[i]].is_empty());
+        }
+        let landmark_count = candidates
+            .iter()
+            .flat_map(|row| row.iter().map(|c| c.landmark + 1))
+            .max()
+            .unwrap_or(0);
         Self {
-            model,
-            map,
-            pose,
-            pairings,
-            pose_cov: options.pose_covariance,
-            gate_probability: options.gate_probability,
-            individual_gate: gate,
-            budget: options.node_budget,
+            candidates,
+            cluster,
+            pose_cov,
+            noise_inverse,
+            gates,
+            pairable_after,
+            budget,
             nodes: 0,
+            used: vec![false; landmark_count],
             current: vec![None; n],
             best: vec![None; n],
             best_pairs: 0,
             best_d2: f64::INFINITY,
+            base_pairs: 0,
         }
     }
 
-    fn run(&mut self) {
-        self.visit(0, 0);
+    /// Searches the cluster, starting from the hypothesis `base` of `base_pairs` pairings made
+    /// in earlier clusters.
+    fn run(&mut self, base: Joint, base_pairs: usize) {
+        self.base_pairs = base_pairs;
+        let d2 = base.d2(self.pose_cov).unwrap_or(0.0);
+        self.visit(0, 0, base, d2);
     }
 
-    /// The joint squared Mahalanobis distance of the current hypothesis (with the poses' shared
-    /// uncertainty: S = H P H^T + blockdiag(Q)), or `None` if S is not positive definite.
-    fn joint_d2(&self) -> Option<f64> {
-        let pairs: Vec<(usize, usize)> = self
-            .current
-            .iter()
-            .enumerate()
-            .filter_map(|(i, j)| j.map(|j| (i, j)))
-            .collect();
-        let k = pairs.len();
-        if k == 0 {
-            return Some(0.0);
-        }
-        let mut h = DMatrix::<f64>::zeros(3 * k, 3);
-        let mut nu = DVector::<f64>::zeros(3 * k);
-        let q = self.model.params().noise();
-        let landmarks = self.map.landmarks();
-        for (row, &(i, j)) in pairs.iter().enumerate() {
-            let hj = self.model.jacobian_pose(self.pose, &landmarks[j]);
-            h.view_mut((3 * row, 0), (3, 3)).copy_from(&hj);
-            let p = self.pairings[i][j].as_ref()?;
-            nu.rows_mut(3 * row, 3).copy_from(&p.innovation);
-        }
-        let p = DMatrix::from_iterator(3, 3, self.pose_cov.iter().copied());
-        let mut s = &h * p * h.transpose();
-        for row in 0..k {
-            let mut block = s.view_mut((3 * row, 3 * row), (3, 3));
-            block += q;
-        }
-        let chol = s.cholesky()?;
-        Some(nu.dot(&chol.solve(&nu)))
-    }
-
-    fn visit(&mut self, i: usize, pairs: usize) {
+    fn visit(&mut self, i: usize, pairs: usize, joint: Joint, d2: f64) {
         self.nodes += 1;
         if self.nodes > self.budget {
             return;
         }
-        let n = self.pairings.len();
-        if i == n {
-            let d2 = self.joint_d2().unwrap_or(f64::INFINITY);
+        // Even pairing every measurement left cannot reach the best: prune.
+        if pairs + self.pairable_after[i] < self.best_pairs {
+            return;
+        }
+        if i == self.cluster.len() {
             if pairs > self.best_pairs || (pairs == self.best_pairs && d2 < self.best_d2) {
                 self.best_pairs = pairs;
                 self.best_d2 = d2;
-                self.best = self.current.clone();
+                self.best.clone_from(&self.current);
             }
             return;
         }
-        let m = self.pairings[i].len();
-        for j in 0..m {
-            let individually = self.pairings[i][j]
-                .as_ref()
-                .is_some_and(|p| p.d2 <= self.individual_gate);
-            if !individually || self.current.contains(&Some(j)) {
+        let row = &self.candidates[self.cluster[i]];
+        for c in row {
+            if self.used[c.landmark] {
                 continue;
             }
-            self.current[i] = Some(j);
-            let gate = chi_square_quantile(self.gate_probability, 3 * (pairs + 1));
-            if self.joint_d2().is_some_and(|d2| d2 <= gate) {
-                self.visit(i + 1, pairs + 1);
+            let next = joint.with(c, self.noise_inverse);
+            let Some(next_d2) = next.d2(self.pose_cov) else {
+                continue;
+            };
+            if next_d2 <= self.gates.gate(self.base_pairs + pairs + 1) {
+                self.used[c.landmark] = true;
+                self.current[i] = Some(c.landmark);
+                self.visit(i + 1, pairs + 1, next, next_d2);
+                self.current[i] = None;
+                self.used[c.landmark] = false;
+                if self.nodes > self.budget {
+                    return;
+                }
             }
-            self.current[i] = None;
         }
-        // Leave measurement i unpaired only if that can still beat (or tie) the best.
-        if pairs + (n - i - 1) >= self.best_pairs {
-            self.visit(i + 1, pairs);
-        }
+        // Leave measurement i unpaired.
+        self.visit(i + 1, pairs, joint, d2);
     }
 }
 
@@ -404,3 +573,78 @@ sensor_models_core::option_setters!(AssociationOptions {
     with_pose_covariance => pose_covariance: Matrix3<f64>,
     with_node_budget => node_budget: usize,
 });
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+    use rand::{RngExt, SeedableRng};
+
+    /// The incremental joint distance against the dense `nu^T S^-1 nu` with S built whole.
+    #[test]
+    fn the_incremental_joint_test_equals_the_dense_one() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let q = Matrix3::from_diagonal(&Vector3::new(0.04, 0.001, 0.01));
+        let q_inv = q.try_inverse().unwrap();
+        for &scale in &[0.0, 1e-4, 0.05, 1.0] {
+            let a = Matrix3::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let p = a * a.transpose() * scale;
+            for k in 1..=6 {
+                let cands: Vec<Candidate> = (0..k)
+                    .map(|j| Candidate {
+                        landmark: j,
+                        innovation: Vector3::from_fn(|_, _| rng.random_range(-0.3..0.3)),
+                        h: Matrix3::from_fn(|r, _| {
+                            if r == 2 {
+                                0.0
+                            } else {
+                                rng.random_range(-2.0..2.0)
+                            }
+                        }),
+                        d2: 0.0,
+                    })
+                    .collect();
+                let joint = cands.iter().fold(Joint::EMPTY, |j, c| j.with(c, &q_inv));
+                let mut h = DMatrix::<f64>::zeros(3 * k, 3);
+                let mut nu = nalgebra::DVector::<f64>::zeros(3 * k);
+                for (r, c) in cands.iter().enumerate() {
+                    h.view_mut((3 * r, 0), (3, 3)).copy_from(&c.h);
+                    nu.rows_mut(3 * r, 3).copy_from(&c.innovation);
+                }
+                let pd = DMatrix::from_iterator(3, 3, p.iter().copied());
+                let mut s = &h * pd * h.transpose();
+                for r in 0..k {
+                    let mut block = s.view_mut((3 * r, 3 * r), (3, 3));
+                    block += q;
+                }
+                let dense = nu.dot(&s.cholesky().unwrap().solve(&nu));
+                let fast = joint.d2(&p).unwrap();
+                assert!(
+                    (dense - fast).abs() <= 1e-9 * dense.max(1.0),
+                    "{scale} {k}: {dense} vs {fast}"
+                );
+            }
+        }
+    }
+
+    /// Clusters share no landmark and cover every measurement that has a candidate.
+    #[test]
+    fn clusters_partition_the_candidate_graph() {
+        let c = |landmark| Candidate {
+            landmark,
+            innovation: Vector3::zeros(),
+            h: Matrix3::zeros(),
+            d2: 0.0,
+        };
+        let candidates = vec![
+            vec![c(0), c(1)],
+            vec![],
+            vec![c(2)],
+            vec![c(1), c(3)],
+            vec![c(4)],
+            vec![c(3)],
+        ];
+        let groups = clusters(&candidates, 5);
+        assert_eq!(groups, vec![vec![0, 3, 5], vec![2], vec![4]]);
+    }
+}

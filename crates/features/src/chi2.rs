@@ -102,3 +102,61 @@ pub fn chi_square_quantile(p: f64, dof: usize) -> f64 {
     }
     0.5 * (lo + hi)
 }
+
+/// The joint gates `chi2_q(p, 3k)` for k pairings, for a search that asks for them at every
+/// node: exact (bisection on the CDF) up to 99 degrees of freedom, cached; beyond, the
+/// Wilson-Hilferty approximation `k (1 - 2/(9k) + z sqrt(2/(9k)))^3` (relative error below 1e-4
+/// there; the normal quantile z computed once, exactly).
+#[derive(Clone, Debug)]
+pub(crate) struct JointGates {
+    exact: Vec<f64>,
+    z: f64,
+}
+
+impl JointGates {
+    const EXACT_PAIRS: usize = 33;
+
+    pub(crate) fn new(p: f64) -> Self {
+        let exact = (0..=Self::EXACT_PAIRS)
+            .map(|k| chi_square_quantile(p, 3 * k.max(1)))
+            .collect();
+        // Phi^-1(p)^2 is the chi-square(1) quantile of 2p - 1 (p > 1/2).
+        let z = if p > 0.5 {
+            chi_square_quantile(2.0 * p - 1.0, 1).sqrt()
+        } else {
+            -chi_square_quantile(1.0 - 2.0 * p, 1).sqrt()
+        };
+        Self { exact, z }
+    }
+
+    /// The gate for a hypothesis of `pairs` pairings (3 degrees of freedom each).
+    #[inline]
+    pub(crate) fn gate(&self, pairs: usize) -> f64 {
+        if let Some(&g) = self.exact.get(pairs) {
+            return g;
+        }
+        let k = 3.0 * pairs as f64;
+        let c = 2.0 / (9.0 * k);
+        k * (1.0 - c + self.z * c.sqrt()).powi(3)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_gates_agree_with_the_exact_quantiles() {
+        for p in [0.9, 0.95, 0.99] {
+            let gates = JointGates::new(p);
+            for pairs in [1, 5, 33, 34, 50, 200, 700] {
+                let exact = chi_square_quantile(p, 3 * pairs);
+                let fast = gates.gate(pairs);
+                assert!(
+                    (fast - exact).abs() <= 1e-4 * exact,
+                    "{p} {pairs}: {fast} vs {exact}"
+                );
+            }
+        }
+    }
+}

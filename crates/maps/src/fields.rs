@@ -47,6 +47,7 @@ pub(crate) fn finite_number(path: &Path, field: &str, value: &Value) -> Result<f
     }
 }
 
+#[cfg(feature = "ros")]
 pub(crate) fn required<'a>(
     path: &Path,
     map: &'a serde_json::Map<String, Value>,
@@ -100,6 +101,7 @@ pub(crate) fn resolution_of(path: &Path, value: &Value) -> Result<f64, MapError>
     Ok(r)
 }
 
+#[cfg(feature = "ros")]
 pub(crate) fn as_mapping<'a>(
     path: &Path,
     doc: &'a Value,
