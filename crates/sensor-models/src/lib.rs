@@ -47,6 +47,8 @@ pub use sensor_models_raycast as raycast;
 #[cfg(feature = "beam")]
 pub use sensor_models_beam::BeamScanModel;
 pub use sensor_models_core as core;
+
+pub mod readers;
 /// The measurement interface and the log-space weight arithmetic, from `sensor-models-core`.
 pub use sensor_models_core::{
     PreparedScan, ScanModel, add_log_likelihoods, check_scan_model, effective_sample_size,

@@ -149,3 +149,77 @@ fn one_nan_weight_does_not_reset_the_cloud() {
     let total: f64 = w.iter().map(|v| v.exp()).sum();
     assert!((total - 1.0).abs() < 1e-12);
 }
+
+/// Log-uniform in [lo, hi].
+fn log_uniform(rng: &mut StdRng, lo: f64, hi: f64) -> f64 {
+    (rng.random_range(lo.ln()..hi.ln())).exp()
+}
+
+#[test]
+fn any_valid_parameters_and_finite_pose_give_no_nan() {
+    // A property test per model: parameters drawn over their whole documented ranges (sigmas
+    // and rates log-uniform from 1e-6 to 1e6, weights anywhere on the simplex), poses anywhere.
+    let map = office();
+    let scan = mixed_scan();
+    let beams: Vec<usize> = (0..90).collect();
+    let mut rng = StdRng::seed_from_u64(2026);
+    let poses: Vec<Pose2> = (0..60)
+        .map(|i| {
+            let scale = [1.0, 30.0, 1e7][i % 3];
+            Pose2::new(
+                rng.random_range(-scale..scale),
+                rng.random_range(-scale..scale),
+                rng.random_range(-1e3..1e3),
+            )
+        })
+        .collect();
+    let exact = build_caster(CasterKind::Dda, &map.grid, 10.0, CasterOptions::default()).unwrap();
+    let check = |name: &str, model: &dyn ScanModel| {
+        let prepared = model.prepare(&scan, &beams);
+        let mut out = vec![0.0; poses.len()];
+        prepared.log_likelihoods(&poses, &mut out);
+        for (p, v) in poses.iter().zip(&out) {
+            assert!(!v.is_nan() && *v != f64::INFINITY, "{name} at {p:?}: {v}");
+        }
+    };
+    for trial in 0..12 {
+        let w: Vec<f64> = (0..4).map(|_| rng.random_range(0.0..1.0f64)).collect();
+        let total: f64 = w.iter().sum();
+        let beam = BeamParams {
+            z_hit: w[0] / total,
+            z_short: w[1] / total,
+            z_max: w[2] / total,
+            z_rand: 1.0 - (w[0] + w[1] + w[2]) / total,
+            sigma_hit: log_uniform(&mut rng, 1e-6, 1e6),
+            lambda_short: log_uniform(&mut rng, 1e-6, 1e6),
+            max_range: log_uniform(&mut rng, 1e-3, 1e4),
+        };
+        let scorer = BeamScorer::new(BeamModel::new(beam).unwrap(), Evaluation::Exact);
+        check(
+            &format!("beam {beam:?}"),
+            &BeamScanModel::new(scorer, exact.as_ref()),
+        );
+        let z_hit = rng.random_range(0.0..1.0);
+        let lf = LikelihoodFieldParams {
+            z_hit,
+            z_rand: rng.random_range(0.0..=(1.0 - z_hit)),
+            sigma_hit: log_uniform(&mut rng, 1e-6, 1e6),
+            max_range: log_uniform(&mut rng, 1e-3, 1e4),
+            distance_cap: (trial % 2 == 0).then(|| log_uniform(&mut rng, 1e-3, 1e3)),
+        };
+        if lf.z_hit + lf.z_rand <= 0.0 {
+            continue;
+        }
+        for unknown in [UnknownSpace::Book, UnknownSpace::Amcl] {
+            let options = FieldOptions::default().with_unknown(unknown);
+            let field = LikelihoodField::new(&map.grid, lf, options).unwrap();
+            check(&format!("likelihood field {lf:?} {unknown:?}"), &field);
+        }
+        for aggregation in [AmclAggregation::CubeSum, AmclAggregation::Product] {
+            let amcl = AmclLikelihoodField::new(&map.grid, lf)
+                .unwrap()
+                .with_aggregation(aggregation);
+            check(&format!("nav2 field {lf:?} {aggregation:?}"), &amcl);
+        }
+    }
+}
