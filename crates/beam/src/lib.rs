@@ -10,7 +10,11 @@
 //!   from erf, p_short's `1 / (1 - e^(-lambda z*))`, the max-range event, p_rand), and exact
 //!   sampling of readings and whole scans.
 //! - [`BeamScorer`]: the scan log-likelihood for a pose and for a particle cloud against any
-//!   ray caster, exactly or through the precomputed (z*, z) table [`BeamTable`].
+//!   ray caster, exactly or through the precomputed (z*, z) table [`BeamTable`];
+//!   [`BeamScorer::prepare_scan`] classifies a scan's readings once ([`BeamScan`]), then each
+//!   pose costs its ray casts and table reads, in bounded memory for any cloud.
+//! - [`BeamScanModel`]: the beam model over a caster `C` (owned, boxed, `Arc`-shared or
+//!   borrowed) as a `sensor_models_core::ScanModel`, the trait a particle filter calls.
 //! - [`learn`]: EM (Table 6.2) with the mixing weights in the E-step and a truncation-aware
 //!   M-step; the book's printed variant for comparison ([`EmVariant::Book`]).
 //!

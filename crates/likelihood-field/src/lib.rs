@@ -7,11 +7,18 @@
 //!
 //! - [`LikelihoodFieldParams`]: z_hit, z_rand, sigma_hit, max_range, optional distance cap.
 //! - [`LikelihoodField`]: one table of `ln q` per cell (f32) built from the exact distance field
-//!   of the maps crate, so a beam costs a transform, a read and an add; batches of particles
+//!   of the maps crate, so a beam costs a transform, a read and an add;
+//!   [`LikelihoodField::prepare_scan`] computes a scan's endpoints once ([`FieldScan`]) and
+//!   scores poses without allocating; a `sensor_models_core::ScanModel`; batches of particles
 //!   (parallel with the `parallel` feature); unknown space the book's way by default or AMCL's
 //!   ([`UnknownSpace`]); nearest-cell or bilinear endpoint lookup ([`EndpointLookup`]).
 //! - [`AmclLikelihoodField`]: nav2_amcl's two models reproduced (unnormalized Gaussian, `1 +
-//!   sum pz^3`, the product with beam skipping), for users who must match what they had.
+//!   sum pz^3`, the product with beam skipping), for users who must match what they had; a
+//!   `ScanModel` too ([`AmclAggregation`]).
+//!
+//! Dependencies: `sensor-models-core` and `sensor-models-maps` only, re-exported as [`core`]
+//! and [`maps`]; with `default-features = false`, no image or YAML crate (feature `ros` adds
+//! them for map_server files).
 //! - [`learn_from_distances`], [`learn_from_scans`]: EM for z_hit, z_rand, sigma_hit.
 //!
 //! ## Example
