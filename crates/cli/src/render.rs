@@ -160,16 +160,30 @@ pub fn plot_beam_density(
             .map_err(|e| err(&e))?
             .label("z*")
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
-        root.present().map_err(|e| err(&e))?;
+        finish_chart(chart, &root).map_err(|e| err(&e))?;
     }
     crate::input::write_text(path, &svg)?;
     Ok(())
+}
+
+/// Draws a chart's legend and completes its drawing area (the SVG text).
+fn finish_chart<'a, DB, X, Y>(
+    mut chart: plotters::chart::ChartContext<'a, DB, plotters::coord::cartesian::Cartesian2d<X, Y>>,
+    root: &plotters::drawing::DrawingArea<DB, plotters::coord::Shift>,
+) -> Result<(), String>
+where
+    DB: plotters::prelude::DrawingBackend + 'a,
+    X: plotters::coord::ranged1d::Ranged,
+    Y: plotters::coord::ranged1d::Ranged,
+{
+    use plotters::prelude::*;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
 }
 
 /// The book's Fig. 6.4 picture: a histogram (as a density) of the readings whose expected range
@@ -278,13 +292,7 @@ pub fn plot_beam_fit(
                 p.z_max
             ))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
-        root.present().map_err(|e| err(&e))?;
+        finish_chart(chart, &root).map_err(|e| err(&e))?;
     }
     crate::input::write_text(path, &svg)?;
     Ok(chosen.len())

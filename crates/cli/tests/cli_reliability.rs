@@ -306,13 +306,13 @@ fn degenerate_values_get_clear_errors() {
     }
 }
 
-#[test]
-fn landmark_sampling_refuses_a_range_that_cannot_be_measured() {
-    let dir = tmp("sample-pose");
+/// A one-landmark map at (-2, 3) and landmark sensor parameters, in a fresh folder.
+fn landmark_files(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = tmp(name);
     let lm = dir.join("lm.json");
     std::fs::write(
         &lm,
-        r#"{"landmarks": [{"id": 1, "x": 2, "y": 3, "signature": 0.5}]}"#,
+        r#"{"landmarks": [{"id": 1, "x": -2, "y": 3, "signature": 0.5}]}"#,
     )
     .unwrap();
     let p = dir.join("p.json");
@@ -321,6 +321,12 @@ fn landmark_sampling_refuses_a_range_that_cannot_be_measured() {
         r#"{"sigma_range": 0.1, "sigma_bearing": 0.05, "sigma_signature": 0.1}"#,
     )
     .unwrap();
+    (lm, p)
+}
+
+#[test]
+fn landmark_sampling_refuses_a_range_that_cannot_be_measured() {
+    let (lm, p) = landmark_files("sample-pose");
     for r in ["0", "-1.5"] {
         let m = format!("{r},0.1,0.5");
         let out = run(&[
@@ -343,19 +349,8 @@ fn landmark_sampling_refuses_a_range_that_cannot_be_measured() {
 
 #[test]
 fn negative_numbers_are_values_of_every_flag() {
-    let dir = tmp("negatives");
-    let lm = dir.join("lm.json");
-    std::fs::write(
-        &lm,
-        r#"{"landmarks": [{"id": 1, "x": -2, "y": 3, "signature": 0.5}]}"#,
-    )
-    .unwrap();
-    let p = dir.join("p.json");
-    std::fs::write(
-        &p,
-        r#"{"sigma_range": 0.1, "sigma_bearing": 0.05, "sigma_signature": 0.1}"#,
-    )
-    .unwrap();
+    let (lm, p) = landmark_files("negatives");
+    let dir = lm.parent().unwrap().to_path_buf();
     let z = dir.join("z.json");
     std::fs::write(&z, r#"[{"range": 3.0, "bearing": -0.5, "signature": 0.5}]"#).unwrap();
     let out = run(&[

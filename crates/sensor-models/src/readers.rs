@@ -40,7 +40,7 @@ pub fn map_image(data: &[u8]) -> bool {
         image: FUZZ_PATH.into(),
         resolution: 0.05,
         origin: crate::core::Pose2::IDENTITY,
-        negate: data.len() % 2 == 0,
+        negate: data.len().is_multiple_of(2),
         occupied_thresh: 0.65,
         free_thresh: 0.196,
         mode,
