@@ -72,6 +72,19 @@ pub struct MapYaml {
     pub mode: MapMode,
 }
 
+/// The keys a map_server YAML may hold: nav2's, and `map_type` (which nav2's own test maps carry
+/// and its loader ignores; so does this one). Any other key is refused.
+pub const YAML_KEYS: [&str; 8] = [
+    "image",
+    "mode",
+    "resolution",
+    "origin",
+    "negate",
+    "occupied_thresh",
+    "free_thresh",
+    "map_type",
+];
+
 /// Parses map_server YAML text; `yaml_path` names the file (for errors) and the folder that
 /// the image path is relative to.
 ///
@@ -84,6 +97,17 @@ pub fn parse_map_yaml(text: &str, yaml_path: &Path) -> Result<MapYaml, MapError>
         message: e.to_string().lines().next().unwrap_or_default().to_string(),
     })?;
     let map = as_mapping(yaml_path, &doc)?;
+    if let Some(key) = map.keys().find(|k| !YAML_KEYS.contains(&k.as_str())) {
+        return Err(MapError::InvalidField {
+            path: yaml_path.to_path_buf(),
+            field: key.clone(),
+            value: map[key].to_string(),
+            reason: format!(
+                "is not a map_server key (expected {})",
+                YAML_KEYS.join(", ")
+            ),
+        });
+    }
     let image = match required(yaml_path, map, "image")? {
         Value::String(s) if !s.trim().is_empty() => s.trim().to_string(),
         v => return Err(invalid(yaml_path, "image", v, "must be a file name")),

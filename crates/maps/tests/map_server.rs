@@ -366,3 +366,22 @@ fn unknown_extension() {
     let e = load_map("map.png", LoadOptions::default()).unwrap_err();
     assert!(matches!(e, MapError::UnknownFormat { .. }), "{e}");
 }
+
+#[test]
+fn unknown_yaml_keys_are_refused_and_nav2_keys_accepted() {
+    let p = std::path::Path::new("m.yaml");
+    let base = "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+    assert!(sensor_models_maps::parse_map_yaml(base, p).is_ok());
+    assert!(
+        sensor_models_maps::parse_map_yaml(
+            &format!("{base}map_type: occupancy\nmode: trinary\n"),
+            p
+        )
+        .is_ok()
+    );
+    let e = sensor_models_maps::parse_map_yaml(&format!("{base}resolutoin: 0.1\n"), p).unwrap_err();
+    assert!(
+        e.to_string().contains("`resolutoin`") && e.to_string().contains("m.yaml"),
+        "{e}"
+    );
+}
