@@ -201,22 +201,38 @@ fn truncated_sigma(data: &[[f64; 2]], r: &[f64], sigma: f64, max_range: f64) -> 
     s
 }
 
-/// The truncated exponential's M-step for lambda: the root of
-/// `g(l) = sum r (1/l - z - z* / (e^(l z*) - 1))`, by Newton steps kept inside a bracket.
+/// `x^2 e^x / (e^x - 1)^2 - 1 = (x / (2 sinh(x/2)))^2 - 1` for `x >= 0`, without the
+/// cancellation of the direct form near 0 or its overflow for large x.
+fn slope_term(x: f64) -> f64 {
+    if x < 1e-2 {
+        let x2 = x * x;
+        -x2 / 12.0 + x2 * x2 / 240.0
+    } else {
+        let r = 0.5 * x / (0.5 * x).sinh();
+        r * r - 1.0
+    }
+}
+
+/// The truncated exponential's M-step for lambda: the maximiser of
+/// `sum r (ln l - l z - ln(1 - e^(-l z*)))`, the root of
+/// `g(l) = sum r (1/l - z - z* / (e^(l z*) - 1))` (decreasing in l), by Newton steps kept inside
+/// a bracket in [1e-6, 1e4]; a start already at the root is returned as it is.
 fn truncated_lambda(data: &[[f64; 2]], r: &[f64], lambda: f64) -> f64 {
-    let g = |l: f64| -> (f64, f64) {
-        let (mut value, mut slope) = (0.0, 0.0);
+    let g = |l: f64| -> (f64, f64, f64) {
+        let (mut value, mut slope, mut scale) = (0.0, 0.0, 0.0);
         for (&[z, zs], &w) in data.iter().zip(r) {
             if w <= 0.0 || zs <= 0.0 {
                 continue;
             }
-            let e = (l * zs).exp_m1(); // e^(l z*) - 1
+            let x = l * zs;
+            let e = x.exp_m1(); // e^(l z*) - 1
             value += w * (1.0 / l - z - zs / e);
-            slope += w * (-1.0 / (l * l) + zs * zs * (e + 1.0) / (e * e));
+            slope += w * slope_term(x) / (l * l);
+            scale += w * (1.0 / l + z);
         }
-        (value, slope)
+        (value, slope, scale)
     };
-    // g decreases in l: g > 0 below the root, < 0 above. Bracket it.
+    // g > 0 below the root, < 0 above. Bracket it.
     let (mut lo, mut hi) = (1e-6, 1e4);
     if g(lo).0 <= 0.0 {
         return lo;
@@ -225,12 +241,20 @@ fn truncated_lambda(data: &[[f64; 2]], r: &[f64], lambda: f64) -> f64 {
         return hi;
     }
     let mut l = lambda.clamp(lo, hi);
-    for _ in 0..60 {
-        let (v, d) = g(l);
+    for _ in 0..200 {
+        let (v, d, scale) = g(l);
+        // Converged where g vanishes relative to the size of its terms: return this l, the one
+        // g was evaluated at (not the next step).
+        if v.abs() <= 1e-12 * scale {
+            return l;
+        }
         if v > 0.0 {
             lo = l
         } else {
             hi = l
+        }
+        if hi - lo <= 1e-13 * hi {
+            break;
         }
         let newton = l - v / d;
         l = if d < 0.0 && newton > lo && newton < hi {
@@ -238,11 +262,8 @@ fn truncated_lambda(data: &[[f64; 2]], r: &[f64], lambda: f64) -> f64 {
         } else {
             0.5 * (lo + hi)
         };
-        if (hi - lo) < 1e-12 * l || v.abs() < 1e-12 {
-            break;
-        }
     }
-    l
+    0.5 * (lo + hi)
 }
 
 /// The `(z, z*)` pairs of scans taken at known poses: `z*` from `caster` for every beam, `z` the
@@ -277,3 +298,64 @@ sensor_models_core::option_setters!(LearnOptions {
     with_tolerance => tolerance: f64,
     with_max_iterations => max_iterations: usize,
 });
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The M-step's objective for lambda, maximised by brute force: a fine log grid, then golden
+    /// section around the best point.
+    fn brute_force_lambda(data: &[[f64; 2]], r: &[f64]) -> f64 {
+        let f = |l: f64| -> f64 {
+            data.iter()
+                .zip(r)
+                .filter(|(p, w)| **w > 0.0 && p[1] > 0.0)
+                .map(|(&[z, zs], &w)| w * (l.ln() - l * z - (-(-l * zs).exp_m1()).ln()))
+                .sum()
+        };
+        let grid: Vec<f64> = (0..=4000)
+            .map(|i| 1e-6 * 1e10f64.powf(i as f64 / 4000.0))
+            .collect();
+        let best = (0..grid.len())
+            .max_by(|&a, &b| f(grid[a]).total_cmp(&f(grid[b])))
+            .unwrap();
+        let (mut a, mut b) = (
+            grid[best.saturating_sub(1)],
+            grid[(best + 1).min(grid.len() - 1)],
+        );
+        let phi = (5f64.sqrt() - 1.0) / 2.0;
+        for _ in 0..200 {
+            let (c, d) = (b - phi * (b - a), a + phi * (b - a));
+            if f(c) > f(d) { b = d } else { a = c }
+        }
+        0.5 * (a + b)
+    }
+
+    #[test]
+    fn the_lambda_solver_finds_the_maximum_wherever_it_starts() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        for (true_lambda, spread) in [(0.0763, 80.0), (1.0, 10.0), (5.0, 8.0), (0.01, 30.0)] {
+            // Short readings: truncated exponential below z*, drawn by inversion.
+            let data: Vec<[f64; 2]> = (0..4000)
+                .map(|_| {
+                    let zs: f64 = rng.random_range(0.5..spread);
+                    let u: f64 = rng.random_range(0.0..1.0);
+                    let z = -(1.0 - u * (1.0 - (-true_lambda * zs).exp())).ln() / true_lambda;
+                    [z, zs]
+                })
+                .collect();
+            let r: Vec<f64> = (0..data.len())
+                .map(|i| 0.2 + 0.8 * ((i % 7) as f64 / 6.0))
+                .collect();
+            let want = brute_force_lambda(&data, &r);
+            for start in [1e-6, want, want * (1.0 + 1e-12), 0.5, 5000.0, 1e4] {
+                let got = truncated_lambda(&data, &r, start);
+                assert!(
+                    (got - want).abs() <= 1e-6 * want,
+                    "lambda {true_lambda}, start {start}: {got} vs brute force {want}"
+                );
+            }
+        }
+    }
+}

@@ -77,7 +77,7 @@ impl BeamScorer {
         match reading {
             Reading::Invalid => None,
             Reading::MaxRange => Some(self.log_z_max),
-            Reading::Valid(z) if f64::from(z) >= max => Some(self.log_z_max),
+            Reading::Valid(z) if Reading::reaches(z, max) => Some(self.log_z_max),
             Reading::Valid(z) => Some(match &self.table {
                 Some(t) => f64::from(t.log_p(z, z_star)),
                 None => self.model.log_density(f64::from(z), f64::from(z_star)),

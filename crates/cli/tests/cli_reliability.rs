@@ -418,3 +418,27 @@ fn messages_name_their_input() {
         "is a folder",
     );
 }
+
+#[test]
+fn a_reading_equal_to_max_range_is_the_max_range_event_however_given() {
+    let dir = tmp("max-equal");
+    let params = dir.join("b.json");
+    std::fs::write(
+        &params,
+        r#"{"z_hit": 0.8, "z_short": 0.1, "z_max": 0.05, "z_rand": 0.05, "sigma_hit": 0.1, "lambda_short": 1, "max_range": 10.708043330233867}"#,
+    )
+    .unwrap();
+    let v = json_of(&run(&[
+        "beam",
+        "density",
+        "--params",
+        params.to_str().unwrap(),
+        "--z-star",
+        "5",
+        "--z",
+        "10.708043330233867",
+        "--json",
+    ]));
+    assert_eq!(v["max"][0].as_f64(), Some(0.05), "{v}");
+    assert_eq!(v["rand"][0].as_f64(), Some(0.0), "{v}");
+}

@@ -298,6 +298,22 @@ pub enum Reading {
 }
 
 impl Reading {
+    /// Whether reading `z` (metres, f32 as stored) is at or beyond the limit `limit` (f64, as
+    /// configured), compared at the readings' precision: a reading equal to max range however
+    /// it was given (10.708043 in a scan, 10.708043330233867 in a params file) is the max-range
+    /// event, not a reading just below it.
+    ///
+    /// ```
+    /// use sensor_models_core::Reading;
+    /// let max = 10.708043330233867_f64;
+    /// assert!(Reading::reaches(max as f32, max));
+    /// assert!(!Reading::reaches(10.7, max));
+    /// ```
+    #[inline]
+    pub fn reaches(z: f32, limit: f64) -> bool {
+        z >= limit as f32
+    }
+
     /// Classifies a reading against the sensor's range limits.
     #[inline]
     pub fn classify(range: f32, range_min: f32, range_max: f32) -> Reading {

@@ -132,7 +132,7 @@ impl AmclLikelihoodField {
         beams
             .iter()
             .map(|&k| match scan.reading(k) {
-                Reading::Valid(r) if f64::from(r) < self.params.max_range => {
+                Reading::Valid(r) if !Reading::reaches(r, self.params.max_range) => {
                     Some(g.endpoint(pose, k, f64::from(r)))
                 }
                 _ => None,
@@ -219,7 +219,7 @@ impl AmclLikelihoodField {
         let endpoints = beams
             .iter()
             .filter_map(|&k| match scan.reading(k) {
-                Reading::Valid(r) if f64::from(r) < self.params.max_range => {
+                Reading::Valid(r) if !Reading::reaches(r, self.params.max_range) => {
                     Some(g.endpoint_in_robot(k, f64::from(r)))
                 }
                 _ => None,

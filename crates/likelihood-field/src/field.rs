@@ -192,7 +192,7 @@ impl LikelihoodField {
         beams
             .iter()
             .filter_map(|&k| match scan.reading(k) {
-                Reading::Valid(z) if f64::from(z) < self.params.max_range => {
+                Reading::Valid(z) if !Reading::reaches(z, self.params.max_range) => {
                     let [x, y] = g.endpoint_in_robot(k, f64::from(z));
                     Some([x * inv, y * inv])
                 }

@@ -155,7 +155,7 @@ fn endpoint_distances_in(
         let g = scan.geometry();
         for k in 0..g.beam_count() {
             if let Reading::Valid(z) = scan.reading(k)
-                && f64::from(z) < max_range
+                && !Reading::reaches(z, max_range)
             {
                 let [x, y] = g.endpoint(pose, k, f64::from(z));
                 if grid

@@ -91,7 +91,7 @@ fn beams_counted(
     beams
         .iter()
         .filter(|&&k| match scan.reading(k) {
-            Reading::Valid(z) => counts_max_range || f64::from(z) < max_range,
+            Reading::Valid(z) => counts_max_range || !Reading::reaches(z, max_range),
             Reading::MaxRange => counts_max_range,
             Reading::Invalid => false,
         })

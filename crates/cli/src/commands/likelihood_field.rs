@@ -104,7 +104,7 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
     let usable = beams
         .iter()
         .filter(
-            |&&k| matches!(scan.reading(k), Reading::Valid(z) if f64::from(z) < params.max_range),
+            |&&k| matches!(scan.reading(k), Reading::Valid(z) if !Reading::reaches(z, params.max_range)),
         )
         .count();
     if usable == 0 {
