@@ -10,6 +10,8 @@
 //!   `sensor-models-core`, where they live).
 //! - [`read_carmen`]: CARMEN logs (`FLASER`, `ROBOTLASER1`) with corrected poses, gzipped
 //!   (every member; feature `gzip`, on by default) or not.
+//! - [`find_no_return`]: a log's no-return value (81.83 m, 50.0 m, 51.1 m, 32.77 m on the logs
+//!   of the CARMEN collection), found from its readings, and [`with_range_max`].
 //! - [`build_map`]: occupancy grids from scans at known poses (log-odds, free space along each
 //!   beam, max-range beams cleared up to a limit).
 //! - [`BeamSelection`]: every k-th beam, or nav2's `max_beams` (guarded where nav2 loops forever).
@@ -61,6 +63,7 @@ mod lut;
 mod mapping;
 mod marching;
 mod method;
+mod sentinel;
 
 pub use bresenham::BresenhamCaster;
 pub use carmen::{CarmenOptions, DEFAULT_MAX_LOG_BYTES, LoggedScan, parse_carmen, read_carmen};
@@ -72,6 +75,7 @@ pub use lut::{DEFAULT_LUT_BUDGET, LookupTableCaster};
 pub use mapping::{MapBuildOptions, build_map};
 pub use marching::MarchingCaster;
 pub use method::{CasterKind, CasterOptions, build_caster};
+pub use sentinel::{NoReturn, find_no_return, with_range_max};
 // The scan types live in the bottom crate; re-exported so that a caster user needs one import.
 pub use sensor_models_core::{
     BeamSelection, MAX_BEAMS, Pose2, RangeScan, Reading, ScanGeometry, ScanLayout,

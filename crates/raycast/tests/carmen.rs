@@ -141,3 +141,24 @@ fn logs_past_the_size_limit_are_refused_while_streaming() {
     assert!(e.to_string().starts_with("`max_range` = "), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_shared_logs_no_return_values_are_found_when_present() {
+    // Runs where ../shared/data is beside the repository; skips on a bare clone.
+    let base = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/logs");
+    let open = CarmenOptions::default().with_range_max(sensor_models_core::MAX_DISTANCE);
+    for (name, value) in [
+        ("intel-corrected.log.gz", 81.83),
+        ("aces-corrected.log.gz", 50.0),
+        ("freiburg-079-corrected.log.gz", 81.91),
+    ] {
+        let path = base.join(name);
+        if !path.exists() {
+            eprintln!("skipping {name}: not found at {}", path.display());
+            continue;
+        }
+        let scans = read_carmen(&path, open).unwrap();
+        let found = sensor_models_raycast::find_no_return(&scans).unwrap();
+        assert!((found.value - value).abs() < 0.005, "{name}: {found:?}");
+    }
+}

@@ -5,7 +5,9 @@ use std::path::Path;
 use serde_json::json;
 
 use sensor_models::maps::Pose2;
-use sensor_models::raycast::{CarmenOptions, RangeScan, read_carmen};
+use sensor_models::raycast::{
+    CarmenOptions, RangeScan, find_no_return, read_carmen, with_range_max,
+};
 
 use crate::error::CliError;
 
@@ -31,25 +33,68 @@ impl ScanSubset {
     }
 }
 
-/// The scans of a CARMEN log at their corrected poses, the subset asked for, with readings at or
-/// beyond `max_range` (default: the reader's) as max range. Returns the range used too.
+/// The scans of a CARMEN log at their corrected poses, the subset asked for, and the max range
+/// used: `--max-range` when given, else the log's own no-return value found in its readings
+/// ([`find_no_return`]), else the reader's default (81.6 m). Says on stderr what it chose, and
+/// warns when a given `--max-range` disagrees with the readings.
 pub fn log_scans(
     carmen: &Path,
     max_range: Option<f64>,
     subset: ScanSubset,
 ) -> Result<(Vec<(Pose2, RangeScan)>, f64), CliError> {
-    let mut options = CarmenOptions::default();
     if let Some(r) = max_range {
-        options.range_max = r;
+        CarmenOptions::default()
+            .with_range_max(r)
+            .validate()
+            .map_err(crate::error::raycast_flags)?;
     }
-    options.validate().map_err(crate::error::raycast_flags)?;
-    let scans = read_carmen(carmen, options)?
-        .into_iter()
-        .enumerate()
-        .filter(|(i, _)| subset.keeps(*i))
-        .map(|(_, s)| (s.pose, s.scan))
-        .collect();
-    Ok((scans, options.range_max))
+    // Read with no limit first: the no-return readings must be seen as they are.
+    let open = CarmenOptions::default().with_range_max(sensor_models::core::MAX_DISTANCE);
+    let logged = read_carmen(carmen, open)?;
+    let found = find_no_return(&logged);
+    let name = carmen.display();
+    let chosen = match (max_range, found) {
+        (Some(r), Some(f)) => {
+            if r > f.value || r < f.value - 1.0 {
+                eprintln!(
+                    "sensor-models: warning: {name}: {:.1}% of the readings are at {:.3}-{:.3} m, the log's no-return value, but --max-range is {r} m",
+                    100.0 * f.share,
+                    f.value,
+                    f.top
+                );
+            }
+            r
+        }
+        (Some(r), None) => r,
+        (None, Some(f)) => {
+            eprintln!(
+                "sensor-models: {name}: no-return readings at {:.3}-{:.3} m ({:.1}% of readings): max range {:.3} m (--max-range overrides)",
+                f.value,
+                f.top,
+                100.0 * f.share,
+                f.max_range()
+            );
+            f.max_range()
+        }
+        (None, None) => {
+            let r = CarmenOptions::default().range_max;
+            eprintln!(
+                "sensor-models: {name}: no no-return value found in the readings: max range {r} m (--max-range overrides)"
+            );
+            r
+        }
+    };
+    let mut scans = Vec::new();
+    for (i, s) in logged.into_iter().enumerate() {
+        if subset.keeps(i) {
+            let scan = with_range_max(&s.scan, chosen).map_err(|source| CliError::Invalid {
+                context: format!("{name}:{}", s.line),
+                source,
+            })?;
+            scans.push((s.pose, scan));
+        }
+    }
+    Ok((scans, chosen))
 }
 
 /// Prints one log-likelihood per pose: `{"log_likelihoods": [...]}` (`null` where not finite:
