@@ -53,6 +53,62 @@ pub struct Learned {
     pub pairs: usize,
 }
 
+/// The documented starting points of [`learn_from_pairs`]: the weights 0.7 / 0.1 / 0.1 / 0.1,
+/// and each of sigma_hit 0.05 m, 1% of max range (at least 0.05 m) and 0.5 m crossed with
+/// lambda_short 0.1 and 1 per metre.
+pub fn default_starts(max_range: f64) -> Vec<BeamParams> {
+    let mut starts = Vec::new();
+    for sigma_hit in [0.05, (max_range / 100.0).max(0.05), 0.5] {
+        for lambda_short in [0.1, 1.0] {
+            starts.push(BeamParams {
+                z_hit: 0.7,
+                z_short: 0.1,
+                z_max: 0.1,
+                z_rand: 0.1,
+                sigma_hit: sigma_hit.min(max_range / 2.0),
+                lambda_short,
+                max_range,
+            });
+        }
+    }
+    starts
+}
+
+/// EM from every [`default_starts`] point, keeping the result of highest final log-likelihood:
+/// the one entry point the CLI's `beam learn` and `evaluate` share, so that the same pairs give
+/// the same answer whichever command learns them.
+///
+/// # Errors
+/// As [`learn`].
+pub fn learn_from_pairs(
+    pairs: &[[f64; 2]],
+    max_range: f64,
+    options: LearnOptions,
+) -> Result<Learned, BeamError> {
+    let mut best: Option<Learned> = None;
+    for start in default_starts(max_range) {
+        let learned = learn(pairs, max_range, start, options)?;
+        let ll = learned.final_log_likelihood();
+        if best.as_ref().is_none_or(|b| ll > b.final_log_likelihood()) {
+            best = Some(learned);
+        }
+    }
+    best.ok_or(BeamError::TooFewPairs {
+        needed: 20,
+        found: pairs.len(),
+    })
+}
+
+impl Learned {
+    /// The mean log-likelihood per pair at the end (`-inf` before any iteration).
+    pub fn final_log_likelihood(&self) -> f64 {
+        self.log_likelihood_trace
+            .last()
+            .copied()
+            .unwrap_or(f64::NEG_INFINITY)
+    }
+}
+
 /// EM over pairs `(z, z*)` for a sensor of range `max_range`, from `start` (whose weights,
 /// sigma_hit and lambda_short seed the iteration).
 ///
@@ -357,5 +413,35 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn learning_from_the_documented_starts_keeps_the_best_and_recovers_the_truth() {
+        let truth = BeamParams {
+            z_hit: 0.7,
+            z_short: 0.15,
+            z_max: 0.05,
+            z_rand: 0.1,
+            sigma_hit: 0.08,
+            lambda_short: 0.5,
+            max_range: 20.0,
+        };
+        let model = crate::BeamModel::new(truth).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let pairs: Vec<[f64; 2]> = (0..40_000)
+            .map(|i| {
+                let z_star = 1.0 + 17.0 * (i as f64 / 40_000.0);
+                [model.sample(z_star, &mut rng), z_star]
+            })
+            .collect();
+        let best = learn_from_pairs(&pairs, 20.0, LearnOptions::default()).unwrap();
+        for start in default_starts(20.0) {
+            let one = learn(&pairs, 20.0, start, LearnOptions::default()).unwrap();
+            assert!(best.final_log_likelihood() >= one.final_log_likelihood() - 1e-12);
+        }
+        let p = best.params;
+        assert!((p.z_hit - truth.z_hit).abs() < 0.02, "{p:?}");
+        assert!((p.sigma_hit - truth.sigma_hit).abs() < 0.01, "{p:?}");
+        assert!((p.lambda_short - truth.lambda_short).abs() < 0.1, "{p:?}");
     }
 }

@@ -47,7 +47,9 @@ mod table;
 
 pub use density::{BeamModel, Components};
 pub use error::BeamError;
-pub use learn::{EmVariant, LearnOptions, Learned, learn, pairs_from_scans};
+pub use learn::{
+    EmVariant, LearnOptions, Learned, default_starts, learn, learn_from_pairs, pairs_from_scans,
+};
 pub use params::{BeamParams, MAX_SCALE, MIN_SCALE};
 pub use score::{BeamScan, BeamScanModel, BeamScorer, Evaluation};
 pub use table::{BeamTable, MAX_TABLE_ENTRIES};

@@ -7,7 +7,7 @@ use rand::SeedableRng;
 use serde_json::json;
 
 use sensor_models::beam::{
-    BeamModel, BeamParams, BeamScorer, Evaluation, LearnOptions, learn, pairs_from_scans,
+    BeamModel, BeamParams, BeamScorer, Evaluation, LearnOptions, learn_from_pairs, pairs_from_scans,
 };
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
 use sensor_models::raycast::{
@@ -379,13 +379,8 @@ pub fn learn_params(
             message: format!("{max_range} is not a positive range"),
         });
     }
-    let start = BeamParams {
-        max_range,
-        sigma_hit: (max_range / 100.0).max(0.05),
-        lambda_short: 1.0,
-        ..BeamParams::default()
-    };
-    let learned = learn(&pairs, max_range, start, LearnOptions::default()).map_err(|e| {
+    // The same documented starts as `evaluate`, keeping the best final likelihood.
+    let learned = learn_from_pairs(&pairs, max_range, LearnOptions::default()).map_err(|e| {
         CliError::Argument {
             flag: source_name,
             message: e.to_string(),

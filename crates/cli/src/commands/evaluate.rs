@@ -12,7 +12,7 @@ use serde_json::json;
 
 use sensor_models::ScanModel;
 use sensor_models::beam::{
-    BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation, learn, pairs_from_scans,
+    BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation, pairs_from_scans,
 };
 use sensor_models::likelihood_field::{
     AmclAggregation, AmclLikelihoodField, FieldOptions, LearnOptions, LikelihoodField,
@@ -186,10 +186,10 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     let beam_learned = if training.is_empty() {
         beam_default
     } else {
-        learn(
+        // The same documented starts as `beam learn`, keeping the best final likelihood.
+        sensor_models::beam::learn_from_pairs(
             &pairs_from_scans(exact, &training, max_range),
             max_range,
-            beam_default,
             sensor_models::beam::LearnOptions::default(),
         )?
         .params
