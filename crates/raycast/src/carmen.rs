@@ -2,8 +2,10 @@
 //!
 //! - `FLASER n r_1 .. r_n x y theta odom_x odom_y odom_theta ipc_timestamp host logger_timestamp`:
 //!   a front laser of 180 degrees starting at -pi/2 (beam i at `-pi/2 + i pi / n` for even n,
-//!   `-pi/2 + i pi / (n - 1)` for odd n, CARMEN's convention), `x y theta` the robot's (corrected)
-//!   pose, the laser mounted `PARAM robot_frontlaser_offset` metres ahead of the robot.
+//!   `-pi/2 + i pi / (n - 1)` for odd n, CARMEN's convention), `x y theta` the (corrected) pose
+//!   of the **laser**, which sits `PARAM robot_frontlaser_offset` metres ahead of the robot: the
+//!   robot's pose is that offset behind it, and the laser's pose in the world is the line's pose
+//!   exactly (docs/models.md gives the evidence).
 //! - `ROBOTLASER1 type start_angle fov resolution max_range accuracy remission_mode n r_1 .. r_n
 //!   m e_1 .. e_m laser_x laser_y laser_theta robot_x robot_y robot_theta tv rv fwd side turn
 //!   ipc_timestamp host logger_timestamp`: geometry from the line itself; the mounting pose is
@@ -287,11 +289,15 @@ fn flaser(
     let ranges = &values
         .get(1..=n)
         .ok_or("the line ends inside the readings")?;
-    let pose = Pose2::new(
+    // The line's pose is the laser's (CARMEN's robot module published the laser's position in
+    // its laser messages, and CARMEN's converter writes ROBOTLASER1's laser_pose there): the
+    // robot is the mounting offset behind it.
+    let laser = Pose2::new(
         finite(values, n + 1, "x")?,
         finite(values, n + 2, "y")?,
         finite(values, n + 3, "theta")?,
     );
+    let pose = laser * Pose2::new(offset, 0.0, 0.0).inverse();
     let timestamp = values
         .get(n + 9)
         .copied()

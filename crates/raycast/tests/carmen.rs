@@ -21,7 +21,12 @@ fn flaser_and_robotlaser1() {
     assert_eq!(scans.len(), 3);
     let a = &scans[0];
     assert_eq!(a.line, 4);
-    assert_eq!(a.pose, Pose2::new(1.5, -2.0, 0.25));
+    // The line's pose (1.5, -2.0, 0.25) is the laser's: the robot is 0.1 m behind it, and
+    // robot ⊕ mount gives the line's pose back.
+    let laser = a.pose * a.scan.geometry().sensor_pose();
+    assert!((laser.x - 1.5).abs() < 1e-12 && (laser.y + 2.0).abs() < 1e-12);
+    assert!((laser.theta - 0.25).abs() < 1e-12);
+    assert!((a.pose.x - (1.5 - 0.1 * 0.25f64.cos())).abs() < 1e-12);
     let g = a.scan.geometry();
     assert_eq!(g.beam_count(), 4);
     assert!((g.angle_min() + FRAC_PI_2).abs() < 1e-12);
