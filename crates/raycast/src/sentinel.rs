@@ -73,9 +73,12 @@ pub fn find_no_return(scans: &[LoggedScan]) -> Option<NoReturn> {
     }
     let dense = count as f64 / CLUSTER;
     let sparse = below as f64 / BELOW;
+    // The readings are f32: report them as the decimals that were logged (81.91, not
+    // 81.91000366210938).
+    let logged = |x: f64| sensor_models_core::f32_as_f64(x as f32);
     (count >= 20 && count as f64 >= 0.005 * n as f64 && sparse * 20.0 < dense).then(|| NoReturn {
-        value,
-        top,
+        value: logged(value),
+        top: logged(top),
         count,
         share: count as f64 / n as f64,
     })
