@@ -145,7 +145,47 @@ fn map_build_reproduces_the_walls_and_evaluate_discriminates() {
             m["localization"]["median_position_error"].as_f64().unwrap() <= 0.15,
             "{name}: {m}"
         );
+        // The learned parameters are judged the same way, side by side.
+        let dl = &m["discrimination_learned"];
+        assert!(
+            dl["1 m, 15 deg"].as_f64().unwrap() > bar - 0.05,
+            "{name}: {dl}"
+        );
+        assert!(
+            m["localization_learned"]["median_position_error"]
+                .as_f64()
+                .unwrap()
+                <= 0.2
+        );
     }
+    // --methods picks the casters; a lookup table over its budget is left out, not an error.
+    let v = json_of(&run(&[
+        "evaluate",
+        "--map",
+        built.to_str().unwrap(),
+        "--carmen",
+        log.to_str().unwrap(),
+        "--every",
+        "4",
+        "--max-range",
+        "30",
+        "--methods",
+        "pcddt,lut",
+        "--lut-budget-mib",
+        "0",
+        "--json",
+    ]));
+    let names: Vec<&str> = v["models"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["model"].as_str().unwrap())
+        .collect();
+    assert!(
+        names.contains(&"beam (pcddt)") && !names.iter().any(|n| n.contains("lut")),
+        "{names:?}"
+    );
+    assert!(!names.contains(&"beam (dda)"), "{names:?}");
     // A bad line names its number.
     let bad = dir.join("bad.log");
     std::fs::write(&bad, "PARAM a b\nFLASER 2 1.0\n").unwrap();

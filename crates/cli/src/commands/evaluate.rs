@@ -122,6 +122,13 @@ pub struct EvaluateArgs {
     /// Random seed of the perturbed poses.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// The casters to evaluate the beam model over, comma-separated.
+    #[arg(long, value_delimiter = ',', value_parser = args::caster_kind,
+          default_value = "bresenham,dda,ray-marching,cddt,pcddt,lut")]
+    methods: Vec<CasterKind>,
+    /// Memory budget of the lookup table, MiB; past it the `lut` caster is left out.
+    #[arg(long, default_value_t = 256)]
+    lut_budget_mib: u64,
     #[command(flatten)]
     output: JsonOutput,
 }
@@ -170,19 +177,39 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         max_range,
         distance_cap: None,
     };
-    let casters: Vec<(CasterKind, Box<dyn sensor_models::raycast::RangeCaster>)> = CasterKind::ALL
-        .into_iter()
-        .map(|k| Ok((k, build_caster(k, &grid, range, CasterOptions::default())?)))
-        .collect::<Result<_, CliError>>()?;
-    // The exact traversal gives z* for learning: the one already built for evaluation.
-    let exact = casters
-        .iter()
-        .find(|(k, _)| *k == CasterKind::Dda)
-        .map(|(_, c)| c.as_ref())
-        .ok_or_else(|| CliError::Argument {
-            flag: "--map".into(),
-            message: "no exact caster".into(),
-        })?;
+    // The casters asked for; a lookup table over its budget is left out, and said so.
+    let mut casters: Vec<(CasterKind, Box<dyn RangeCaster>)> = Vec::new();
+    let lut_budget = args.lut_budget_mib.saturating_mul(1 << 20);
+    for &kind in &args.methods {
+        if casters.iter().any(|(k, _)| *k == kind) {
+            continue;
+        }
+        if kind == CasterKind::Lut {
+            let bytes = sensor_models::raycast::LookupTableCaster::bytes_needed(
+                &grid,
+                sensor_models::raycast::DEFAULT_HEADING_BINS,
+            );
+            if bytes > lut_budget {
+                eprintln!(
+                    "sensor-models: lut left out: its table needs {} MiB, over --lut-budget-mib {}",
+                    bytes >> 20,
+                    args.lut_budget_mib
+                );
+                continue;
+            }
+        }
+        let options = CasterOptions::default().with_lut_budget(lut_budget);
+        casters.push((kind, build_caster(kind, &grid, range, options)?));
+    }
+    // The exact traversal gives z* for learning: the one built for evaluation, or its own.
+    let own_exact;
+    let exact: &dyn RangeCaster = match casters.iter().find(|(k, _)| *k == CasterKind::Dda) {
+        Some((_, c)) => c.as_ref(),
+        None => {
+            own_exact = build_caster(CasterKind::Dda, &grid, range, CasterOptions::default())?;
+            own_exact.as_ref()
+        }
+    };
     let beam_learned = if training.is_empty() {
         beam_default
     } else {
@@ -267,15 +294,16 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     for c in &candidates {
         bar.set_message(c.name.clone());
         let mut rng = StdRng::seed_from_u64(args.seed);
-        let mut wins = [0usize; 3];
+        // [default, learned]: the same perturbed poses and grid for both parameter sets.
+        let mut wins = [[0usize; 3]; 2];
         let mut trials = [0usize; 3];
-        let (mut pos_errors, mut heading_errors) = (Vec::new(), Vec::new());
-        let (mut ll_default, mut ll_learned, mut counted) = (0.0, 0.0, 0usize);
+        let mut pos_errors: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+        let mut heading_errors: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+        let (mut ll, mut counted) = ([0.0f64; 2], 0usize);
         let (mut score_time, mut scored) = (0.0f64, 0usize);
         for (pose, scan) in &held_out {
             let beams =
                 BeamSelection::Every(args.beam_step.get()).indices(scan.geometry().beam_count());
-            // Discrimination.
             let mut poses = vec![*pose];
             for &(d, a) in &levels {
                 for _ in 0..20 {
@@ -288,68 +316,76 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
                     ));
                 }
             }
-            let mut out = vec![0.0; poses.len()];
-            let t = Instant::now();
-            c.default
-                .scan_log_likelihoods(scan, &beams, &poses, &mut out);
-            score_time += t.elapsed().as_secs_f64();
-            scored += poses.len();
-            for (level, chunk) in out[1..].chunks(20).enumerate() {
-                wins[level] += chunk.iter().filter(|&&v| out[0] > v).count();
-                trials[level] += chunk.len();
-            }
-            // Predictive fit at the logged pose.
-            let n = beams_counted(scan, &beams, max_range, c.counts_max_range);
-            counted += n;
-            ll_default += out[0];
-            let mut one = [0.0];
-            c.learned
-                .scan_log_likelihoods(scan, &beams, &[*pose], &mut one);
-            ll_learned += one[0];
-            // Localization by a local grid search.
             let search: Vec<Pose2> = offsets
                 .iter()
                 .map(|&(dx, dy, dt)| Pose2::new(pose.x + dx, pose.y + dy, pose.theta + dt))
                 .collect();
-            let mut scores = vec![0.0; search.len()];
-            c.default
-                .scan_log_likelihoods(scan, &beams, &search, &mut scores);
-            let best = scores
-                .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.total_cmp(b.1))
-                .map_or(0, |(i, _)| i);
-            pos_errors.push(search[best].distance(pose));
-            heading_errors.push(
-                sensor_models::maps::wrap_angle(search[best].theta - pose.theta)
-                    .abs()
-                    .to_degrees(),
-            );
+            counted += beams_counted(scan, &beams, max_range, c.counts_max_range);
+            for (which, model) in [&c.default, &c.learned].into_iter().enumerate() {
+                let prepared = model.prepare(scan, &beams);
+                // Discrimination: the logged pose against perturbed ones.
+                let mut out = vec![0.0; poses.len()];
+                let t = Instant::now();
+                prepared.log_likelihoods(&poses, &mut out);
+                if which == 0 {
+                    score_time += t.elapsed().as_secs_f64();
+                    scored += poses.len();
+                }
+                for (level, chunk) in out[1..].chunks(20).enumerate() {
+                    wins[which][level] += chunk.iter().filter(|&&v| out[0] > v).count();
+                    if which == 0 {
+                        trials[level] += chunk.len();
+                    }
+                }
+                // Predictive fit at the logged pose.
+                ll[which] += out[0];
+                // Localization by a local grid search.
+                let mut scores = vec![0.0; search.len()];
+                prepared.log_likelihoods(&search, &mut scores);
+                let best = scores
+                    .iter()
+                    .enumerate()
+                    .max_by(|a, b| a.1.total_cmp(b.1))
+                    .map_or(0, |(i, _)| i);
+                pos_errors[which].push(search[best].distance(pose));
+                heading_errors[which].push(
+                    sensor_models::maps::wrap_angle(search[best].theta - pose.theta)
+                        .abs()
+                        .to_degrees(),
+                );
+            }
             bar.inc(1);
         }
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        let median = |v: &mut Vec<f64>| {
+        let median = |v: &[f64]| {
+            let mut v = v.to_vec();
             v.sort_by(f64::total_cmp);
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
-        let mut pe = pos_errors.clone();
-        let mut he = heading_errors.clone();
+        let discrimination = |w: &[usize; 3]| {
+            json!({
+                "0.1 m, 2 deg": w[0] as f64 / trials[0].max(1) as f64,
+                "0.3 m, 5 deg": w[1] as f64 / trials[1].max(1) as f64,
+                "1 m, 15 deg": w[2] as f64 / trials[2].max(1) as f64,
+            })
+        };
+        let localization = |p: &[f64], h: &[f64]| {
+            json!({
+                "mean_position_error": mean(p),
+                "median_position_error": median(p),
+                "mean_heading_error_deg": mean(h),
+                "median_heading_error_deg": median(h),
+            })
+        };
         results.push(json!({
             "model": c.name,
-            "discrimination": {
-                "0.1 m, 2 deg": wins[0] as f64 / trials[0].max(1) as f64,
-                "0.3 m, 5 deg": wins[1] as f64 / trials[1].max(1) as f64,
-                "1 m, 15 deg": wins[2] as f64 / trials[2].max(1) as f64,
-            },
-            "localization": {
-                "mean_position_error": mean(&pos_errors),
-                "median_position_error": median(&mut pe),
-                "mean_heading_error_deg": mean(&heading_errors),
-                "median_heading_error_deg": median(&mut he),
-            },
+            "discrimination": discrimination(&wins[0]),
+            "localization": localization(&pos_errors[0], &heading_errors[0]),
+            "discrimination_learned": discrimination(&wins[1]),
+            "localization_learned": localization(&pos_errors[1], &heading_errors[1]),
             "log_likelihood_per_beam": {
-                "default": ll_default / counted.max(1) as f64,
-                "learned": ll_learned / counted.max(1) as f64,
+                "default": ll[0] / counted.max(1) as f64,
+                "learned": ll[1] / counted.max(1) as f64,
             },
             "us_per_scan": 1e6 * score_time / scored.max(1) as f64,
         }));
@@ -379,26 +415,38 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         max_range
     );
     outln!(
-        "| model | beats (0.1 m, 2 deg) | (0.3 m, 5 deg) | (1 m, 15 deg) | grid search error: mean m / median m / mean deg | ll per beam: default / learned | us per scan |"
+        "| model | params | beats (0.1 m, 2 deg) | (0.3 m, 5 deg) | (1 m, 15 deg) | grid search error: mean m / median m / mean deg | ll per beam | us per scan |"
     );
-    outln!("|---|---|---|---|---|---|---|");
+    outln!("|---|---|---|---|---|---|---|---|");
     for r in report["models"].as_array().into_iter().flatten() {
-        let d = &r["discrimination"];
-        let l = &r["localization"];
         let p = &r["log_likelihood_per_beam"];
-        outln!(
-            "| {} | {:.1}% | {:.1}% | {:.1}% | {:.3} / {:.3} / {:.2} | {:.3} / {:.3} | {:.2} |",
-            r["model"].as_str().unwrap_or(""),
-            100.0 * d["0.1 m, 2 deg"].as_f64().unwrap_or(f64::NAN),
-            100.0 * d["0.3 m, 5 deg"].as_f64().unwrap_or(f64::NAN),
-            100.0 * d["1 m, 15 deg"].as_f64().unwrap_or(f64::NAN),
-            l["mean_position_error"].as_f64().unwrap_or(f64::NAN),
-            l["median_position_error"].as_f64().unwrap_or(f64::NAN),
-            l["mean_heading_error_deg"].as_f64().unwrap_or(f64::NAN),
-            p["default"].as_f64().unwrap_or(f64::NAN),
-            p["learned"].as_f64().unwrap_or(f64::NAN),
-            r["us_per_scan"].as_f64().unwrap_or(f64::NAN),
-        );
+        for (label, d, l, ll) in [
+            (
+                "default",
+                &r["discrimination"],
+                &r["localization"],
+                &p["default"],
+            ),
+            (
+                "learned",
+                &r["discrimination_learned"],
+                &r["localization_learned"],
+                &p["learned"],
+            ),
+        ] {
+            outln!(
+                "| {} | {label} | {:.1}% | {:.1}% | {:.1}% | {:.3} / {:.3} / {:.2} | {:.3} | {:.2} |",
+                r["model"].as_str().unwrap_or(""),
+                100.0 * d["0.1 m, 2 deg"].as_f64().unwrap_or(f64::NAN),
+                100.0 * d["0.3 m, 5 deg"].as_f64().unwrap_or(f64::NAN),
+                100.0 * d["1 m, 15 deg"].as_f64().unwrap_or(f64::NAN),
+                l["mean_position_error"].as_f64().unwrap_or(f64::NAN),
+                l["median_position_error"].as_f64().unwrap_or(f64::NAN),
+                l["mean_heading_error_deg"].as_f64().unwrap_or(f64::NAN),
+                ll.as_f64().unwrap_or(f64::NAN),
+                r["us_per_scan"].as_f64().unwrap_or(f64::NAN),
+            );
+        }
     }
     Ok(())
 }
