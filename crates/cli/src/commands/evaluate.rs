@@ -202,25 +202,23 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         casters.push((kind, build_caster(kind, &grid, range, options)?));
     }
     // The exact traversal gives z* for learning: the one built for evaluation, or its own.
-    let own_exact;
-    let exact: &dyn RangeCaster = match casters.iter().find(|(k, _)| *k == CasterKind::Dda) {
-        Some((_, c)) => c.as_ref(),
-        None => {
-            own_exact = build_caster(CasterKind::Dda, &grid, range, CasterOptions::default())?;
-            own_exact.as_ref()
-        }
-    };
-    let beam_learned = if training.is_empty() {
-        beam_default
-    } else {
-        // The same documented starts as `beam learn`, keeping the best final likelihood.
-        sensor_models::beam::learn_from_pairs(
-            &pairs_from_scans(exact, &training, max_range),
-            max_range,
-            sensor_models::beam::LearnOptions::default(),
-        )?
-        .params
-    };
+    // Beam parameters learned per caster, through the z* of the caster they will be used with:
+    // a binned caster's heading error is absorbed into sigma_hit, as it is when scoring.
+    let mut beam_learned: Vec<(CasterKind, BeamParams)> = Vec::new();
+    for (kind, caster) in &casters {
+        let learned = if training.is_empty() {
+            beam_default
+        } else {
+            // The same documented starts as `beam learn`, keeping the best final likelihood.
+            sensor_models::beam::learn_from_pairs(
+                &pairs_from_scans(caster.as_ref(), &training, max_range),
+                max_range,
+                sensor_models::beam::LearnOptions::default(),
+            )?
+            .params
+        };
+        beam_learned.push((*kind, learned));
+    }
     let lf_learned = if training.is_empty() {
         lf_default
     } else {
@@ -230,7 +228,6 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         p
     };
     let default_scorer = BeamScorer::new(BeamModel::new(beam_default)?, Evaluation::Table);
-    let learned_scorer = BeamScorer::new(BeamModel::new(beam_learned)?, Evaluation::Table);
     let lf_d = LikelihoodField::new(&grid, lf_default, FieldOptions::default())?;
     let lf_l = LikelihoodField::new(&grid, lf_learned, FieldOptions::default())?;
     let amcl_d = AmclLikelihoodField::new(
@@ -251,12 +248,13 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     )?;
     let mut candidates: Vec<Candidate<'_>> = Vec::new();
     // One caster serves both scorers (BeamScanModel borrows it).
-    for (kind, caster) in &casters {
+    for ((kind, caster), (_, learned)) in casters.iter().zip(&beam_learned) {
         let c: &dyn RangeCaster = caster.as_ref();
+        let learned_scorer = BeamScorer::new(BeamModel::new(*learned)?, Evaluation::Table);
         candidates.push(Candidate {
             name: format!("beam ({kind})"),
             default: Box::new(BeamScanModel::new(default_scorer.clone(), c)),
-            learned: Box::new(BeamScanModel::new(learned_scorer.clone(), c)),
+            learned: Box::new(BeamScanModel::new(learned_scorer, c)),
             counts_max_range: true,
         });
     }
@@ -398,7 +396,10 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         "scans_for_learning": training.len(),
         "beam_step": args.beam_step,
         "max_range": max_range,
-        "learned_beam": serde_json::to_value(beam_learned).unwrap_or_default(),
+        "learned_beam_by_caster": beam_learned
+            .iter()
+            .map(|(k, p)| (k.name().to_string(), serde_json::to_value(p).unwrap_or_default()))
+            .collect::<serde_json::Map<String, serde_json::Value>>(),
         "learned_likelihood_field": serde_json::to_value(lf_learned).unwrap_or_default(),
         "models": results,
     });
