@@ -98,6 +98,9 @@ fn beams_counted(
         .count()
 }
 
+/// The beam model learns from at most this many (z, z*) pairs per caster in `evaluate`.
+const MAX_LEARNING_PAIRS: usize = 200_000;
+
 /// `evaluate --map MAP --carmen LOG`.
 #[derive(clap::Args, Debug)]
 pub struct EvaluateArgs {
@@ -210,8 +213,13 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
             beam_default
         } else {
             // The same documented starts as `beam learn`, keeping the best final likelihood.
+            // At most 200,000 pairs, evenly spread over the training scans: EM's estimates are
+            // settled long before that, and six starts x six casters stay fast on long logs.
+            let pairs = pairs_from_scans(caster.as_ref(), &training, max_range);
+            let step = pairs.len().div_ceil(MAX_LEARNING_PAIRS).max(1);
+            let pairs: Vec<[f64; 2]> = pairs.into_iter().step_by(step).collect();
             sensor_models::beam::learn_from_pairs(
-                &pairs_from_scans(caster.as_ref(), &training, max_range),
+                &pairs,
                 max_range,
                 sensor_models::beam::LearnOptions::default(),
             )?
