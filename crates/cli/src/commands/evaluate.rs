@@ -116,6 +116,9 @@ pub struct EvaluateArgs {
     /// Evaluate every K-th scan of that half (K >= 1).
     #[arg(long, default_value = "5")]
     every: NonZeroUsize,
+    /// Evaluate at most this many scans: K is raised on long logs to stay within it.
+    #[arg(long, default_value = "150")]
+    max_scans: NonZeroUsize,
     /// Use every K-th beam (K >= 1).
     #[arg(long, default_value = "4")]
     beam_step: NonZeroUsize,
@@ -142,6 +145,13 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     let grid: OccupancyGrid = load_map(&args.map, LoadOptions::default())?;
     let (all, range) = log_scans(&args.carmen, args.max_range, ScanSubset::All)?;
     let max_range = range;
+    let chosen_half = (0..all.len()).filter(|&i| args.subset.keeps(i)).count();
+    // Every K-th scan of the half, K raised when needed so that at most --max-scans are scored
+    // (the run's time grows with them).
+    let every = args
+        .every
+        .get()
+        .max(chosen_half.div_ceil(args.max_scans.get()));
     let held_out: Vec<(Pose2, RangeScan)> = all
         .iter()
         .enumerate()
@@ -149,7 +159,7 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         .map(|(_, s)| s.clone())
         .collect::<Vec<_>>()
         .into_iter()
-        .step_by(args.every.get())
+        .step_by(every)
         .collect();
     let training: Vec<(Pose2, RangeScan)> = all
         .iter()
@@ -401,6 +411,7 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         "map": args.map.display().to_string(),
         "log": args.carmen.display().to_string(),
         "scans_evaluated": held_out.len(),
+        "every": every,
         "scans_for_learning": training.len(),
         "beam_step": args.beam_step,
         "max_range": max_range,
@@ -418,7 +429,7 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     outln!(
         "{} scans evaluated (every {} of the chosen half), {} scans for learning, every {} beam(s), max range {} m",
         held_out.len(),
-        args.every,
+        every,
         training.len(),
         args.beam_step,
         max_range
