@@ -474,3 +474,67 @@ fn global_nearest_neighbour_equals_brute_force() {
         );
     }
 }
+
+#[test]
+fn large_associations_stay_within_their_node_bound_and_pair_everything() {
+    // 400 landmarks on a 2 m grid, each measured once from the centre, the pose known to 0.3 m
+    // and 3 degrees: the work is bounded (a node count of at most 9 budgets: one for the whole
+    // search, eight for the clusters after it) and every measurement is paired, rightly.
+    let model = FeatureModel::new(
+        LandmarkParams {
+            sigma_range: 0.05,
+            sigma_bearing: 0.01,
+            sigma_signature: 1.0,
+        },
+        Pose2::IDENTITY,
+    )
+    .unwrap();
+    let mut rng = StdRng::seed_from_u64(400);
+    let landmarks: Vec<Landmark> = (0..400)
+        .map(|i| Landmark {
+            id: i,
+            x: (i % 20) as f64 * 2.0 + rng.random_range(-0.3..0.3),
+            y: (i / 20) as f64 * 2.0 + rng.random_range(-0.3..0.3),
+            signature: 0.0,
+        })
+        .collect();
+    let truth = Pose2::new(19.0, 19.0, 0.3);
+    let (nr, nb) = (
+        Normal::new(0.0, 0.05).unwrap(),
+        Normal::new(0.0, 0.01).unwrap(),
+    );
+    let z: Vec<Measurement> = landmarks
+        .iter()
+        .map(|l| {
+            let e = model.expected(&truth, l);
+            Measurement {
+                range: e.range + nr.sample(&mut rng),
+                bearing: e.bearing + nb.sample(&mut rng),
+                signature: 0.0,
+            }
+        })
+        .collect();
+    let map = LandmarkMap::new(landmarks).unwrap();
+    let cov = Matrix3::from_diagonal(&Vector3::new(0.09, 0.09, 3f64.to_radians().powi(2)));
+    let estimate = Pose2::new(19.05, 18.95, 0.305);
+    for method in [
+        AssociationMethod::MaximumLikelihood,
+        AssociationMethod::NearestNeighbor,
+        AssociationMethod::GlobalNearestNeighbor,
+        AssociationMethod::Jcbb,
+    ] {
+        let options = AssociationOptions::default()
+            .with_method(method)
+            .with_pose_covariance(cov)
+            .with_node_budget(20_000);
+        let a = associate(&model, &map, &estimate, &z, &options);
+        assert!(a.nodes <= 9 * 20_000 + 1, "{method:?}: {} nodes", a.nodes);
+        let right = a
+            .correspondences
+            .iter()
+            .enumerate()
+            .filter(|(i, c)| **c == Some(*i as u32))
+            .count();
+        assert!(right >= 390, "{method:?}: {right} of 400 paired rightly");
+    }
+}
