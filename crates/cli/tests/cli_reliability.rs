@@ -353,9 +353,8 @@ fn negative_numbers_are_values_of_every_flag() {
     let dir = lm.parent().unwrap().to_path_buf();
     let z = dir.join("z.json");
     std::fs::write(&z, r#"[{"range": 3.0, "bearing": -0.5, "signature": 0.5}]"#).unwrap();
-    let out = run(&[
-        "features",
-        "likelihood",
+    // The inputs both landmark commands share, with a negative pose.
+    let inputs = [
         "--landmarks",
         lm.to_str().unwrap(),
         "--measurements",
@@ -364,27 +363,17 @@ fn negative_numbers_are_values_of_every_flag() {
         "-2.5,0.2,-0.1",
         "--params",
         p.to_str().unwrap(),
-        "--correspondences",
-        "1",
         "--json",
-    ]);
-    json_of(&out);
-    let out = run(&[
-        "features",
-        "associate",
-        "--landmarks",
-        lm.to_str().unwrap(),
-        "--measurements",
-        z.to_str().unwrap(),
-        "--pose",
-        "-2.5,0.2,-0.1",
-        "--params",
-        p.to_str().unwrap(),
-        "--pose-cov",
-        "0.01,0,0,0,0.01,0,0,0,0.001",
-        "--json",
-    ]);
-    json_of(&out);
+    ];
+    for (command, extra) in [
+        ("likelihood", ["--correspondences", "1"]),
+        ("associate", ["--pose-cov", "0.01,0,0,0,0.01,0,0,0,0.001"]),
+    ] {
+        let mut args = vec!["features", command];
+        args.extend(inputs);
+        args.extend(extra);
+        json_of(&run(&args));
+    }
 }
 
 #[test]

@@ -56,20 +56,22 @@ pub fn find_no_return(scans: &[LoggedScan]) -> Option<NoReturn> {
     if n < 100 || !top.is_finite() {
         return None;
     }
-    let (mut count, mut below, mut value) = (0usize, 0usize, top);
+    // One pass: the cluster's readings (few) kept, the band below only counted.
+    let (mut cluster, mut below) = (Vec::new(), 0usize);
     for r in readings() {
         if r >= top - CLUSTER {
-            count += 1;
-            value = value.min(r);
+            cluster.push(r);
         } else if r >= top - CLUSTER - BELOW {
             below += 1;
         }
     }
+    let count = cluster.len();
+    let mut value = cluster.iter().copied().fold(top, f64::min);
     // A single repeated value (81.83, 50.0, 32.77) makes nearly all of the cluster: then the
     // few real returns just below it stay returns.
-    let at_top = readings().filter(|&r| r >= top - 0.001).count();
-    if at_top as f64 >= 0.8 * count as f64 {
-        value = readings().filter(|&r| r >= top - 0.001).fold(top, f64::min);
+    let at_top: Vec<f64> = cluster.into_iter().filter(|&r| r >= top - 0.001).collect();
+    if at_top.len() as f64 >= 0.8 * count as f64 {
+        value = at_top.iter().copied().fold(top, f64::min);
     }
     let dense = count as f64 / CLUSTER;
     let sparse = below as f64 / BELOW;
