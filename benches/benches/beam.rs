@@ -1,5 +1,6 @@
 //! The beam model on W3 (2000 particles x 60 beams, 30 m, every caster) and W2 (4000 x 61,
-//! 10 m) of `shared/bench/README.md`: expected ranges plus one (z*, z) table read per beam.
+//! 10 m) of `shared/bench/README.md`: expected ranges plus each beam's ln p (direct by default;
+//! exact and the table on the fast casters).
 
 use std::time::Duration;
 
@@ -48,10 +49,7 @@ fn w3(c: &mut Criterion) {
     .expect("W3 geometry");
     let scan = RangeScan::new(geometry, ranges).expect("W3 scan");
     let beams = BeamSelection::All.indices(n);
-    let scorer = BeamScorer::new(
-        BeamModel::new(params(30.0)).expect("valid"),
-        Evaluation::Table,
-    );
+    let model = BeamModel::new(params(30.0)).expect("valid");
     let mut group = c.benchmark_group("w3_beam");
     group.sample_size(10);
     group.warm_up_time(Duration::from_millis(500));
@@ -60,11 +58,27 @@ fn w3(c: &mut Criterion) {
     for kind in CasterKind::ALL {
         let caster = build_caster(kind, &grid, 30.0, options(108)).expect("caster");
         let mut out = vec![0.0; particles.len()];
-        group.bench_function(kind.name(), |b| {
-            b.iter(|| {
-                scorer.scan_log_likelihoods(caster.as_ref(), &scan, &beams, &particles, &mut out)
-            })
-        });
+        // Every caster with the default evaluation; the fast casters with each evaluation.
+        let evaluations: &[Evaluation] = if matches!(kind, CasterKind::PrunedCddt | CasterKind::Lut)
+        {
+            &Evaluation::ALL
+        } else {
+            &[Evaluation::Direct]
+        };
+        for &evaluation in evaluations {
+            let scorer = BeamScorer::new(model, evaluation);
+            group.bench_function(format!("{}/{}", kind.name(), evaluation.name()), |b| {
+                b.iter(|| {
+                    scorer.scan_log_likelihoods(
+                        caster.as_ref(),
+                        &scan,
+                        &beams,
+                        &particles,
+                        &mut out,
+                    )
+                })
+            });
+        }
     }
     group.finish();
 }
@@ -88,7 +102,7 @@ fn w2(c: &mut Criterion) {
     let scan = RangeScan::new(geometry, expected).expect("scan");
     let scorer = BeamScorer::new(
         BeamModel::new(params(10.0)).expect("valid"),
-        Evaluation::Table,
+        Evaluation::Direct,
     );
     let mut group = c.benchmark_group("w2_beam");
     group.sample_size(10);

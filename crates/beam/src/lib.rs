@@ -10,9 +10,11 @@
 //!   from erf, p_short's `1 / (1 - e^(-lambda z*))`, the max-range event, p_rand), and exact
 //!   sampling of readings and whole scans.
 //! - [`BeamScorer`]: the scan log-likelihood for a pose and for a particle cloud against any
-//!   ray caster, exactly or through the precomputed (z*, z) table [`BeamTable`];
+//!   ray caster: by default Table 6.1 evaluated per beam to 1e-4 nats ([`DirectDensity`],
+//!   [`Evaluation::Direct`]), or the f64 reference ([`Evaluation::Exact`]), or the faster,
+//!   approximate (z*, z) table [`BeamTable`] ([`Evaluation::Table`]);
 //!   [`BeamScorer::prepare_scan`] classifies a scan's readings once ([`BeamScan`]), then each
-//!   pose costs its ray casts and table reads, in bounded memory for any cloud.
+//!   pose costs its ray casts and one density a beam, in bounded memory for any cloud.
 //! - [`BeamScanModel`]: the beam model over a caster `C` (owned, boxed, `Arc`-shared or
 //!   borrowed) as a `sensor_models_core::ScanModel`, the trait a particle filter calls.
 //! - [`learn`]: EM (Table 6.2) with the mixing weights in the E-step and a truncation-aware
@@ -38,7 +40,9 @@
 #![deny(missing_docs)]
 
 mod density;
+mod direct;
 mod error;
+mod fastexp;
 mod learn;
 mod params;
 mod sample;
@@ -46,6 +50,7 @@ mod score;
 mod table;
 
 pub use density::{BeamModel, Components};
+pub use direct::DirectDensity;
 pub use error::BeamError;
 pub use learn::{
     EmVariant, LearnOptions, Learned, default_starts, learn, learn_from_pairs, pairs_from_scans,

@@ -8,16 +8,59 @@ use sensor_models_maps::Pose2;
 use sensor_models_raycast::RangeCaster;
 
 use crate::density::BeamModel;
+use crate::direct::DirectDensity;
 use crate::table::BeamTable;
 
 /// How a beam's ln p is computed.
+///
+/// | evaluation | error against Table 6.1 | W3 cost over the cast (docs/benchmarks.md) |
+/// |---|---|---|
+/// | [`Evaluation::Direct`] (default) | under 1e-4 nats a beam | an exp, a ln, an exp_m1 when short |
+/// | [`Evaluation::Exact`] | none (f64 reference) | two erfc, three exp, a ln |
+/// | [`Evaluation::Table`] | up to about 0.5 nats a beam near the peak | one table read |
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Evaluation {
-    /// The exact density (an erfc and two exp per beam).
+    /// The density in f64 straight from [`BeamModel::log_density`]: the reference.
     Exact,
-    /// The precomputed (z*, z) table ([`BeamTable`]), one read per beam.
+    /// The density evaluated per beam in f32 with tabulated normalisers ([`DirectDensity`]):
+    /// exact to 1e-4 nats a beam, a few times cheaper than [`Evaluation::Exact`].
     #[default]
+    Direct,
+    /// The precomputed (z*, z) table ([`BeamTable`]), one read per beam: the fastest, and
+    /// approximate (z* and z snapped to a sigma / 4 grid; docs/models.md). Choose it knowingly.
     Table,
+}
+
+impl Evaluation {
+    /// Every evaluation, the default first.
+    pub const ALL: [Evaluation; 3] = [Evaluation::Direct, Evaluation::Exact, Evaluation::Table];
+
+    /// Its name on the command line: `direct`, `exact`, `table`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Evaluation::Exact => "exact",
+            Evaluation::Direct => "direct",
+            Evaluation::Table => "table",
+        }
+    }
+}
+
+impl std::str::FromStr for Evaluation {
+    type Err = sensor_models_core::InvalidValue;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Evaluation::ALL
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| {
+                sensor_models_core::InvalidValue::new(
+                    "evaluation",
+                    s,
+                    "expected direct, exact or table",
+                )
+            })
+    }
 }
 
 /// Scores scans with the beam model against expected ranges from any caster.
@@ -42,20 +85,26 @@ pub enum Evaluation {
 #[derive(Clone, Debug)]
 pub struct BeamScorer {
     model: BeamModel,
+    evaluation: Evaluation,
     table: Option<BeamTable>,
+    direct: Option<DirectDensity>,
     log_z_max: f64,
 }
 
 impl BeamScorer {
     /// A scorer; [`Evaluation::Table`] builds the table at a quarter of sigma_hit (coarsened for
-    /// very long ranges, see [`BeamTable::new`]).
+    /// very long ranges, see [`BeamTable::new`]), [`Evaluation::Direct`] its normaliser tables
+    /// (a few KiB).
     pub fn new(model: BeamModel, evaluation: Evaluation) -> Self {
         let table = (evaluation == Evaluation::Table)
             .then(|| BeamTable::new(&model, model.params().sigma_hit / 4.0));
+        let direct = (evaluation == Evaluation::Direct).then(|| DirectDensity::new(&model));
         let log_z_max = model.params().z_max.ln();
         Self {
             model,
+            evaluation,
             table,
+            direct,
             log_z_max,
         }
     }
@@ -65,24 +114,60 @@ impl BeamScorer {
         &self.model
     }
 
+    /// How it evaluates a beam.
+    pub fn evaluation(&self) -> Evaluation {
+        self.evaluation
+    }
+
     /// The table, when scoring by table.
     pub fn table(&self) -> Option<&BeamTable> {
         self.table.as_ref()
     }
 
-    /// ln p of one reading given its expected range (the scorer's evaluation).
+    /// The range a reading is scored as: `None` for an invalid reading, infinity for the
+    /// max-range event (REP 117's "no return", or a reading at or beyond the model's max_range).
     #[inline]
-    pub fn log_p(&self, reading: Reading, z_star: f32) -> Option<f64> {
-        let max = self.model.params().max_range;
+    fn scored_range(&self, reading: Reading) -> Option<f32> {
         match reading {
             Reading::Invalid => None,
-            Reading::MaxRange => Some(self.log_z_max),
-            Reading::Valid(z) if Reading::reaches(z, max) => Some(self.log_z_max),
-            Reading::Valid(z) => Some(match &self.table {
-                Some(t) => f64::from(t.log_p(z, z_star)),
-                None => self.model.log_density(f64::from(z), f64::from(z_star)),
-            }),
+            Reading::MaxRange => Some(f32::INFINITY),
+            Reading::Valid(z) if Reading::reaches(z, self.model.params().max_range) => {
+                Some(f32::INFINITY)
+            }
+            Reading::Valid(z) => Some(z),
         }
+    }
+
+    /// The short numerator of [`DirectDensity`] for a scored range (0 when not scoring
+    /// directly or for a max-range event).
+    #[inline]
+    fn short_numerator(&self, z: f32) -> f64 {
+        match &self.direct {
+            Some(d) if z.is_finite() => d.short_numerator(z),
+            _ => 0.0,
+        }
+    }
+
+    /// ln p of a scored range `z` (infinity: the max-range event) at expected range `z_star`.
+    #[inline(always)]
+    fn log_p_scored(&self, z: f32, short: f64, z_star: f32) -> f64 {
+        if z == f32::INFINITY {
+            self.log_z_max
+        } else if let Some(d) = &self.direct {
+            d.log_p(z, short, z_star)
+        } else if let Some(t) = &self.table {
+            f64::from(t.log_p(z, z_star))
+        } else {
+            self.model.log_density(f64::from(z), f64::from(z_star))
+        }
+    }
+
+    /// ln p of one reading given its expected range (the scorer's evaluation); `None` for an
+    /// invalid reading.
+    #[inline]
+    pub fn log_p(&self, reading: Reading, z_star: f32) -> Option<f64> {
+        let z = self.scored_range(reading)?;
+        Some(self.log_p_scored(z, self.short_numerator(z), z_star))
     }
 
     /// Prepares beams `beams` of `scan` for scoring at many poses against `caster`: the
@@ -98,19 +183,18 @@ impl BeamScorer {
         beams: &[usize],
     ) -> BeamScan<'a, C> {
         assert_beams_in_scan(scan, beams);
-        let (beams, readings) = beams
+        let (beams, ranges): (Vec<usize>, Vec<f32>) = beams
             .iter()
-            .filter_map(|&k| {
-                let r = scan.reading(k);
-                (r != Reading::Invalid).then_some((k, r))
-            })
+            .filter_map(|&k| Some((k, self.scored_range(scan.reading(k))?)))
             .unzip();
+        let short = ranges.iter().map(|&z| self.short_numerator(z)).collect();
         BeamScan {
             scorer: self,
             caster,
             geometry: scan.geometry().clone(),
             beams,
-            readings,
+            ranges,
+            short,
         }
     }
 
@@ -159,9 +243,11 @@ pub struct BeamScan<'a, C: RangeCaster + ?Sized> {
     scorer: &'a BeamScorer,
     caster: &'a C,
     geometry: ScanGeometry,
-    /// The beams whose reading is not invalid, and their readings.
+    /// The beams whose reading is not invalid, their scored ranges (infinity for the max-range
+    /// event) and their short numerators (direct evaluation).
     beams: Vec<usize>,
-    readings: Vec<Reading>,
+    ranges: Vec<f32>,
+    short: Vec<f64>,
 }
 
 impl<C: RangeCaster + ?Sized> BeamScan<'_, C> {
@@ -171,12 +257,57 @@ impl<C: RangeCaster + ?Sized> BeamScan<'_, C> {
     }
 
     #[inline]
-    fn score_row(&self, readings: &[Reading], expected: &[f32]) -> f64 {
-        readings
+    fn score_row(&self, ranges: &[f32], short: &[f64], expected: &[f32]) -> f64 {
+        if let Some(direct) = &self.scorer.direct {
+            return self.score_row_direct(direct, ranges, short, expected);
+        }
+        ranges
             .iter()
+            .zip(short)
             .zip(expected)
-            .filter_map(|(&r, &zs)| self.scorer.log_p(r, zs))
+            .map(|((&z, &s), &zs)| self.scorer.log_p_scored(z, s, zs))
             .sum()
+    }
+
+    /// The direct evaluation: densities multiplied in f64 eight beams at a time and one ln per
+    /// eight (a density lies within about 1e-300..1e19 for any valid parameters, so eight
+    /// never leave f64's range); a product that does (a zero density, say) is redone beam by
+    /// beam in logs.
+    #[inline]
+    fn score_row_direct(
+        &self,
+        direct: &DirectDensity,
+        ranges: &[f32],
+        short: &[f64],
+        expected: &[f32],
+    ) -> f64 {
+        const CHUNK: usize = 8;
+        let z_max = self.scorer.model.params().z_max;
+        let mut total = 0.0;
+        for ((r, s), e) in ranges
+            .chunks(CHUNK)
+            .zip(short.chunks(CHUNK))
+            .zip(expected.chunks(CHUNK))
+        {
+            let mut product = 1.0;
+            for ((&z, &s), &zs) in r.iter().zip(s).zip(e) {
+                product *= if z == f32::INFINITY {
+                    z_max
+                } else {
+                    direct.density(z, s, zs)
+                };
+            }
+            total += if product.is_normal() {
+                product.ln()
+            } else {
+                r.iter()
+                    .zip(s)
+                    .zip(e)
+                    .map(|((&z, &s), &zs)| self.scorer.log_p_scored(z, s, zs))
+                    .sum()
+            };
+        }
+        total
     }
 
     /// Scores poses into `out` with `buffer` (`beams_used` ranges per pose) as scratch.
@@ -187,7 +318,7 @@ impl<C: RangeCaster + ?Sized> BeamScan<'_, C> {
             .expected_scans(poses, &self.geometry, &self.beams, buffer);
         for ((o, row), pose) in out.iter_mut().zip(buffer.chunks(n)).zip(poses) {
             *o = if pose.is_finite() {
-                self.score_row(&self.readings, row)
+                self.score_row(&self.ranges, &self.short, row)
             } else {
                 f64::NEG_INFINITY
             };
@@ -202,15 +333,16 @@ impl<C: RangeCaster + ?Sized> PreparedScan for BeamScan<'_, C> {
         }
         let mut expected = [0.0f32; STACK_BEAMS];
         let mut total = 0.0;
-        for (beams, readings) in self
+        for ((beams, ranges), short) in self
             .beams
             .chunks(STACK_BEAMS)
-            .zip(self.readings.chunks(STACK_BEAMS))
+            .zip(self.ranges.chunks(STACK_BEAMS))
+            .zip(self.short.chunks(STACK_BEAMS))
         {
             let expected = &mut expected[..beams.len()];
             self.caster
                 .expected_scan(pose, &self.geometry, beams, expected);
-            total += self.score_row(readings, expected);
+            total += self.score_row(ranges, short, expected);
         }
         total
     }

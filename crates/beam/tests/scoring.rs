@@ -84,7 +84,7 @@ fn batch_equals_single_and_the_truth_scores_highest() {
             let exact_caster =
                 build_caster(CasterKind::Dda, &map.grid, 10.0, CasterOptions::default()).unwrap();
             let scan = model.sample_scan(exact_caster.as_ref(), &geometry, &truth, &mut rng);
-            for evaluation in [Evaluation::Exact, Evaluation::Table] {
+            for evaluation in Evaluation::ALL {
                 let scorer = BeamScorer::new(model, evaluation);
                 let mut poses = vec![truth];
                 while poses.len() < 40 {

@@ -104,6 +104,12 @@ pub fn caster_kind(text: &str) -> Result<CasterKind, String> {
     })
 }
 
+/// The value parser of a beam evaluation (`--evaluation`).
+pub fn evaluation(text: &str) -> Result<sensor_models::beam::Evaluation, String> {
+    text.parse()
+        .map_err(|_| format!("`{text}` is not an evaluation: direct, exact or table"))
+}
+
 /// The value parser of a finite number (refuses NaN and infinities, which clap's f64 accepts).
 pub fn finite(text: &str) -> Result<f64, String> {
     text.trim()

@@ -112,7 +112,7 @@ fn score_sample_and_learn_agree_with_the_library() {
         CasterOptions::default(),
     )
     .unwrap();
-    let scorer = BeamScorer::new(BeamModel::new(params).unwrap(), Evaluation::Table);
+    let scorer = BeamScorer::new(BeamModel::new(params).unwrap(), Evaluation::Direct);
     let beams = BeamSelection::All.indices(90);
     for (p, g) in [Pose2::new(6.5, 7.5, 0.2), Pose2::new(6.9, 7.3, 0.3)]
         .iter()

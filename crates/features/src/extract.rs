@@ -32,7 +32,9 @@ pub struct ExtractOptions {
     pub breakpoint_lambda: f64,
     /// Circles with radius in this range (metres) are landmarks.
     pub radius_range: (f64, f64),
-    /// A circle's RMS residual must stay below this (metres).
+    /// A circle's RMS residual must stay below this or 1.5 `sigma_range`, whichever is larger
+    /// (metres): the floor covers shapes that are not exactly round (a pillar drawn in 5 cm
+    /// cells).
     pub circle_rms: f64,
     /// Circles need at least this many points (fewer cannot tell an arc from a corner).
     pub circle_min_points: usize,
@@ -51,7 +53,7 @@ impl Default for ExtractOptions {
             breakpoint_lambda: 10f64.to_radians(),
             radius_range: (0.03, 0.6),
             circle_rms: 0.02,
-            circle_min_points: 6,
+            circle_min_points: 8,
             line_tolerance: 0.05,
             line_min_points: 5,
             line_min_length: 0.3,
@@ -104,59 +106,143 @@ pub struct Extracted {
 }
 
 /// Splits a scan into segments at range jumps (Borges & Aldon's adaptive breakpoint: consecutive
-/// points farther apart than `r sin(dphi) / sin(lambda - dphi) + 3 sigma_r`) and at readings that
-/// are not points. A full-circle scan's last and first runs join when they meet.
+/// points farther apart than `r sin(dphi) / sin(lambda - dphi) + 3 sigma_r`) and at two or more
+/// readings in a row that are not points. A single stray reading (a short or random one, as the
+/// beam model's failure modes give) between two points that join across it is dropped rather
+/// than cutting the run, and so is a single missing reading. A full-circle scan's last and first
+/// runs join when they meet.
 pub fn segments(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Vec<Vec<[f64; 2]>> {
+    runs(scan, options).into_iter().map(|r| r.points).collect()
+}
+
+/// A segment's points and the beams of its first and last point.
+struct Run {
+    points: Vec<[f64; 2]>,
+    first: usize,
+    last: usize,
+}
+
+/// [`segments`], with each segment's first and last beam.
+fn runs(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Vec<Run> {
     let dphi = scan.angle_increment.abs();
-    let mut out = Vec::new();
-    let mut current: Vec<[f64; 2]> = Vec::new();
-    let mut last_r = 0.0;
-    for (k, &r) in scan.ranges.iter().enumerate() {
-        let valid =
-            r.is_finite() && f64::from(r) >= scan.range_min && f64::from(r) < scan.range_max;
-        if !valid {
-            if current.len() >= 3 {
-                out.push(std::mem::take(&mut current));
+    let valid =
+        |r: f32| r.is_finite() && f64::from(r) >= scan.range_min && f64::from(r) < scan.range_max;
+    let point = |k: usize| {
+        let r = f64::from(scan.ranges[k]);
+        let a = scan.angle_min + k as f64 * scan.angle_increment;
+        [r * a.cos(), r * a.sin()]
+    };
+    // Borges & Aldon's limit for two points `steps` beams apart, the nearer at range r.
+    let limit = |r: f64, steps: f64| {
+        let d = steps * dphi;
+        r * d.sin() / (options.breakpoint_lambda - d).sin().max(1e-6) + 3.0 * options.sigma_range
+    };
+    let joins = |a: [f64; 2], b: [f64; 2], r: f64, steps: f64| {
+        (a[0] - b[0]).hypot(a[1] - b[1]) <= limit(r, steps)
+    };
+    let n = scan.ranges.len();
+    let mut out: Vec<Run> = Vec::new();
+    let mut current = Run {
+        points: Vec::new(),
+        first: 0,
+        last: 0,
+    };
+    let mut last_r = 0.0f64;
+    // Beams since the last point of `current` (1 for the next beam).
+    let mut since = 1usize;
+    let mut k = 0;
+    let close = |current: &mut Run, out: &mut Vec<Run>| {
+        if current.points.len() >= 3 {
+            out.push(Run {
+                points: std::mem::take(&mut current.points),
+                ..*current
+            });
+        }
+        current.points.clear();
+    };
+    while k < n {
+        let r = scan.ranges[k];
+        if !valid(r) {
+            // One missing reading inside a run (a dropout) does not end it; two do.
+            since += 1;
+            if since > 2 && !current.points.is_empty() {
+                close(&mut current, &mut out);
             }
-            current.clear();
+            k += 1;
             continue;
         }
-        let r = f64::from(r);
-        let a = scan.angle_min + k as f64 * scan.angle_increment;
-        let p = [r * a.cos(), r * a.sin()];
-        if let Some(prev) = current.last() {
-            let gap = (p[0] - prev[0]).hypot(p[1] - prev[1]);
-            let limit = last_r * dphi.sin() / (options.breakpoint_lambda - dphi).sin().max(1e-6)
-                + 3.0 * options.sigma_range;
-            if gap > limit {
-                if current.len() >= 3 {
-                    out.push(std::mem::take(&mut current));
-                }
-                current.clear();
+        let p = point(k);
+        if let Some(&prev) = current.points.last()
+            && !joins(prev, p, last_r, since as f64)
+        {
+            // A single stray reading (a short or random one) between two points that join
+            // across it: skip it rather than cut the run in two.
+            let next = k + 1;
+            if since == 1
+                && next < n
+                && valid(scan.ranges[next])
+                && joins(prev, point(next), last_r, 2.0)
+                && current.points.len() >= 2
+            {
+                since += 1;
+                k += 1;
+                continue;
             }
+            close(&mut current, &mut out);
         }
-        current.push(p);
-        last_r = r;
+        if current.points.is_empty() {
+            current.first = k;
+        }
+        current.points.push(p);
+        current.last = k;
+        last_r = f64::from(r);
+        since = 1;
+        k += 1;
     }
     // A full-circle scan wraps: its last run continues into its first.
-    let full_circle = (scan.ranges.len() as f64 * dphi) >= std::f64::consts::TAU - 0.5 * dphi;
-    let first_open = scan.ranges.first().is_some_and(|&r| {
-        r.is_finite() && f64::from(r) >= scan.range_min && f64::from(r) < scan.range_max
-    });
-    if full_circle && first_open && !current.is_empty() && !out.is_empty() {
-        let head = &out[0];
-        let (a, b) = (current[current.len() - 1], head[0]);
-        let limit = last_r * dphi.sin() / (options.breakpoint_lambda - dphi).sin().max(1e-6)
-            + 3.0 * options.sigma_range;
-        if (a[0] - b[0]).hypot(a[1] - b[1]) <= limit {
+    let full_circle = (n as f64 * dphi) >= std::f64::consts::TAU - 0.5 * dphi;
+    let first_open = scan.ranges.first().is_some_and(|&r| valid(r));
+    if full_circle
+        && first_open
+        && !current.points.is_empty()
+        && !out.is_empty()
+        && out[0].first == 0
+    {
+        let (a, b) = (current.points[current.points.len() - 1], out[0].points[0]);
+        if joins(a, b, last_r, 1.0) {
             let head = out.remove(0);
-            current.extend(head);
+            current.points.extend(head.points);
+            current.last = head.last;
         }
     }
-    if current.len() >= 3 {
-        out.push(current);
-    }
+    close(&mut current, &mut out);
     out
+}
+
+/// Whether the readings just outside a run lie behind its ends (or return nothing): what a
+/// free-standing object shows at both silhouettes, and a wall's end or a recess does not.
+fn stands_free(scan: &ScanPoints<'_>, run: &Run, margin: f64) -> bool {
+    let n = scan.ranges.len() as i64;
+    let full_circle =
+        (scan.ranges.len() as f64 * scan.angle_increment.abs()) >= std::f64::consts::TAU * 0.999;
+    let behind = |end: usize, step: i64| {
+        let end_range = f64::from(scan.ranges[end]);
+        let mut k = end as i64 + step;
+        // The first valid reading outside (within two beams; beyond that nothing was seen).
+        for _ in 0..2 {
+            if !full_circle && !(0..n).contains(&k) {
+                return true;
+            }
+            let r = scan.ranges[k.rem_euclid(n) as usize];
+            let valid = r.is_finite() && f64::from(r) >= scan.range_min;
+            if valid {
+                return f64::from(r) >= scan.range_max || f64::from(r) > end_range + margin;
+            }
+            k += step;
+        }
+        true
+    };
+    behind(run.first, -1) && behind(run.last, 1)
 }
 
 /// A circle fit: centre, radius, RMS residual and the covariance of (cx, cy, R).
@@ -303,22 +389,36 @@ fn split(points: &[[f64; 2]], tolerance: f64, out: &mut Vec<(usize, usize)>, off
 
 /// Finds round landmarks and line segments in a scan.
 ///
-/// Each segment is tried as a circle first (at least `circle_min_points` points, a convex arc facing the sensor,
-/// radius within `radius_range`, RMS residual within `circle_rms`, and visibly curved: a line
-/// strays more than 3 sigma and fits at least twice as badly; and not a corner: two lines meeting
-/// at the farthest point fit no better than the circle); otherwise it is split into lines
+/// Each segment is tried as a circle first, and kept as one only when all of these hold:
+///
+/// - it stands free: the readings just outside both of its ends lie at least `0.3 m + 3 sigma`
+///   behind them (or return nothing), as at the two silhouettes of a pole; a wall's end, a door
+///   jamb or a recess continues on one side;
+/// - at least `circle_min_points` points;
+/// - a radius within `radius_range` and at least 3 sigma (a smaller arc bulges less than the
+///   noise and cannot be told from a corner);
+/// - an RMS residual within `circle_rms` or 1.5 sigma, whichever is larger;
+/// - visibly curved: a line strays more than 2 sigma and fits at least 1.5 times as badly;
+/// - not a corner: two lines meeting at the farthest point from the chord fit no better than
+///   `1 - 1 / sqrt(n)` times the circle's RMS (stricter the more points there are);
+/// - a convex arc facing the sensor.
+///
+/// Otherwise the segment is split into lines
 /// (split-and-merge) and the lines that are long enough are kept. A circle's measurement is the
 /// range and bearing of its centre and its diameter, with the covariance of the fit (Gauss-Newton,
 /// point noise `sigma_range`) carried through to (range, bearing, diameter).
 pub fn extract(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Extracted {
     let mut found = Extracted::default();
-    for seg in segments(scan, options) {
-        if let Some(c) = circle_of(&seg, options) {
+    for run in runs(scan, options) {
+        let seg = run.points.as_slice();
+        if stands_free(scan, &run, 0.3 + 3.0 * options.sigma_range)
+            && let Some(c) = circle_of(seg, options)
+        {
             found.landmarks.push(c);
             continue;
         }
         let mut pieces = Vec::new();
-        split(&seg, options.line_tolerance, &mut pieces, 0);
+        split(seg, options.line_tolerance, &mut pieces, 0);
         // Merge neighbours that fit one line.
         let mut merged: Vec<(usize, usize)> = Vec::new();
         for piece in pieces {
@@ -360,7 +460,13 @@ fn circle_of(points: &[[f64; 2]], options: &ExtractOptions) -> Option<CircleLand
     }
     let fit = fit_circle(points, options.sigma_range)?;
     let (lo, hi) = options.radius_range;
-    if !(fit.radius >= lo && fit.radius <= hi && fit.rms <= options.circle_rms) {
+    // A radius under 3 sigma bulges less than the noise: such an arc cannot be told from a
+    // corner's or a wall end's.
+    let lo = lo.max(3.0 * options.sigma_range);
+    if !(fit.radius >= lo
+        && fit.radius <= hi
+        && fit.rms <= options.circle_rms.max(1.5 * options.sigma_range))
+    {
         return None;
     }
     // Visibly curved: a line must fit clearly worse than the circle (short straight pieces, such
@@ -372,7 +478,7 @@ fn circle_of(points: &[[f64; 2]], options: &ExtractOptions) -> Option<CircleLand
         .sum::<f64>()
         / points.len() as f64)
         .sqrt();
-    if worst <= 3.0 * options.sigma_range || line_rms < 2.0 * fit.rms {
+    if worst <= 2.0 * options.sigma_range || line_rms < 1.5 * fit.rms {
         return None;
     }
     // Not a corner: two lines meeting at the farthest point must not fit better than the circle.
@@ -386,7 +492,7 @@ fn circle_of(points: &[[f64; 2]], options: &ExtractOptions) -> Option<CircleLand
         };
         let two =
             ((rms_of(&points[..cut]) + rms_of(&points[cut - 1..])) / points.len() as f64).sqrt();
-        if two < fit.rms {
+        if two < (1.0 - 1.0 / (points.len() as f64).sqrt()) * fit.rms {
             return None;
         }
     }

@@ -1,6 +1,6 @@
 //! The ScanModel contract (sensor_models_core's docs) held against every model of the project:
 //! the likelihood field in each of its modes, nav2's two likelihood fields, and the beam model
-//! over each of the six casters with both evaluations. One list, one check.
+//! over each of the six casters with each evaluation. One list, one check.
 
 use std::sync::Arc;
 
@@ -59,7 +59,7 @@ fn every_model() -> Vec<(String, Box<dyn ScanModel>)> {
             build_caster(kind, &map.grid, 10.0, CasterOptions::default())
                 .unwrap()
                 .into();
-        for evaluation in [Evaluation::Exact, Evaluation::Table] {
+        for evaluation in Evaluation::ALL {
             let scorer = BeamScorer::new(beam, evaluation);
             models.push((
                 format!("beam {kind} {evaluation:?}"),

@@ -74,9 +74,10 @@ pub struct ScoreArgs {
     /// The caster for z*.
     #[arg(long, default_value = "dda", value_parser = args::caster_kind)]
     method: CasterKind,
-    /// Evaluate the exact density per beam instead of the (z*, z) table.
-    #[arg(long)]
-    exact: bool,
+    /// How each beam's ln p is computed: `direct` (Table 6.1 to 1e-4 nats), `exact` (the f64
+    /// reference, slower) or `table` (the (z*, z) table: fastest, approximate).
+    #[arg(long, default_value = "direct", value_parser = args::evaluation)]
+    evaluation: Evaluation,
     #[command(flatten)]
     output: JsonOutput,
 }
@@ -280,11 +281,7 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
         params.max_range,
         CasterOptions::default(),
     )?;
-    let evaluation = if args.exact {
-        Evaluation::Exact
-    } else {
-        Evaluation::Table
-    };
+    let evaluation = args.evaluation;
     let scorer = BeamScorer::new(model, evaluation);
     let beams = BeamSelection::Every(inputs.beam_step.get()).indices(scan.geometry().beam_count());
     if beams.iter().all(|&k| scan.reading(k) == Reading::Invalid) {
@@ -299,10 +296,11 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
     let mut out = vec![0.0; poses.len()];
     scorer.scan_log_likelihoods(caster.as_ref(), &scan, &beams, &poses, &mut out);
     let header = format!(
-        "{} of {} beams, caster {}, {evaluation:?}",
+        "{} of {} beams, caster {}, evaluation {}",
         beams.len(),
         scan.geometry().beam_count(),
-        caster.name()
+        caster.name(),
+        evaluation.name()
     );
     print_log_likelihoods(&poses, &out, &header, json);
     Ok(())

@@ -291,7 +291,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
                 sigma_hit: 0.2,
                 ..truth_params
             })?,
-            Evaluation::Table,
+            Evaluation::Direct,
         ),
         caster: build_caster(CasterKind::PrunedCddt, grid, 10.0, CasterOptions::default())?,
     };

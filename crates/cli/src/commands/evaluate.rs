@@ -245,7 +245,7 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         p.sigma_hit = p.sigma_hit.max(grid.geometry().resolution() / 2.0);
         p
     };
-    let default_scorer = BeamScorer::new(BeamModel::new(beam_default)?, Evaluation::Table);
+    let default_scorer = BeamScorer::new(BeamModel::new(beam_default)?, Evaluation::Direct);
     let lf_d = LikelihoodField::new(&grid, lf_default, FieldOptions::default())?;
     let lf_l = LikelihoodField::new(&grid, lf_learned, FieldOptions::default())?;
     let amcl_d = AmclLikelihoodField::new(
@@ -268,7 +268,7 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     // One caster serves both scorers (BeamScanModel borrows it).
     for ((kind, caster), (_, learned)) in casters.iter().zip(&beam_learned) {
         let c: &dyn RangeCaster = caster.as_ref();
-        let learned_scorer = BeamScorer::new(BeamModel::new(*learned)?, Evaluation::Table);
+        let learned_scorer = BeamScorer::new(BeamModel::new(*learned)?, Evaluation::Direct);
         candidates.push(Candidate {
             name: format!("beam ({kind})"),
             default: Box::new(BeamScanModel::new(default_scorer.clone(), c)),
