@@ -11,6 +11,7 @@
 //! | `beam` (default) | [`beam`] | Table 6.1 exactly, sampling, EM (Table 6.2 with the mixing weights), (z*, z) tables |
 //! | `likelihood-field` (default) | [`likelihood_field`] | Table 6.3 at a table lookup per beam, nav2 compatibility, EM |
 //! | `features` (default) | [`features`] | landmarks (Tables 6.4, 6.5), Jacobians, data association (ML, NN, GNN, JCBB) |
+//! | `localization` (default) | [`localization`] | Monte Carlo localization on [`ScanModel`]: Table 5.6 odometry, KLD-sampling, augmented MCL |
 //!
 //! More features: `ros` (default: ROS map_server YAML and images), `gzip` (default: gzipped
 //! CARMEN logs), `nalgebra` and `glam` (default: Pose2 conversions), and `parallel` (rayon in
@@ -48,6 +49,8 @@ pub use sensor_models_raycast as raycast;
 pub use sensor_models_beam::BeamScanModel;
 pub use sensor_models_core as core;
 
+#[cfg(feature = "localization")]
+pub mod localization;
 pub mod readers;
 /// The measurement interface and the log-space weight arithmetic, from `sensor-models-core`.
 pub use sensor_models_core::{
