@@ -85,9 +85,25 @@ pub fn learn_from_pairs(
     max_range: f64,
     options: LearnOptions,
 ) -> Result<Learned, BeamError> {
+    let starts = default_starts(max_range);
+    // The starts are independent: on rayon's pool with the `parallel` feature. The best is
+    // chosen in the starts' order either way, so the answer does not depend on the threads.
+    #[cfg(feature = "parallel")]
+    let runs: Vec<Result<Learned, BeamError>> = {
+        use rayon::prelude::*;
+        starts
+            .par_iter()
+            .map(|&start| learn(pairs, max_range, start, options))
+            .collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let runs: Vec<Result<Learned, BeamError>> = starts
+        .iter()
+        .map(|&start| learn(pairs, max_range, start, options))
+        .collect();
     let mut best: Option<Learned> = None;
-    for start in default_starts(max_range) {
-        let learned = learn(pairs, max_range, start, options)?;
+    for learned in runs {
+        let learned = learned?;
         let ll = learned.final_log_likelihood();
         if best.as_ref().is_none_or(|b| ll > b.final_log_likelihood()) {
             best = Some(learned);

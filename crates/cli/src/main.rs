@@ -47,6 +47,8 @@ enum Command {
     LikelihoodField(commands::likelihood_field::LikelihoodFieldCommand),
     /// Every model scored on real scans: discrimination, localization, predictive fit, time.
     Evaluate(commands::evaluate::EvaluateArgs),
+    /// Monte Carlo localization over a CARMEN log with any model, against its corrected poses.
+    Localize(commands::localize::LocalizeArgs),
     /// The main job on the built-in office map: writes pictures and prints a summary.
     Demo(commands::demo::DemoArgs),
 }
@@ -59,6 +61,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Features(c) => c.run(),
         Command::LikelihoodField(c) => c.run(),
         Command::Evaluate(a) => commands::evaluate::evaluate(&a),
+        Command::Localize(a) => commands::localize::localize(&a),
         Command::Demo(a) => commands::demo::run(&a),
     }
 }

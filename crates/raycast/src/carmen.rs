@@ -88,6 +88,10 @@ pub struct LoggedScan {
     pub scan: RangeScan,
     /// The logger's timestamp, seconds.
     pub timestamp: f64,
+    /// The robot's raw odometry pose when the line carries one (FLASER's `odom_x odom_y
+    /// odom_theta`, the laser's odometry pose taken back by the mounting offset like the
+    /// corrected pose); in corrected logs it often equals [`LoggedScan::pose`].
+    pub odometry: Option<Pose2>,
 }
 
 /// Logs longer than this (decompressed) are refused unless the caller raises
@@ -298,6 +302,12 @@ fn flaser(
         finite(values, n + 3, "theta")?,
     );
     let pose = laser * Pose2::new(offset, 0.0, 0.0).inverse();
+    let odometry = match (values.get(n + 4), values.get(n + 5), values.get(n + 6)) {
+        (Some(&x), Some(&y), Some(&t)) if x.is_finite() && y.is_finite() && t.is_finite() => {
+            Some(Pose2::new(x, y, t) * Pose2::new(offset, 0.0, 0.0).inverse())
+        }
+        _ => None,
+    };
     let timestamp = values
         .get(n + 9)
         .copied()
@@ -313,7 +323,7 @@ fn flaser(
         range_max: options.range_max,
         sensor_pose: Pose2::new(offset, 0.0, 0.0),
     });
-    logged(line, pose, timestamp, geometry, ranges)
+    logged(line, pose, timestamp, geometry, ranges).map(|s| LoggedScan { odometry, ..s })
 }
 
 /// The scan of a log line from its geometry and readings.
@@ -332,6 +342,7 @@ fn logged(
         pose,
         scan,
         timestamp,
+        odometry: None,
     })
 }
 

@@ -133,6 +133,7 @@ mod tests {
                     pose: Pose2::IDENTITY,
                     scan: RangeScan::new(geometry.clone(), ranges).unwrap(),
                     timestamp: 0.0,
+                    odometry: None,
                 }
             })
             .collect()

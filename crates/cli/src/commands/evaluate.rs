@@ -10,7 +10,6 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use serde_json::json;
 
-use sensor_models::ScanModel;
 use sensor_models::beam::{
     BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation, pairs_from_scans,
 };
@@ -23,8 +22,10 @@ use sensor_models::raycast::{
     BeamSelection, CasterKind, CasterOptions, MapBuildOptions, RangeCaster, RangeScan, Reading,
     build_caster, build_map,
 };
+use sensor_models::{PreparedScan, ScanModel};
 
 use crate::args::{self, JsonOutput};
+use crate::commands::cached_caster::CachedCaster;
 use crate::commands::shared::{ScanSubset, log_scans};
 use crate::error::CliError;
 
@@ -80,6 +81,9 @@ struct Candidate<'a> {
     /// Whether a max-range reading counts as a beam (the beam model scores it; the likelihood
     /// field skips it).
     counts_max_range: bool,
+    /// For the beam model: its caster and the default and learned scorers, so that each scan's
+    /// expected ranges are cast once for both parameter sets.
+    beam: Option<(&'a dyn RangeCaster, BeamScorer, BeamScorer)>,
 }
 
 fn beams_counted(
@@ -272,8 +276,9 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         candidates.push(Candidate {
             name: format!("beam ({kind})"),
             default: Box::new(BeamScanModel::new(default_scorer.clone(), c)),
-            learned: Box::new(BeamScanModel::new(learned_scorer, c)),
+            learned: Box::new(BeamScanModel::new(learned_scorer.clone(), c)),
             counts_max_range: true,
+            beam: Some((c, default_scorer.clone(), learned_scorer)),
         });
     }
     candidates.push(Candidate {
@@ -281,12 +286,14 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         default: Box::new(&lf_d),
         learned: Box::new(&lf_l),
         counts_max_range: false,
+        beam: None,
     });
     candidates.push(Candidate {
         name: "likelihood field (AMCL cube sum)".into(),
         default: Box::new(amcl_d.with_aggregation(AmclAggregation::CubeSum)),
         learned: Box::new(amcl_l.with_aggregation(AmclAggregation::CubeSum)),
         counts_max_range: false,
+        beam: None,
     });
 
     let levels = [(0.1, 2.0f64), (0.3, 5.0), (1.0, 15.0)];
@@ -337,13 +344,32 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
                 .map(|&(dx, dy, dt)| Pose2::new(pose.x + dx, pose.y + dy, pose.theta + dt))
                 .collect();
             counted += beams_counted(scan, &beams, max_range, c.counts_max_range);
+            // The beam model's expected ranges do not depend on its parameters: cast them once
+            // per scan for both sets (the time per scan is measured without this cache).
+            let cached = c.beam.as_ref().map(|(caster, default, _)| {
+                let mut out = vec![0.0; poses.len()];
+                let t = Instant::now();
+                default
+                    .prepare_scan(*caster, scan, &beams)
+                    .log_likelihoods(&poses, &mut out);
+                score_time += t.elapsed().as_secs_f64();
+                scored += poses.len();
+                let all: Vec<Pose2> = poses.iter().chain(&search).copied().collect();
+                CachedCaster::new(*caster, scan.geometry(), &beams, &all)
+            });
             for (which, model) in [&c.default, &c.learned].into_iter().enumerate() {
-                let prepared = model.prepare(scan, &beams);
+                let prepared: Box<dyn PreparedScan + '_> = match (&c.beam, &cached) {
+                    (Some((_, default, learned)), Some(cached)) => {
+                        let scorer = if which == 0 { default } else { learned };
+                        Box::new(scorer.prepare_scan(cached, scan, &beams))
+                    }
+                    _ => model.prepare(scan, &beams),
+                };
                 // Discrimination: the logged pose against perturbed ones.
                 let mut out = vec![0.0; poses.len()];
                 let t = Instant::now();
                 prepared.log_likelihoods(&poses, &mut out);
-                if which == 0 {
+                if which == 0 && c.beam.is_none() {
                     score_time += t.elapsed().as_secs_f64();
                     scored += poses.len();
                 }

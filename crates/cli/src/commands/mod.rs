@@ -1,10 +1,12 @@
 //! One module per command group.
 
 pub mod beam;
+mod cached_caster;
 pub mod demo;
 pub mod evaluate;
 pub mod features;
 pub mod likelihood_field;
+pub mod localize;
 pub mod map;
 pub mod raycast;
 pub mod shared;

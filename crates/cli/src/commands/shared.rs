@@ -6,7 +6,7 @@ use serde_json::json;
 
 use sensor_models::maps::Pose2;
 use sensor_models::raycast::{
-    CarmenOptions, RangeScan, find_no_return, read_carmen, with_range_max,
+    CarmenOptions, LoggedScan, RangeScan, find_no_return, read_carmen, with_range_max,
 };
 
 use crate::error::CliError;
@@ -42,6 +42,34 @@ pub fn log_scans(
     max_range: Option<f64>,
     subset: ScanSubset,
 ) -> Result<(Vec<(Pose2, RangeScan)>, f64), CliError> {
+    let (logged, chosen) = log_records(carmen, max_range, subset)?;
+    Ok((
+        logged.into_iter().map(|s| (s.pose, s.scan)).collect(),
+        chosen,
+    ))
+}
+
+/// [`log_scans`] with each scan's whole record (line, timestamp, raw odometry).
+pub fn log_records(
+    carmen: &Path,
+    max_range: Option<f64>,
+    subset: ScanSubset,
+) -> Result<(Vec<LoggedScan>, f64), CliError> {
+    let (records, chosen, notes) = log_records_noted(carmen, max_range, subset)?;
+    for note in notes {
+        eprintln!("{note}");
+    }
+    Ok((records, chosen))
+}
+
+/// [`log_records`], returning what it would say on stderr instead of saying it (for commands
+/// that check more before they speak, so that a refusal stays one line).
+pub fn log_records_noted(
+    carmen: &Path,
+    max_range: Option<f64>,
+    subset: ScanSubset,
+) -> Result<(Vec<LoggedScan>, f64, Vec<String>), CliError> {
+    let mut notes = Vec::new();
     if let Some(r) = max_range {
         CarmenOptions::default()
             .with_range_max(r)
@@ -56,31 +84,31 @@ pub fn log_scans(
     let chosen = match (max_range, found) {
         (Some(r), Some(f)) => {
             if r > f.value || r < f.value - 1.0 {
-                eprintln!(
+                notes.push(format!(
                     "sensor-models: warning: {name}: {:.1}% of the readings are at {:.3}-{:.3} m, the log's no-return value, but --max-range is {r} m",
                     100.0 * f.share,
                     f.value,
                     f.top
-                );
+                ));
             }
             r
         }
         (Some(r), None) => r,
         (None, Some(f)) => {
-            eprintln!(
+            notes.push(format!(
                 "sensor-models: {name}: no-return readings at {:.3}-{:.3} m ({:.1}% of readings): max range {:.3} m (--max-range overrides)",
                 f.value,
                 f.top,
                 100.0 * f.share,
                 f.max_range()
-            );
+            ));
             f.max_range()
         }
         (None, None) => {
             let r = CarmenOptions::default().range_max;
-            eprintln!(
+            notes.push(format!(
                 "sensor-models: {name}: no no-return value found in the readings: max range {r} m (--max-range overrides)"
-            );
+            ));
             r
         }
     };
@@ -91,10 +119,10 @@ pub fn log_scans(
                 context: format!("{name}:{}", s.line),
                 source,
             })?;
-            scans.push((s.pose, scan));
+            scans.push(LoggedScan { scan, ..s });
         }
     }
-    Ok((scans, chosen))
+    Ok((scans, chosen, notes))
 }
 
 /// Prints one log-likelihood per pose: `{"log_likelihoods": [...]}` (`null` where not finite:

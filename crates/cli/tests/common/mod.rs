@@ -4,6 +4,12 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use sensor_models::maps::{Pose2, office};
+use sensor_models::raycast::{
+    BeamSelection, CasterOptions, ExactCaster, RangeCaster, ScanGeometry, ScanLayout,
+};
 use serde_json::Value;
 
 /// Runs `sensor-models` with these arguments.
@@ -49,4 +55,66 @@ pub fn assert_bad_input(out: &Output, needle: &str) {
         !stderr.contains("<input>"),
         "every message names its file or flag: {stderr}"
     );
+}
+
+/// FLASER lines of 180 beams (CARMEN's -pi/2 + i pi/180) along a path through the corridor and
+/// two rooms, ranges from the exact caster plus 1 cm noise, no-returns as 81.83.
+pub fn simulated_log() -> String {
+    let mut path = Vec::new();
+    for i in 0..60 {
+        path.push(Pose2::new(1.0 + 0.3 * i as f64, 7.5, 0.1 * i as f64));
+    }
+    for i in 0..20 {
+        path.push(Pose2::new(
+            10.0 + 0.05 * i as f64,
+            9.0 + 0.2 * i as f64,
+            1.0 + 0.3 * i as f64,
+        ));
+    }
+    simulated_log_along(&path)
+}
+
+/// [`simulated_log`]'s lines along any path.
+pub fn simulated_log_along(path: &[Pose2]) -> String {
+    let map = office();
+    let caster = ExactCaster::new(&map.grid, 30.0, CasterOptions::default()).unwrap();
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -std::f64::consts::FRAC_PI_2,
+        angle_increment: std::f64::consts::PI / 180.0,
+        beam_count: 180,
+        range_min: 0.0,
+        range_max: 30.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(6);
+    let noise = Normal::new(0.0, 0.01).unwrap();
+    let mut log = String::from("# simulated\nPARAM robot_frontlaser_offset 0.0 nohost 0\n");
+    for (i, p) in path.iter().enumerate() {
+        let mut ranges = vec![0.0f32; 180];
+        caster.expected_scan(p, &geometry, &BeamSelection::All.indices(180), &mut ranges);
+        let text: Vec<String> = ranges
+            .iter()
+            .map(|&r| {
+                if r >= 30.0 {
+                    "81.83".to_string()
+                } else {
+                    format!("{:.3}", f64::from(r) + noise.sample(&mut rng))
+                }
+            })
+            .collect();
+        log.push_str(&format!(
+            "FLASER 180 {} {} {} {} {} {} {} {} host {}\n",
+            text.join(" "),
+            p.x,
+            p.y,
+            p.theta,
+            p.x,
+            p.y,
+            p.theta,
+            i,
+            i
+        ));
+    }
+    log
 }

@@ -1,0 +1,586 @@
+//! `localize`: Monte Carlo localization over a CARMEN log with any model, scored against the
+//! log's corrected poses.
+
+use std::io::Write;
+use std::num::NonZeroUsize;
+use std::path::PathBuf;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use serde_json::json;
+
+use sensor_models::ScanModel;
+use sensor_models::beam::{BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
+use sensor_models::core::JsonDocument;
+use sensor_models::likelihood_field::{
+    AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
+    UnknownSpace,
+};
+use sensor_models::localization::{
+    FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter,
+};
+use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map, wrap_angle};
+use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, LoggedScan, build_caster};
+
+use crate::args::{self, JsonOutput};
+use crate::commands::shared::{ScanSubset, log_records_noted};
+use crate::error::CliError;
+
+/// The measurement model the filter weighs particles with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LocalizeModel {
+    /// The beam model (Table 6.1) over `--method`'s caster.
+    Beam,
+    /// The book's likelihood field (Table 6.3, product of per-beam densities, in logs).
+    LikelihoodField,
+    /// nav2's `likelihood_field`: AMCL's cube sum.
+    Amcl,
+    /// nav2's `likelihood_field_prob`: AMCL's product (without beam skipping).
+    AmclProb,
+}
+
+impl LocalizeModel {
+    fn name(self) -> &'static str {
+        match self {
+            LocalizeModel::Beam => "beam",
+            LocalizeModel::LikelihoodField => "likelihood-field",
+            LocalizeModel::Amcl => "amcl",
+            LocalizeModel::AmclProb => "amcl-prob",
+        }
+    }
+}
+
+/// What an endpoint in unknown space scores in the book's likelihood field.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnknownRule {
+    /// Unknown cells are free space (nav2's rule).
+    Free,
+    /// The book's q = 1 / max_range.
+    Book,
+}
+
+/// `localize --map MAP --carmen LOG --model M`.
+#[derive(clap::Args, Debug)]
+pub struct LocalizeArgs {
+    /// The map (ROS YAML or map JSON).
+    #[arg(long)]
+    map: PathBuf,
+    /// The CARMEN log (its corrected poses are the ground truth).
+    #[arg(long)]
+    carmen: PathBuf,
+    /// The measurement model.
+    #[arg(long, value_enum)]
+    model: LocalizeModel,
+    /// The caster of the beam model.
+    #[arg(long, default_value = "pcddt", value_parser = args::caster_kind)]
+    method: CasterKind,
+    /// Model parameters JSON (beam: `beam learn`'s; the likelihood fields: `likelihood-field
+    /// learn`'s); default nav2's (the beam weights, which sum to 1.1, renormalised).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// A fixed number of particles (default: KLD-sampling between nav2's 500 and 2000).
+    #[arg(long)]
+    particles: Option<NonZeroUsize>,
+    /// KLD-sampling's MIN,MAX particles (nav2's min_particles, max_particles).
+    #[arg(long, conflicts_with = "particles")]
+    kld: Option<String>,
+    /// Initial belief: `truth` (a Gaussian around the first logged pose), `x,y,theta` or
+    /// `x,y,theta,sxy,stheta` (standard deviations; default 0.5 m and 0.26 rad, nav2's
+    /// initial_cov 0.25 and 0.068), or `global` (uniform over the free cells).
+    #[arg(long, default_value = "truth", allow_hyphen_values = true)]
+    init: String,
+    /// The book's likelihood field: what an endpoint in an unknown cell scores. `free` (default):
+    /// the cell is free space and its distance to the nearest obstacle counts (nav2's rule);
+    /// `book`: q = 1 / max_range, "no information" (Table 6.3's discussion), which on maps built
+    /// from scans (thin walls, unknown behind them) pulls the estimate back along corridors.
+    #[arg(long, value_enum, default_value = "free")]
+    unknown: UnknownRule,
+    /// Random seed (the filter's; the odometry noise uses seed + 1).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Use every K-th scan of the log.
+    #[arg(long, default_value = "1")]
+    every: NonZeroUsize,
+    /// Beams per scan (nav2's max_beams), evenly spaced.
+    #[arg(long, default_value = "60")]
+    max_beams: NonZeroUsize,
+    /// The filter's odometry noise alpha1..alpha4 (nav2's, default 0.2 each).
+    #[arg(long, default_value = "0.2,0.2,0.2,0.2", allow_hyphen_values = true)]
+    alphas: String,
+    /// The noise added to the odometry derived from the logged poses (Table 5.6's alpha1..4).
+    #[arg(
+        long,
+        default_value = "0.01,0.005,0.01,0.005",
+        allow_hyphen_values = true
+    )]
+    odometry_noise: String,
+    /// Systematic odometry error: translation scale, rotation scale.
+    #[arg(long, default_value = "1.02,0.98", allow_hyphen_values = true)]
+    odometry_drift: String,
+    /// Independent runs (seeds seed..seed+R), for global localization's convergence rate.
+    #[arg(long, default_value = "1")]
+    runs: NonZeroUsize,
+    /// Write the estimated path as CSV (update, t, x, y, theta, truth x, y, theta, error m).
+    #[arg(long)]
+    trajectory: Option<PathBuf>,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+fn numbers(flag: &str, text: &str, n: usize) -> Result<Vec<f64>, CliError> {
+    args::finite_numbers(text, Some(n)).map_err(|message| CliError::Argument {
+        flag: flag.into(),
+        message,
+    })
+}
+
+/// The odometry the filter sees: the log's own when it has genuine raw odometry (differing from
+/// the corrected poses), else the corrected poses' relative motions corrupted by Table 5.6
+/// noise and a drift, integrated from the first pose.
+fn odometry_of(
+    records: &[LoggedScan],
+    noise: OdometryMotionModel,
+    drift: (f64, f64),
+    seed: u64,
+) -> (Vec<Pose2>, bool) {
+    let genuine = records.iter().any(|r| {
+        r.odometry.is_some_and(|o| {
+            o.distance(&r.pose) > 1e-3 || wrap_angle(o.theta - r.pose.theta).abs() > 1e-3
+        })
+    });
+    if genuine && records.iter().all(|r| r.odometry.is_some()) {
+        return (records.iter().filter_map(|r| r.odometry).collect(), true);
+    }
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(records.len());
+    let Some(first) = records.first() else {
+        return (out, false);
+    };
+    out.push(first.pose);
+    for w in records.windows(2) {
+        let mut u = OdometryDelta::between(&w[0].pose, &w[1].pose);
+        u.trans *= drift.0;
+        u.rot1 *= drift.1;
+        u.rot2 *= drift.1;
+        let prev = out[out.len() - 1];
+        out.push(noise.sample(&u, &prev, &mut rng));
+    }
+    (out, false)
+}
+
+fn build_model<'g>(
+    args: &LocalizeArgs,
+    grid: &'g OccupancyGrid,
+    max_range: f64,
+) -> Result<Box<dyn ScanModel + 'g>, CliError> {
+    let field_default = LikelihoodFieldParams {
+        z_hit: 0.5,
+        z_rand: 0.5,
+        sigma_hit: 0.2,
+        max_range,
+        distance_cap: None,
+    };
+    let field_params = |cap: Option<f64>| -> Result<LikelihoodFieldParams, CliError> {
+        Ok(match &args.params {
+            Some(p) => LikelihoodFieldParams {
+                max_range,
+                distance_cap: cap,
+                ..LikelihoodFieldParams::read(p)?
+            },
+            None => LikelihoodFieldParams {
+                distance_cap: cap,
+                ..field_default
+            },
+        })
+    };
+    Ok(match args.model {
+        LocalizeModel::Beam => {
+            let params = match &args.params {
+                Some(p) => BeamParams {
+                    max_range,
+                    ..BeamParams::read(p)?
+                },
+                None => BeamParams {
+                    z_hit: 0.5,
+                    z_short: 0.05,
+                    z_max: 0.05,
+                    z_rand: 0.5,
+                    sigma_hit: 0.2,
+                    lambda_short: 0.1,
+                    max_range,
+                }
+                .renormalized(),
+            };
+            let caster = build_caster(args.method, grid, max_range, CasterOptions::default())?;
+            Box::new(BeamScanModel::new(
+                BeamScorer::new(BeamModel::new(params)?, Evaluation::Direct),
+                caster,
+            ))
+        }
+        LocalizeModel::LikelihoodField => Box::new(LikelihoodField::new(
+            grid,
+            field_params(None)?,
+            FieldOptions::default().with_unknown(match args.unknown {
+                UnknownRule::Free => UnknownSpace::Amcl,
+                UnknownRule::Book => UnknownSpace::Book,
+            }),
+        )?),
+        LocalizeModel::Amcl => Box::new(AmclLikelihoodField::new(grid, field_params(Some(2.0))?)?),
+        LocalizeModel::AmclProb => Box::new(
+            AmclLikelihoodField::new(grid, field_params(Some(2.0))?)?
+                .with_aggregation(AmclAggregation::Product),
+        ),
+    })
+}
+
+/// One run's per-update record.
+struct Step {
+    index: usize,
+    timestamp: f64,
+    estimate: Pose2,
+    truth: Pose2,
+    error: f64,
+    heading_error: f64,
+    particles: usize,
+    seconds: [f64; 3],
+    travelled: f64,
+}
+
+enum Init {
+    Gaussian(Pose2, f64, f64),
+    Truth,
+    Global,
+}
+
+fn parse_init(text: &str) -> Result<Init, CliError> {
+    match text {
+        "truth" => Ok(Init::Truth),
+        "global" => Ok(Init::Global),
+        _ => {
+            let v = args::finite_numbers(text, None).map_err(|message| CliError::Argument {
+                flag: "--init".into(),
+                message,
+            })?;
+            match v.as_slice() {
+                [x, y, t] => Ok(Init::Gaussian(Pose2::new(*x, *y, *t), 0.5, 0.26)),
+                [x, y, t, sxy, st] if *sxy >= 0.0 && *st >= 0.0 => {
+                    Ok(Init::Gaussian(Pose2::new(*x, *y, *t), *sxy, *st))
+                }
+                _ => Err(CliError::Argument {
+                    flag: "--init".into(),
+                    message: format!(
+                        "`{text}` is not truth, global, x,y,theta or x,y,theta,sxy,stheta (standard deviations >= 0)"
+                    ),
+                }),
+            }
+        }
+    }
+}
+
+/// `localize`.
+pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
+    let a = numbers("--alphas", &args.alphas, 4)?;
+    let n = numbers("--odometry-noise", &args.odometry_noise, 4)?;
+    let d = numbers("--odometry-drift", &args.odometry_drift, 2)?;
+    let alphas = OdometryMotionModel {
+        alpha1: a[0],
+        alpha2: a[1],
+        alpha3: a[2],
+        alpha4: a[3],
+        ..OdometryMotionModel::default()
+    };
+    alphas.validate().map_err(|source| CliError::Invalid {
+        context: "--alphas".into(),
+        source,
+    })?;
+    let noise = OdometryMotionModel {
+        alpha1: n[0],
+        alpha2: n[1],
+        alpha3: n[2],
+        alpha4: n[3],
+        ..OdometryMotionModel::default()
+    };
+    noise.validate().map_err(|source| CliError::Invalid {
+        context: "--odometry-noise".into(),
+        source,
+    })?;
+    if !(d[0] > 0.0 && d[1] > 0.0) {
+        return Err(CliError::Argument {
+            flag: "--odometry-drift".into(),
+            message: format!("scales must be positive, got {},{}", d[0], d[1]),
+        });
+    }
+    let init = parse_init(&args.init)?;
+    if let Some(out) = &args.trajectory {
+        crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
+    }
+    let mut config = FilterConfig::default().with_motion(alphas);
+    if let Some(p) = args.particles {
+        config = config.with_particles(p.get());
+    }
+    if let Some(k) = &args.kld {
+        let v = numbers("--kld", k, 2)?;
+        if !(v[0] >= 1.0
+            && v[1] >= v[0]
+            && v[1] <= 1e7
+            && v[0].fract() == 0.0
+            && v[1].fract() == 0.0)
+        {
+            return Err(CliError::Argument {
+                flag: "--kld".into(),
+                message: format!(
+                    "`{k}` is not MIN,MAX with 1 <= MIN <= MAX <= 1e7 (whole numbers)"
+                ),
+            });
+        }
+        config = config
+            .with_min_particles(v[0] as usize)
+            .with_max_particles(v[1] as usize);
+    }
+    config.validate().map_err(|source| CliError::Invalid {
+        context: "filter".into(),
+        source,
+    })?;
+
+    let grid = load_map(&args.map, LoadOptions::default())?;
+    let (records, max_range, mut notes) = log_records_noted(&args.carmen, None, ScanSubset::All)?;
+    let records: Vec<LoggedScan> = records.into_iter().step_by(args.every.get()).collect();
+    if records.len() < 2 {
+        return Err(CliError::Argument {
+            flag: args.carmen.display().to_string(),
+            message: format!("{} scans: localization needs at least two", records.len()),
+        });
+    }
+    let (odometry, genuine) = odometry_of(&records, noise, (d[0], d[1]), args.seed.wrapping_add(1));
+    let name = args.carmen.display();
+    notes.push(if genuine {
+        format!("sensor-models: {name}: the log's own odometry is used (it differs from the corrected poses)")
+    } else {
+        format!(
+            "sensor-models: {name}: odometry derived from the corrected poses with noise {} and drift {}",
+            args.odometry_noise, args.odometry_drift
+        )
+    });
+    // The logged path on the map.
+    let off = records
+        .iter()
+        .filter(|r| grid.state_at_world(r.pose.x, r.pose.y).is_none())
+        .count();
+    if off * 10 > records.len() {
+        return Err(CliError::Argument {
+            flag: args.map.display().to_string(),
+            message: format!(
+                "{off} of the {} logged poses lie off the map: is it the map of this log?",
+                records.len()
+            ),
+        });
+    } else if off > 0 {
+        notes.push(format!(
+            "sensor-models: warning: {off} logged poses lie off the map"
+        ));
+    }
+    if let Init::Gaussian(p, _, _) = init
+        && grid.state_at_world(p.x, p.y) != Some(CellState::Free)
+    {
+        notes.push(format!(
+            "sensor-models: warning: --init ({}, {}) is not in a free cell of the map",
+            p.x, p.y
+        ));
+    }
+    let model = build_model(args, &grid, max_range)?;
+    for note in notes {
+        eprintln!("{note}");
+    }
+    let beam_count = records[0].scan.geometry().beam_count();
+    let step = beam_count.div_ceil(args.max_beams.get()).max(1);
+    let beams = BeamSelection::Every(step).indices(beam_count);
+    let free = matches!(init, Init::Global).then(|| FreeSpace::new(&grid));
+
+    let show_bar = !args.output.json && std::io::IsTerminal::is_terminal(&std::io::stdout());
+    let mut runs = Vec::new();
+    for run in 0..args.runs.get() {
+        let seed = args.seed.wrapping_add(run as u64 * 7919);
+        let mut filter = match &init {
+            Init::Truth => ParticleFilter::gaussian(
+                config,
+                records[0].pose,
+                [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.068]],
+                seed,
+            ),
+            Init::Gaussian(p, sxy, st) => ParticleFilter::gaussian(
+                config,
+                *p,
+                [
+                    [sxy * sxy, 0.0, 0.0],
+                    [0.0, sxy * sxy, 0.0],
+                    [0.0, 0.0, st * st],
+                ],
+                seed,
+            ),
+            Init::Global => ParticleFilter::uniform(
+                config,
+                free.clone().unwrap_or_else(|| FreeSpace::new(&grid)),
+                seed,
+            ),
+        }
+        .map_err(|source| CliError::Invalid {
+            context: "--init".into(),
+            source,
+        })?;
+        let bar = if show_bar {
+            let b = ProgressBar::new(records.len() as u64);
+            if let Ok(style) =
+                ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed}")
+            {
+                b.set_style(style.progress_chars("=> "));
+            }
+            b.set_message(format!("localize {} run {}", args.model.name(), run + 1));
+            b
+        } else {
+            ProgressBar::hidden()
+        };
+        let mut steps = Vec::new();
+        let mut travelled = 0.0;
+        for (i, (r, odom)) in records.iter().zip(&odometry).enumerate() {
+            if i > 0 {
+                travelled += r.pose.distance(&records[i - 1].pose);
+            }
+            let report = filter.update(odom, &r.scan, &beams, model.as_ref());
+            bar.inc(1);
+            if !report.updated {
+                continue;
+            }
+            let e = filter.estimate().pose;
+            steps.push(Step {
+                index: i,
+                timestamp: r.timestamp,
+                estimate: e,
+                truth: r.pose,
+                error: e.distance(&r.pose),
+                heading_error: wrap_angle(e.theta - r.pose.theta),
+                particles: report.particles,
+                seconds: report.seconds,
+                travelled,
+            });
+        }
+        bar.finish_and_clear();
+        runs.push(steps);
+    }
+    if let Some(path) = &args.trajectory {
+        write_trajectory(path, &runs[0])?;
+    }
+    report(args, &runs, matches!(init, Init::Global));
+    Ok(())
+}
+
+fn write_trajectory(path: &std::path::Path, steps: &[Step]) -> Result<(), CliError> {
+    let mut text = String::from("update,scan,t,x,y,theta,true_x,true_y,true_theta,error_m\n");
+    for (k, s) in steps.iter().enumerate() {
+        text.push_str(&format!(
+            "{k},{},{},{:.4},{:.4},{:.5},{:.4},{:.4},{:.5},{:.4}\n",
+            s.index,
+            s.timestamp,
+            s.estimate.x,
+            s.estimate.y,
+            s.estimate.theta,
+            s.truth.x,
+            s.truth.y,
+            s.truth.theta,
+            s.error
+        ));
+    }
+    sensor_models::core::write_atomically(path, text.as_bytes()).map_err(|e| CliError::io(path, e))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Where a run comes within 0.5 m and stays: the first update (0-based) from which every error
+/// is under 0.5 m.
+fn converged_at(steps: &[Step]) -> Option<usize> {
+    match steps
+        .iter()
+        .rposition(|s| s.error.is_nan() || s.error >= 0.5)
+    {
+        None if !steps.is_empty() => Some(0),
+        None => None,
+        Some(k) => (k + 1 < steps.len()).then_some(k + 1),
+    }
+}
+
+fn report(args: &LocalizeArgs, runs: &[Vec<Step>], global: bool) {
+    let steps = &runs[0];
+    let n = steps.len().max(1) as f64;
+    let errors: Vec<f64> = steps.iter().map(|s| s.error).collect();
+    let rmse = (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
+    let heading_rmse = (steps.iter().map(|s| s.heading_error.powi(2)).sum::<f64>() / n)
+        .sqrt()
+        .to_degrees();
+    let within = errors.iter().filter(|&&e| e <= 0.2).count() as f64 / n;
+    let divergences = errors.iter().filter(|&&e| e.is_nan() || e > 1.0).count();
+    let parts: [f64; 3] =
+        std::array::from_fn(|k| steps.iter().map(|s| s.seconds[k]).sum::<f64>() / n * 1e3);
+    let ms = parts.iter().sum::<f64>();
+    let particles = steps.iter().map(|s| s.particles as f64).sum::<f64>() / n;
+    let mut out = json!({
+        "model": args.model.name(),
+        "method": (args.model == LocalizeModel::Beam).then(|| args.method.name()),
+        "updates": steps.len(),
+        "position_rmse_m": rmse,
+        "position_median_m": median(errors.clone()),
+        "heading_rmse_deg": heading_rmse,
+        "share_within_0_2_m": within,
+        "divergences": divergences,
+        "ms_per_update": ms,
+        "ms_per_update_parts": {"motion": parts[0], "sensor": parts[1], "resampling": parts[2]},
+        "particles_mean": particles,
+    });
+    if global {
+        let ok: Vec<(usize, f64)> = runs
+            .iter()
+            .filter_map(|r| converged_at(r).map(|k| (k + 1, r[k].travelled)))
+            .collect();
+        out["global"] = json!({
+            "converged_runs": ok.len(),
+            "runs": runs.len(),
+            "median_updates_to_converge": median(ok.iter().map(|c| c.0 as f64).collect()),
+            "median_metres_to_converge": median(ok.iter().map(|c| c.1).collect()),
+        });
+    }
+    if args.output.json {
+        outln!("{out}");
+        return;
+    }
+    outln!(
+        "{} over {} updates: position RMSE {:.3} m (median {:.3} m), heading RMSE {:.2} deg, {:.1}% within 0.2 m, {} updates over 1 m off",
+        args.model.name(),
+        steps.len(),
+        rmse,
+        median(errors),
+        heading_rmse,
+        100.0 * within,
+        divergences
+    );
+    outln!(
+        "{ms:.2} ms per update (motion {:.2}, sensor {:.2}, resampling {:.2}), {particles:.0} particles on average",
+        parts[0],
+        parts[1],
+        parts[2]
+    );
+    if let Some(g) = out.get("global") {
+        outln!(
+            "global: {} of {} runs converged (within 0.5 m for good), median {} updates, {:.1} m travelled",
+            g["converged_runs"],
+            g["runs"],
+            g["median_updates_to_converge"],
+            g["median_metres_to_converge"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    let _ = std::io::stdout().flush();
+}

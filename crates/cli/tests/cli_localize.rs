@@ -1,0 +1,177 @@
+//! `localize` on a CARMEN log the test writes itself (a simulated robot in the built-in office):
+//! every model tracks it, the report has its keys, the trajectory is written, bad input is
+//! refused with one line.
+
+use sensor_models::maps::{Pose2, office, save_map};
+
+mod common;
+use common::{assert_bad_input, json_of, run, simulated_log_along, tmp};
+
+/// East along the corridor south of the pillars, then north through the meeting room's door,
+/// facing the way it drives: 0.15 m steps.
+fn drive() -> Vec<Pose2> {
+    let mut path = Vec::new();
+    for i in 0..55 {
+        path.push(Pose2::new(1.5 + 0.15 * i as f64, 7.0, 0.0));
+    }
+    let corner = *path.last().unwrap();
+    for i in 1..=8 {
+        let t = i as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
+        path.push(Pose2::new(
+            corner.x + 0.6 * t.sin(),
+            corner.y + 0.6 * (1.0 - t.cos()),
+            t,
+        ));
+    }
+    let turn = *path.last().unwrap();
+    for i in 1..=20 {
+        path.push(Pose2::new(turn.x, turn.y + 0.15 * i as f64, turn.theta));
+    }
+    path
+}
+
+fn simulated_log() -> String {
+    simulated_log_along(&drive())
+}
+
+fn setup(name: &str) -> (std::path::PathBuf, std::path::PathBuf, std::path::PathBuf) {
+    let dir = tmp(name);
+    let log = dir.join("sim.log");
+    std::fs::write(&log, simulated_log()).unwrap();
+    let map = dir.join("office.json");
+    save_map(&office().grid, &map).unwrap();
+    (dir, log, map)
+}
+
+#[test]
+fn every_model_tracks_the_simulated_run() {
+    let (dir, log, map) = setup("localize");
+    for model in ["beam", "likelihood-field", "amcl-prob"] {
+        let trajectory = dir.join(format!("{model}.csv"));
+        let v = json_of(&run(&[
+            "localize",
+            "--map",
+            map.to_str().unwrap(),
+            "--carmen",
+            log.to_str().unwrap(),
+            "--model",
+            model,
+            "--particles",
+            "300",
+            "--seed",
+            "3",
+            "--trajectory",
+            trajectory.to_str().unwrap(),
+            "--json",
+        ]));
+        for key in [
+            "model",
+            "updates",
+            "position_rmse_m",
+            "position_median_m",
+            "heading_rmse_deg",
+            "share_within_0_2_m",
+            "divergences",
+            "ms_per_update",
+            "particles_mean",
+        ] {
+            assert!(v.get(key).is_some(), "{model}: no {key} in {v}");
+        }
+        // Along the corridor's featureless stretch the drifting odometry is all there is: the
+        // error grows there for a few updates (RMSE 0.05-0.21 m); elsewhere it stays at 4 cm.
+        let rmse = v["position_rmse_m"].as_f64().unwrap();
+        let median = v["position_median_m"].as_f64().unwrap();
+        assert!(rmse < 0.3 && median < 0.1, "{model}: rmse {rmse}, median {median}");
+        assert_eq!(v["divergences"], 0, "{model}: {v}");
+        assert!(v["updates"].as_u64().unwrap() >= 40, "{v}");
+        let csv = std::fs::read_to_string(&trajectory).unwrap();
+        assert_eq!(
+            csv.lines().count() as u64,
+            v["updates"].as_u64().unwrap() + 1,
+            "one line per update and a header"
+        );
+    }
+}
+
+#[test]
+fn global_localization_reports_convergence() {
+    let (_dir, log, map) = setup("localize_global");
+    let v = json_of(&run(&[
+        "localize",
+        "--map",
+        map.to_str().unwrap(),
+        "--carmen",
+        log.to_str().unwrap(),
+        "--model",
+        "likelihood-field",
+        "--init",
+        "global",
+        "--particles",
+        "3000",
+        "--runs",
+        "2",
+        "--json",
+    ]));
+    let g = &v["global"];
+    assert_eq!(g["runs"], 2, "{v}");
+    assert!(g["converged_runs"].as_u64().is_some(), "{v}");
+    assert!(g.get("median_updates_to_converge").is_some());
+}
+
+#[test]
+fn bad_input_is_refused_in_one_line() {
+    let (dir, log, map) = setup("localize_bad");
+    let base = |extra: &[&str]| {
+        let mut a = vec![
+            "localize",
+            "--map",
+            map.to_str().unwrap(),
+            "--carmen",
+            log.to_str().unwrap(),
+            "--model",
+            "amcl",
+        ];
+        a.extend_from_slice(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let go = |extra: &[&str]| {
+        let a = base(extra);
+        let r: Vec<&str> = a.iter().map(String::as_str).collect();
+        run(&r)
+    };
+    assert_bad_input(&go(&["--particles", "0"]), "--particles");
+    assert_bad_input(&go(&["--init", "1,2"]), "--init");
+    assert_bad_input(&go(&["--kld", "100,10"]), "--kld");
+    assert_bad_input(&go(&["--alphas", "0.2,-1,0.2,0.2"]), "alpha2");
+    assert_bad_input(&go(&["--odometry-drift", "1,0"]), "--odometry-drift");
+    // Writing the trajectory over the log it reads.
+    assert_bad_input(&go(&["--trajectory", log.to_str().unwrap()]), "overwrite");
+    // A log that does not lie on the map.
+    let far = dir.join("far.log");
+    let shifted: String = simulated_log()
+        .lines()
+        .map(|l| {
+            if let Some(rest) = l.strip_prefix("FLASER 180 ") {
+                let mut f: Vec<String> = rest.split(' ').map(str::to_string).collect();
+                for k in [180, 181, 183, 184] {
+                    let v: f64 = f[k].parse().unwrap();
+                    f[k] = format!("{}", v + 100.0);
+                }
+                format!("FLASER 180 {}\n", f.join(" "))
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    std::fs::write(&far, shifted).unwrap();
+    let out = run(&[
+        "localize",
+        "--map",
+        map.to_str().unwrap(),
+        "--carmen",
+        far.to_str().unwrap(),
+        "--model",
+        "amcl",
+    ]);
+    assert_bad_input(&out, "off the map");
+}
