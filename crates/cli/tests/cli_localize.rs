@@ -81,7 +81,10 @@ fn every_model_tracks_the_simulated_run() {
         // error grows there for a few updates (RMSE 0.05-0.21 m); elsewhere it stays at 4 cm.
         let rmse = v["position_rmse_m"].as_f64().unwrap();
         let median = v["position_median_m"].as_f64().unwrap();
-        assert!(rmse < 0.3 && median < 0.1, "{model}: rmse {rmse}, median {median}");
+        assert!(
+            rmse < 0.3 && median < 0.1,
+            "{model}: rmse {rmse}, median {median}"
+        );
         assert_eq!(v["divergences"], 0, "{model}: {v}");
         assert!(v["updates"].as_u64().unwrap() >= 40, "{v}");
         let csv = std::fs::read_to_string(&trajectory).unwrap();
