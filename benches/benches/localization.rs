@@ -1,0 +1,129 @@
+//! One Monte Carlo localization update (motion, sensor, resampling) on the Intel log with 2000
+//! particles and 60 beams, per model: the map built from the log's even scans at 0.05 m, the
+//! update at a scan in the middle of the log, the cloud around its corrected pose (seeded).
+//! Skipped when `shared/data/logs/intel-corrected.log.gz` is not there.
+
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use sensor_models::ScanModel;
+use sensor_models::beam::{BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
+use sensor_models::likelihood_field::{
+    AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
+    UnknownSpace,
+};
+use sensor_models::localization::{FilterConfig, ParticleFilter};
+use sensor_models::maps::Pose2;
+use sensor_models::raycast::{
+    BeamSelection, CarmenOptions, CasterKind, CasterOptions, MapBuildOptions, build_caster,
+    build_map, find_no_return, read_carmen, with_range_max,
+};
+use sensor_models_benches::data_dir;
+
+fn update(c: &mut Criterion) {
+    let path = data_dir().join("logs/intel-corrected.log.gz");
+    let Ok(logged) = read_carmen(&path, CarmenOptions::default().with_range_max(1e6)) else {
+        eprintln!("{} not found; skipping", path.display());
+        return;
+    };
+    let max_range = find_no_return(&logged).map_or(81.6, |f| f.max_range());
+    let scans: Vec<_> = logged
+        .iter()
+        .map(|s| (s.pose, with_range_max(&s.scan, max_range).expect("range")))
+        .collect();
+    let even: Vec<_> = scans.iter().step_by(2).cloned().collect();
+    let grid = build_map(&even, &MapBuildOptions::default()).expect("map");
+    let (truth, scan) = scans[scans.len() / 2 + 1].clone();
+    let beams = BeamSelection::Every(3).indices(scan.geometry().beam_count());
+    let field = LikelihoodFieldParams {
+        z_hit: 0.5,
+        z_rand: 0.5,
+        sigma_hit: 0.2,
+        max_range,
+        distance_cap: None,
+    };
+    let capped = LikelihoodFieldParams {
+        distance_cap: Some(2.0),
+        ..field
+    };
+    let beam = BeamParams {
+        z_hit: 0.5,
+        z_short: 0.05,
+        z_max: 0.05,
+        z_rand: 0.5,
+        sigma_hit: 0.2,
+        lambda_short: 0.1,
+        max_range,
+    }
+    .renormalized();
+    let models: Vec<(&str, Box<dyn ScanModel>)> = vec![
+        (
+            "likelihood-field",
+            Box::new(
+                LikelihoodField::new(
+                    &grid,
+                    field,
+                    FieldOptions::default().with_unknown(UnknownSpace::Amcl),
+                )
+                .expect("field"),
+            ),
+        ),
+        (
+            "amcl",
+            Box::new(AmclLikelihoodField::new(&grid, capped).expect("amcl")),
+        ),
+        (
+            "amcl-prob",
+            Box::new(
+                AmclLikelihoodField::new(&grid, capped)
+                    .expect("amcl")
+                    .with_aggregation(AmclAggregation::Product),
+            ),
+        ),
+        (
+            "beam-pcddt",
+            Box::new(BeamScanModel::new(
+                BeamScorer::new(BeamModel::new(beam).expect("beam"), Evaluation::Direct),
+                build_caster(
+                    CasterKind::PrunedCddt,
+                    &grid,
+                    max_range,
+                    CasterOptions::default(),
+                )
+                .expect("caster"),
+            )),
+        ),
+    ];
+    let mut group = c.benchmark_group("mcl_update_intel_2000x60");
+    group.sample_size(20);
+    group.warm_up_time(Duration::from_millis(500));
+    group.measurement_time(Duration::from_secs(3));
+    for (name, model) in &models {
+        let config = FilterConfig::default()
+            .with_particles(2000)
+            .with_update_min_d(0.0)
+            .with_update_min_a(0.0);
+        let mut filter = ParticleFilter::gaussian(
+            config,
+            truth,
+            [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]],
+            1,
+        )
+        .expect("filter");
+        // Odometry that steps 0.3 m forward and back, so that every call is a full update.
+        let there = truth.compose(&Pose2::new(0.3, 0.0, 0.0));
+        filter.update(&truth, &scan, &beams, model.as_ref());
+        let mut at_truth = false;
+        group.bench_function(*name, |b| {
+            b.iter(|| {
+                at_truth = !at_truth;
+                let odometry = if at_truth { truth } else { there };
+                filter.update(&odometry, &scan, &beams, model.as_ref())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, update);
+criterion_main!(benches);
