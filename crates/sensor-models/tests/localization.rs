@@ -354,6 +354,11 @@ fn bad_settings_are_refused_with_nav2_names() {
         .validate()
         .unwrap_err();
     assert!(e.to_string().contains("max_particles"), "{e}");
+    let e = FilterConfig::default()
+        .with_likelihood_exponent(0.0)
+        .validate()
+        .unwrap_err();
+    assert!(e.to_string().contains("likelihood_exponent"), "{e}");
     let bad = ParticleFilter::gaussian(
         FilterConfig::default(),
         Pose2::new(0.0, 0.0, 0.0),

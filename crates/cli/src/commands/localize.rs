@@ -96,6 +96,10 @@ pub struct LocalizeArgs {
     /// from scans (thin walls, unknown behind them) pulls the estimate back along corridors.
     #[arg(long, value_enum, default_value = "free")]
     unknown: UnknownRule,
+    /// The exponent on each scan's likelihood, in (0, 1]: 1 is the Bayes filter as written;
+    /// smaller tempers a likelihood made too sure by scoring correlated beams as independent.
+    #[arg(long, default_value_t = 1.0, value_parser = args::positive)]
+    likelihood_exponent: f64,
     /// Random seed (the filter's; the odometry noise uses seed + 1).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -315,7 +319,9 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     if let Some(out) = &args.trajectory {
         crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
     }
-    let mut config = FilterConfig::default().with_motion(alphas);
+    let mut config = FilterConfig::default()
+        .with_motion(alphas)
+        .with_likelihood_exponent(args.likelihood_exponent);
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
     }

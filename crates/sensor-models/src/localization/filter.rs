@@ -52,6 +52,10 @@ pub struct FilterConfig {
     pub motion: OdometryMotionModel,
     /// Estimate from the heaviest cluster (nav2's way, default) or from the whole cloud.
     pub estimate_heaviest_cluster: bool,
+    /// The exponent on each scan's likelihood (1: the Bayes filter as written). Below 1 it
+    /// tempers a likelihood that treats correlated beams as independent and so is too sure of
+    /// itself (with parameters learned from the map's own scans, say): 1/k counts k beams as one.
+    pub likelihood_exponent: f64,
 }
 
 impl Default for FilterConfig {
@@ -69,6 +73,7 @@ impl Default for FilterConfig {
             recovery_alpha_fast: 0.0,
             motion: OdometryMotionModel::default(),
             estimate_heaviest_cluster: true,
+            likelihood_exponent: 1.0,
         }
     }
 }
@@ -85,6 +90,7 @@ sensor_models_core::option_setters!(FilterConfig {
     with_recovery_alpha_fast => recovery_alpha_fast: f64,
     with_motion => motion: OdometryMotionModel,
     with_estimate_heaviest_cluster => estimate_heaviest_cluster: bool,
+    with_likelihood_exponent => likelihood_exponent: f64,
 });
 
 impl FilterConfig {
@@ -144,6 +150,13 @@ impl FilterConfig {
             if !(0.0..=1.0).contains(&v) {
                 return Err(InvalidValue::new(name, v, "must be in [0, 1]"));
             }
+        }
+        if !(self.likelihood_exponent > 0.0 && self.likelihood_exponent <= 1.0) {
+            return Err(InvalidValue::new(
+                "likelihood_exponent",
+                self.likelihood_exponent,
+                "must be in (0, 1]",
+            ));
         }
         match self.resample {
             ResamplePolicy::Every(0) => {
@@ -385,11 +398,18 @@ impl ParticleFilter {
         let mut ll = vec![0.0; self.poses.len()];
         model.scan_log_likelihoods(scan, beams, &self.poses, &mut ll);
         // Augmented MCL: the weighted average likelihood, in logs.
+        let exponent = self.config.likelihood_exponent;
         let weighted: Vec<f64> = self
             .log_weights
             .iter()
             .zip(&ll)
-            .map(|(w, l)| w + l)
+            .map(|(w, l)| {
+                if *l == f64::NEG_INFINITY {
+                    f64::NEG_INFINITY
+                } else {
+                    w + exponent * l
+                }
+            })
             .collect();
         let log_w_avg = log_sum_exp(&weighted);
         self.log_weights = weighted;
