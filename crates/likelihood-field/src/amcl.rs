@@ -69,6 +69,12 @@ pub struct AmclLikelihoodField {
     /// Capped distance to the nearest cell of value 100, per cell (metres).
     occ_dist: Vec<f32>,
     max_occ_dist: f64,
+    /// Per cell, nav2's `pz^3` (cube sum) and `ln pz` (product), so that the [`ScanModel`]
+    /// reads one value per beam instead of evaluating an exp (and a ln); and the same two off
+    /// the map.
+    cube: Vec<f32>,
+    log_pz: Vec<f32>,
+    off_map: (f32, f32),
 }
 
 impl AmclLikelihoodField {
@@ -86,6 +92,19 @@ impl AmclLikelihoodField {
         let mask: Vec<bool> = grid.data().iter().map(|&v| v == 100).collect();
         let field = DistanceField::from_mask(*grid.geometry(), &mask, Some(max_occ_dist));
         let g = grid.geometry();
+        let denom = 2.0 * params.sigma_hit * params.sigma_hit;
+        let rand = params.z_rand / params.max_range;
+        let pz_of = |z: f64| params.z_hit * (-(z * z) / denom).exp() + rand;
+        let occ_dist = field.distances().to_vec();
+        let cube = occ_dist
+            .iter()
+            .map(|&z| pz_of(f64::from(z)).powi(3) as f32)
+            .collect();
+        let log_pz = occ_dist
+            .iter()
+            .map(|&z| pz_of(f64::from(z)).ln() as f32)
+            .collect();
+        let off = pz_of(max_occ_dist);
         Ok(Self {
             params,
             aggregation: AmclAggregation::default(),
@@ -93,8 +112,11 @@ impl AmclLikelihoodField {
             resolution: g.resolution(),
             width: g.width(),
             height: g.height(),
-            occ_dist: field.distances().to_vec(),
+            occ_dist,
             max_occ_dist,
+            cube,
+            log_pz,
+            off_map: (off.powi(3) as f32, off.ln() as f32),
         })
     }
 
@@ -240,17 +262,39 @@ pub struct AmclScan<'a> {
 }
 
 impl PreparedScan for AmclScan<'_> {
+    /// nav2's score of one pose from the per-cell tables: the endpoint's cell by nav2's rule
+    /// (`floor((x - origin) / resolution + 0.5)`, the origin's yaw ignored as nav2 does), one
+    /// read per beam, the pose's sin and cos once. Equals [`AmclLikelihoodField::pz`]'s values
+    /// to f32 rounding (the tests compare them).
     fn log_likelihood(&self, pose: &Pose2) -> f64 {
         if !pose.is_finite() {
             return f64::NEG_INFINITY;
         }
-        let pz = self.endpoints.iter().map(|&e| {
-            let [x, y] = pose.transform_point(e);
-            self.field.pz(x, y).0
-        });
-        match self.field.aggregation {
-            AmclAggregation::CubeSum => pz.map(|p| p.powi(3)).sum::<f64>().ln_1p(),
-            AmclAggregation::Product => pz.map(f64::ln).sum(),
+        let f = self.field;
+        let (sin, cos) = pose.theta.sin_cos();
+        let inv = 1.0 / f.resolution;
+        let (w, h) = (f.width as f64, f.height as f64);
+        let (table, off) = match f.aggregation {
+            AmclAggregation::CubeSum => (&f.cube, f.off_map.0),
+            AmclAggregation::Product => (&f.log_pz, f.off_map.1),
+        };
+        let mut total = 0.0f64;
+        for &[ex, ey] in &self.endpoints {
+            let x = pose.x + cos * ex - sin * ey;
+            let y = pose.y + sin * ex + cos * ey;
+            let u = (x - f.origin[0]) * inv + 0.5;
+            let v = (y - f.origin[1]) * inv + 0.5;
+            // Truncation is floor for the non-negative values that pass.
+            let value = if u >= 0.0 && v >= 0.0 && u < w && v < h {
+                table[v as usize * f.width + u as usize]
+            } else {
+                off
+            };
+            total += f64::from(value);
+        }
+        match f.aggregation {
+            AmclAggregation::CubeSum => total.ln_1p(),
+            AmclAggregation::Product => total,
         }
     }
 }

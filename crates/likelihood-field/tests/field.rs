@@ -9,8 +9,8 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use sensor_models_likelihood_field::{
-    AmclLikelihoodField, BeamSkip, EndpointLookup, FieldOptions, LearnOptions, LikelihoodField,
-    LikelihoodFieldParams, UnknownSpace, learn_from_distances, learn_from_scans,
+    AmclAggregation, AmclLikelihoodField, BeamSkip, EndpointLookup, FieldOptions, LearnOptions,
+    LikelihoodField, LikelihoodFieldParams, UnknownSpace, learn_from_distances, learn_from_scans,
 };
 use sensor_models_maps::{GridGeometry, OccupancyGrid, Pose2, office};
 use sensor_models_raycast::{
@@ -408,6 +408,56 @@ fn amcl_modes_reproduce_nav2_by_hand() {
     // Not converged: no skipping.
     let unconverged = amcl.prob_log_weights(&scan, &[0, 1], &poses, Some(skip), false);
     assert!((unconverged[0] - prob[0]).abs() < 1e-12);
+}
+
+#[test]
+fn amcl_scan_model_equals_nav2s_formula_beam_by_beam() {
+    // The trait path reads per-cell tables; the reference evaluates nav2's pz per beam with
+    // `pz` (exp in f64). They agree to f32 rounding, on and off the map.
+    let map = office();
+    let p = LikelihoodFieldParams {
+        z_hit: 0.5,
+        z_rand: 0.5,
+        sigma_hit: 0.2,
+        max_range: 10.0,
+        distance_cap: Some(2.0),
+    };
+    let scan = simulated_scan(21, &Pose2::new(6.5, 7.5, 0.4));
+    let beams = BeamSelection::Every(3).indices(180);
+    let mut rng = StdRng::seed_from_u64(22);
+    for aggregation in [AmclAggregation::CubeSum, AmclAggregation::Product] {
+        let amcl = AmclLikelihoodField::new(&map.grid, p)
+            .unwrap()
+            .with_aggregation(aggregation);
+        let prepared = amcl.prepare_scan(&scan, &beams);
+        for _ in 0..200 {
+            // Some poses near the map's edge put endpoints off it.
+            let pose = Pose2::new(
+                rng.random_range(-1.0..21.0),
+                rng.random_range(-1.0..16.0),
+                rng.random_range(-PI..PI),
+            );
+            let pz: Vec<f64> = beams
+                .iter()
+                .filter_map(|&k| match scan.reading(k) {
+                    Reading::Valid(r) if f64::from(r) < 10.0 => {
+                        let [x, y] = scan.geometry().endpoint(&pose, k, f64::from(r));
+                        Some(amcl.pz(x, y).0)
+                    }
+                    _ => None,
+                })
+                .collect();
+            let want = match aggregation {
+                AmclAggregation::CubeSum => pz.iter().map(|v| v.powi(3)).sum::<f64>().ln_1p(),
+                AmclAggregation::Product => pz.iter().map(|v| v.ln()).sum(),
+            };
+            let got = sensor_models_core::PreparedScan::log_likelihood(&prepared, &pose);
+            assert!(
+                (got - want).abs() <= 1e-5 * want.abs().max(1.0),
+                "{aggregation:?} at {pose:?}: {got} vs {want}"
+            );
+        }
+    }
 }
 
 #[test]
