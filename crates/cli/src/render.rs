@@ -297,3 +297,87 @@ pub fn plot_beam_fit(
     crate::input::write_text(path, &svg)?;
     Ok(chosen.len())
 }
+
+/// The localization picture (PNG): the map around the logged path, the true path (green), the
+/// estimated path (red) and a few particle clouds along the way (blue), cells scaled up so that
+/// the picture's longer side is about 1600 pixels.
+pub fn plot_localization(
+    grid: &OccupancyGrid,
+    truth: &[sensor_models::maps::Pose2],
+    estimate: &[sensor_models::maps::Pose2],
+    clouds: &[Vec<sensor_models::maps::Pose2>],
+    path: &Path,
+) -> Result<(), CliError> {
+    let g = grid.geometry();
+    let margin = 2.0;
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for p in truth {
+        x0 = x0.min(p.x - margin);
+        y0 = y0.min(p.y - margin);
+        x1 = x1.max(p.x + margin);
+        y1 = y1.max(p.y + margin);
+    }
+    let cell = |x: f64, y: f64| {
+        let [u, v] = g.world_to_grid(x, y);
+        (u, v)
+    };
+    let (c0, r0) = cell(x0, y0);
+    let (c1, r1) = cell(x1, y1);
+    let (w, h) = (g.width() as f64, g.height() as f64);
+    let c0 = c0.floor().clamp(0.0, w - 1.0) as usize;
+    let r0 = r0.floor().clamp(0.0, h - 1.0) as usize;
+    let c1 = c1.ceil().clamp(1.0, w) as usize;
+    let r1 = r1.ceil().clamp(1.0, h) as usize;
+    let (cols, rows) = (c1.saturating_sub(c0).max(1), r1.saturating_sub(r0).max(1));
+    let scale = (1600 / cols.max(rows)).clamp(1, 8);
+    let (pw, ph) = ((cols * scale) as u32, (rows * scale) as u32);
+    let mut img = RgbImage::from_fn(pw, ph, |x, y| {
+        let col = c0 + x as usize / scale;
+        let row = r0 + (ph - 1 - y) as usize / scale;
+        match grid.state(col.min(g.width() - 1), row.min(g.height() - 1)) {
+            CellState::Occupied => Rgb([0, 0, 0]),
+            CellState::Free => Rgb([254, 254, 254]),
+            CellState::Unknown => Rgb([205, 205, 205]),
+        }
+    });
+    let pixel = |x: f64, y: f64| {
+        let (u, v) = cell(x, y);
+        let px = (u - c0 as f64) * scale as f64;
+        let py = f64::from(ph) - 1.0 - (v - r0 as f64) * scale as f64;
+        (px, py)
+    };
+    let dot = |img: &mut RgbImage, x: f64, y: f64, colour: Rgb<u8>, radius: i64| {
+        let (px, py) = pixel(x, y);
+        for dx in -radius..=radius {
+            for dy in -radius..=radius {
+                let (qx, qy) = (px.round() as i64 + dx, py.round() as i64 + dy);
+                if qx >= 0 && qy >= 0 && qx < i64::from(pw) && qy < i64::from(ph) {
+                    img.put_pixel(qx as u32, qy as u32, colour);
+                }
+            }
+        }
+    };
+    let polyline = |img: &mut RgbImage, poses: &[sensor_models::maps::Pose2], colour| {
+        for pair in poses.windows(2) {
+            let steps = ((pair[1].x - pair[0].x).hypot(pair[1].y - pair[0].y) / g.resolution()
+                * scale as f64)
+                .ceil()
+                .clamp(1.0, 10_000.0) as usize;
+            for s in 0..=steps {
+                let t = s as f64 / steps as f64;
+                let x = pair[0].x + t * (pair[1].x - pair[0].x);
+                let y = pair[0].y + t * (pair[1].y - pair[0].y);
+                dot(img, x, y, colour, 1);
+            }
+        }
+    };
+    polyline(&mut img, truth, Rgb([20, 160, 40]));
+    polyline(&mut img, estimate, Rgb([220, 30, 30]));
+    // The clouds on top: each particle a 3 x 3 dot.
+    for cloud in clouds {
+        for p in cloud {
+            dot(&mut img, p.x, p.y, Rgb([40, 90, 220]), 1);
+        }
+    }
+    save(&img, path)
+}

@@ -97,6 +97,49 @@ fn every_model_tracks_the_simulated_run() {
 }
 
 #[test]
+fn the_plot_is_a_png_of_the_run() {
+    let (dir, log, map) = setup("localize_plot");
+    let png = dir.join("run.png");
+    let out = run(&[
+        "localize",
+        "--map",
+        map.to_str().unwrap(),
+        "--carmen",
+        log.to_str().unwrap(),
+        "--model",
+        "likelihood-field",
+        "--particles",
+        "200",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert!(img.width() > 100 && img.height() > 100);
+    // The true path (green), the estimate (red) and the clouds (blue) are all drawn.
+    let has = |c: [u8; 3]| img.pixels().any(|p| p.0 == c);
+    assert!(has([20, 160, 40]) && has([220, 30, 30]) && has([40, 90, 220]));
+    let svg = dir.join("run.svg");
+    let out = run(&[
+        "localize",
+        "--map",
+        map.to_str().unwrap(),
+        "--carmen",
+        log.to_str().unwrap(),
+        "--model",
+        "amcl",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert_bad_input(&out, "--plot");
+    assert!(!svg.exists());
+}
+
+#[test]
 fn global_localization_reports_convergence() {
     let (_dir, log, map) = setup("localize_global");
     let v = json_of(&run(&[

@@ -128,6 +128,10 @@ pub struct LocalizeArgs {
     /// Write the estimated path as CSV (update, t, x, y, theta, truth x, y, theta, error m).
     #[arg(long)]
     trajectory: Option<PathBuf>,
+    /// Draw the map, the true path (green), the estimated path (red) and five particle clouds
+    /// along the way (blue) as a PNG (the first run).
+    #[arg(long)]
+    plot: Option<PathBuf>,
     #[command(flatten)]
     output: JsonOutput,
 }
@@ -316,8 +320,16 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         });
     }
     let init = parse_init(&args.init)?;
-    if let Some(out) = &args.trajectory {
+    for out in [&args.trajectory, &args.plot].into_iter().flatten() {
         crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
+    }
+    if let Some(p) = &args.plot
+        && !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        return Err(CliError::Argument {
+            flag: "--plot".into(),
+            message: format!("{}: the picture is a PNG (name it .png)", p.display()),
+        });
     }
     let mut config = FilterConfig::default()
         .with_motion(alphas)
@@ -405,6 +417,9 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
 
     let show_bar = !args.output.json && std::io::IsTerminal::is_terminal(&std::io::stdout());
     let mut runs = Vec::new();
+    // Five clouds along the first run, for the picture.
+    let snapshots: Vec<usize> = (1..=5).map(|k| k * (records.len() - 1) / 5).collect();
+    let mut clouds: Vec<Vec<Pose2>> = Vec::new();
     for run in 0..args.runs.get() {
         let seed = args.seed.wrapping_add(run as u64 * 7919);
         let mut filter = match &init {
@@ -457,6 +472,14 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             if !report.updated {
                 continue;
             }
+            if run == 0
+                && args.plot.is_some()
+                && clouds.len() < snapshots.len()
+                && i >= snapshots[clouds.len()]
+            {
+                let stride = filter.poses().len().div_ceil(400).max(1);
+                clouds.push(filter.poses().iter().step_by(stride).copied().collect());
+            }
             let e = filter.estimate().pose;
             steps.push(Step {
                 index: i,
@@ -475,6 +498,11 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     }
     if let Some(path) = &args.trajectory {
         write_trajectory(path, &runs[0])?;
+    }
+    if let Some(path) = &args.plot {
+        let truth: Vec<Pose2> = records.iter().map(|r| r.pose).collect();
+        let estimate: Vec<Pose2> = runs[0].iter().map(|s| s.estimate).collect();
+        crate::render::plot_localization(&grid, &truth, &estimate, &clouds, path)?;
     }
     report(args, &runs, matches!(init, Init::Global));
     Ok(())
