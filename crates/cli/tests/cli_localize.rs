@@ -221,3 +221,97 @@ fn bad_input_is_refused_in_one_line() {
     ]);
     assert_bad_input(&out, "off the map");
 }
+
+const NAV2_YAML: &str = r#"
+bt_navigator:
+  ros__parameters:
+    use_sim_time: true
+amcl:
+  ros__parameters:
+    alpha1: 0.2
+    alpha2: 0.2
+    alpha3: 0.2
+    alpha4: 0.2
+    alpha5: 0.2
+    base_frame_id: "base_footprint"
+    laser_likelihood_max_dist: 2.0
+    laser_model_type: "likelihood_field_prob"
+    max_beams: 60
+    max_particles: 2000
+    min_particles: 500
+    pf_err: 0.05
+    pf_z: 0.99
+    recovery_alpha_fast: 0.0
+    recovery_alpha_slow: 0.0
+    resample_interval: 1
+    robot_model_type: "nav2_amcl::DifferentialMotionModel"
+    sigma_hit: 0.2
+    update_min_a: 0.2
+    update_min_d: 0.25
+    z_hit: 0.5
+    z_max: 0.05
+    z_rand: 0.5
+    z_short: 0.05
+    frobnicate_rate: 3.0
+"#;
+
+#[test]
+fn nav2_params_are_read_as_is() {
+    let (dir, log, map) = setup("localize_nav2");
+    let yaml = dir.join("nav2_params.yaml");
+    std::fs::write(&yaml, NAV2_YAML).unwrap();
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "localize".to_string(),
+            "--map".into(),
+            map.to_str().unwrap().into(),
+            "--carmen".into(),
+            log.to_str().unwrap().into(),
+            "--nav2-params".into(),
+            yaml.to_str().unwrap().into(),
+            "--json".into(),
+        ];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let go = |extra: &[&str]| {
+        let a = args(extra);
+        run(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    // laser_model_type likelihood_field_prob picks AMCL's product; the unknown key is named.
+    let out = go(&[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    assert_eq!(v["model"], "amcl-prob");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("frobnicate_rate"), "{stderr}");
+    assert!(
+        !stderr.contains("base_frame_id"),
+        "frames are not warned about: {stderr}"
+    );
+    // The beam model with nav2's weights (sum 1.1): refused unless asked to renormalise.
+    assert_bad_input(&go(&["--model", "beam"]), "--renormalize");
+    let out = go(&["--model", "beam", "--renormalize", "--particles", "300"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // What the file gets wrong is named.
+    std::fs::write(&yaml, NAV2_YAML.replace("pf_z: 0.99", "pf_z: high")).unwrap();
+    assert_bad_input(&go(&[]), "pf_z");
+    std::fs::write(
+        &yaml,
+        NAV2_YAML.replace("min_particles: 500", "min_particles: 5000"),
+    )
+    .unwrap();
+    assert_bad_input(&go(&[]), "max_particles");
+    std::fs::write(&yaml, "amcl: [1, 2\n").unwrap();
+    assert_bad_input(&go(&[]), "not YAML");
+    std::fs::write(&yaml, "controller_server:\n  ros__parameters: {}\n").unwrap();
+    assert_bad_input(&go(&[]), "ros__parameters");
+}

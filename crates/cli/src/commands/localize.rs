@@ -3,7 +3,7 @@
 
 use std::io::Write;
 use std::num::NonZeroUsize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
@@ -24,6 +24,7 @@ use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map
 use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, LoggedScan, build_caster};
 
 use crate::args::{self, JsonOutput};
+use crate::commands::nav2_params::Nav2Amcl;
 use crate::commands::shared::{ScanSubset, log_records_noted};
 use crate::error::CliError;
 
@@ -69,9 +70,10 @@ pub struct LocalizeArgs {
     /// The CARMEN log (its corrected poses are the ground truth).
     #[arg(long)]
     carmen: PathBuf,
-    /// The measurement model.
+    /// The measurement model (default: `--nav2-params`' laser_model_type: beam -> beam,
+    /// likelihood_field -> amcl, likelihood_field_prob -> amcl-prob).
     #[arg(long, value_enum)]
-    model: LocalizeModel,
+    model: Option<LocalizeModel>,
     /// The caster of the beam model.
     #[arg(long, default_value = "pcddt", value_parser = args::caster_kind)]
     method: CasterKind,
@@ -79,6 +81,14 @@ pub struct LocalizeArgs {
     /// learn`'s); default nav2's (the beam weights, which sum to 1.1, renormalised).
     #[arg(long)]
     params: Option<PathBuf>,
+    /// nav2's amcl parameters: the `amcl: ros__parameters:` block of a nav2_params.yaml, read
+    /// as is (filter, motion and laser model settings; flags given here override it).
+    #[arg(long, conflicts_with = "params")]
+    nav2_params: Option<PathBuf>,
+    /// Divide the beam model's four weights by their sum (nav2's defaults sum to 1.1, which is
+    /// refused otherwise).
+    #[arg(long)]
+    renormalize: bool,
     /// A fixed number of particles (default: KLD-sampling between nav2's 500 and 2000).
     #[arg(long)]
     particles: Option<NonZeroUsize>,
@@ -88,8 +98,8 @@ pub struct LocalizeArgs {
     /// Initial belief: `truth` (a Gaussian around the first logged pose), `x,y,theta` or
     /// `x,y,theta,sxy,stheta` (standard deviations; default 0.5 m and 0.26 rad, nav2's
     /// initial_cov 0.25 and 0.068), or `global` (uniform over the free cells).
-    #[arg(long, default_value = "truth", allow_hyphen_values = true)]
-    init: String,
+    #[arg(long, allow_hyphen_values = true)]
+    init: Option<String>,
     /// The book's likelihood field: what an endpoint in an unknown cell scores. `free` (default):
     /// the cell is free space and its distance to the nearest obstacle counts (nav2's rule);
     /// `book`: q = 1 / max_range, "no information" (Table 6.3's discussion), which on maps built
@@ -106,12 +116,12 @@ pub struct LocalizeArgs {
     /// Use every K-th scan of the log.
     #[arg(long, default_value = "1")]
     every: NonZeroUsize,
-    /// Beams per scan (nav2's max_beams), evenly spaced.
-    #[arg(long, default_value = "60")]
-    max_beams: NonZeroUsize,
+    /// Beams per scan (nav2's max_beams, default 60), evenly spaced.
+    #[arg(long)]
+    max_beams: Option<NonZeroUsize>,
     /// The filter's odometry noise alpha1..alpha4 (nav2's, default 0.2 each).
-    #[arg(long, default_value = "0.2,0.2,0.2,0.2", allow_hyphen_values = true)]
-    alphas: String,
+    #[arg(long, allow_hyphen_values = true)]
+    alphas: Option<String>,
     /// The noise added to the odometry derived from the logged poses (Table 5.6's alpha1..4).
     #[arg(
         long,
@@ -179,13 +189,17 @@ fn odometry_of(
 
 fn build_model<'g>(
     args: &LocalizeArgs,
+    model: LocalizeModel,
+    nav2: Option<&Nav2Amcl>,
     grid: &'g OccupancyGrid,
     max_range: f64,
 ) -> Result<Box<dyn ScanModel + 'g>, CliError> {
+    let (z_hit, z_rand, sigma_hit) = nav2.map_or((0.5, 0.5, 0.2), |n| n.field);
+    let max_dist = nav2.map_or(2.0, |n| n.max_dist);
     let field_default = LikelihoodFieldParams {
-        z_hit: 0.5,
-        z_rand: 0.5,
-        sigma_hit: 0.2,
+        z_hit,
+        z_rand,
+        sigma_hit,
         max_range,
         distance_cap: None,
     };
@@ -202,14 +216,42 @@ fn build_model<'g>(
             },
         })
     };
-    Ok(match args.model {
+    Ok(match model {
         LocalizeModel::Beam => {
-            let params = match &args.params {
-                Some(p) => BeamParams {
+            let params = match (&args.params, nav2) {
+                (Some(p), _) => BeamParams {
                     max_range,
                     ..BeamParams::read(p)?
                 },
-                None => BeamParams {
+                (None, Some(n)) => {
+                    let p = BeamParams {
+                        max_range,
+                        ..n.beam
+                    };
+                    let p = if args.renormalize {
+                        p.renormalized()
+                    } else {
+                        p
+                    };
+                    p.validate().map_err(|source| CliError::Invalid {
+                        context: format!(
+                            "{}{}",
+                            args.nav2_params
+                                .as_deref()
+                                .unwrap_or(Path::new(""))
+                                .display(),
+                            if args.renormalize {
+                                ""
+                            } else {
+                                " (--renormalize divides the weights by their sum)"
+                            }
+                        ),
+                        source,
+                    })?;
+                    p
+                }
+                // nav2's defaults, whose weights sum to 1.1, renormalised.
+                (None, None) => BeamParams {
                     z_hit: 0.5,
                     z_short: 0.05,
                     z_max: 0.05,
@@ -234,9 +276,12 @@ fn build_model<'g>(
                 UnknownRule::Book => UnknownSpace::Book,
             }),
         )?),
-        LocalizeModel::Amcl => Box::new(AmclLikelihoodField::new(grid, field_params(Some(2.0))?)?),
+        LocalizeModel::Amcl => Box::new(AmclLikelihoodField::new(
+            grid,
+            field_params(Some(max_dist))?,
+        )?),
         LocalizeModel::AmclProb => Box::new(
-            AmclLikelihoodField::new(grid, field_params(Some(2.0))?)?
+            AmclLikelihoodField::new(grid, field_params(Some(max_dist))?)?
                 .with_aggregation(AmclAggregation::Product),
         ),
     })
@@ -288,7 +333,32 @@ fn parse_init(text: &str) -> Result<Init, CliError> {
 
 /// `localize`.
 pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
-    let a = numbers("--alphas", &args.alphas, 4)?;
+    let nav2 = args
+        .nav2_params
+        .as_deref()
+        .map(crate::commands::nav2_params::read_nav2_params)
+        .transpose()?;
+    let model = match (
+        args.model,
+        nav2.as_ref().and_then(|n| n.laser_model.as_deref()),
+    ) {
+        (Some(m), _) => m,
+        (None, Some("beam")) => LocalizeModel::Beam,
+        (None, Some("likelihood_field")) => LocalizeModel::Amcl,
+        (None, Some(_)) => LocalizeModel::AmclProb,
+        (None, None) => {
+            return Err(CliError::Argument {
+                flag: "--model".into(),
+                message: "required (beam, likelihood-field, amcl or amcl-prob), unless --nav2-params sets laser_model_type".into(),
+            });
+        }
+    };
+    let nav2_motion = nav2.as_ref().map(|n| n.filter.motion);
+    let a = match (&args.alphas, nav2_motion) {
+        (Some(text), _) => numbers("--alphas", text, 4)?,
+        (None, Some(m)) => vec![m.alpha1, m.alpha2, m.alpha3, m.alpha4],
+        (None, None) => vec![0.2; 4],
+    };
     let n = numbers("--odometry-noise", &args.odometry_noise, 4)?;
     let d = numbers("--odometry-drift", &args.odometry_drift, 2)?;
     let alphas = OdometryMotionModel {
@@ -296,7 +366,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         alpha2: a[1],
         alpha3: a[2],
         alpha4: a[3],
-        ..OdometryMotionModel::default()
+        ..nav2_motion.unwrap_or_default()
     };
     alphas.validate().map_err(|source| CliError::Invalid {
         context: "--alphas".into(),
@@ -319,7 +389,11 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             message: format!("scales must be positive, got {},{}", d[0], d[1]),
         });
     }
-    let init = parse_init(&args.init)?;
+    let init = match (&args.init, nav2.as_ref().and_then(|n| n.initial_pose)) {
+        (Some(text), _) => parse_init(text)?,
+        (None, Some(p)) => Init::Gaussian(p, 0.5, 0.26),
+        (None, None) => Init::Truth,
+    };
     for out in [&args.trajectory, &args.plot].into_iter().flatten() {
         crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
     }
@@ -331,7 +405,9 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             message: format!("{}: the picture is a PNG (name it .png)", p.display()),
         });
     }
-    let mut config = FilterConfig::default()
+    let mut config = nav2
+        .as_ref()
+        .map_or_else(FilterConfig::default, |n| n.filter)
         .with_motion(alphas)
         .with_likelihood_exponent(args.likelihood_exponent);
     if let Some(p) = args.particles {
@@ -406,12 +482,24 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             p.x, p.y
         ));
     }
-    let model = build_model(args, &grid, max_range)?;
+    if let Some(n) = &nav2 {
+        notes.extend(
+            n.warnings
+                .iter()
+                .map(|w| format!("sensor-models: warning: {w}")),
+        );
+    }
+    let scan_model = build_model(args, model, nav2.as_ref(), &grid, max_range)?;
     for note in notes {
         eprintln!("{note}");
     }
     let beam_count = records[0].scan.geometry().beam_count();
-    let step = beam_count.div_ceil(args.max_beams.get()).max(1);
+    let max_beams = args
+        .max_beams
+        .map(NonZeroUsize::get)
+        .or(nav2.as_ref().and_then(|n| n.max_beams))
+        .unwrap_or(60);
+    let step = beam_count.div_ceil(max_beams).max(1);
     let beams = BeamSelection::Every(step).indices(beam_count);
     let free = matches!(init, Init::Global).then(|| FreeSpace::new(&grid));
 
@@ -456,7 +544,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             {
                 b.set_style(style.progress_chars("=> "));
             }
-            b.set_message(format!("localize {} run {}", args.model.name(), run + 1));
+            b.set_message(format!("localize {} run {}", model.name(), run + 1));
             b
         } else {
             ProgressBar::hidden()
@@ -467,7 +555,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             if i > 0 {
                 travelled += r.pose.distance(&records[i - 1].pose);
             }
-            let report = filter.update(odom, &r.scan, &beams, model.as_ref());
+            let report = filter.update(odom, &r.scan, &beams, scan_model.as_ref());
             bar.inc(1);
             if !report.updated {
                 continue;
@@ -504,7 +592,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         let estimate: Vec<Pose2> = runs[0].iter().map(|s| s.estimate).collect();
         crate::render::plot_localization(&grid, &truth, &estimate, &clouds, path)?;
     }
-    report(args, &runs, matches!(init, Init::Global));
+    report(args, model, &runs, matches!(init, Init::Global));
     Ok(())
 }
 
@@ -548,7 +636,7 @@ fn converged_at(steps: &[Step]) -> Option<usize> {
     }
 }
 
-fn report(args: &LocalizeArgs, runs: &[Vec<Step>], global: bool) {
+fn report(args: &LocalizeArgs, model: LocalizeModel, runs: &[Vec<Step>], global: bool) {
     let steps = &runs[0];
     let n = steps.len().max(1) as f64;
     let errors: Vec<f64> = steps.iter().map(|s| s.error).collect();
@@ -563,8 +651,8 @@ fn report(args: &LocalizeArgs, runs: &[Vec<Step>], global: bool) {
     let ms = parts.iter().sum::<f64>();
     let particles = steps.iter().map(|s| s.particles as f64).sum::<f64>() / n;
     let mut out = json!({
-        "model": args.model.name(),
-        "method": (args.model == LocalizeModel::Beam).then(|| args.method.name()),
+        "model": model.name(),
+        "method": (model == LocalizeModel::Beam).then(|| args.method.name()),
         "updates": steps.len(),
         "position_rmse_m": rmse,
         "position_median_m": median(errors.clone()),
@@ -593,7 +681,7 @@ fn report(args: &LocalizeArgs, runs: &[Vec<Step>], global: bool) {
     }
     outln!(
         "{} over {} updates: position RMSE {:.3} m (median {:.3} m), heading RMSE {:.2} deg, {:.1}% within 0.2 m, {} updates over 1 m off",
-        args.model.name(),
+        model.name(),
         steps.len(),
         rmse,
         median(errors),

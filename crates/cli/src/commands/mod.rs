@@ -8,5 +8,6 @@ pub mod features;
 pub mod likelihood_field;
 pub mod localize;
 pub mod map;
+mod nav2_params;
 pub mod raycast;
 pub mod shared;

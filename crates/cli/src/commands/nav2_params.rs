@@ -1,0 +1,259 @@
+//! nav2's `amcl` parameters (the `amcl: ros__parameters:` block of nav2_params.yaml) for
+//! `localize --nav2-params`.
+
+use std::path::Path;
+
+use serde_json::{Map, Value};
+
+use sensor_models::beam::BeamParams;
+use sensor_models::localization::{FilterConfig, MotionKind, OdometryMotionModel, ResamplePolicy};
+use sensor_models::maps::Pose2;
+
+use crate::error::CliError;
+
+/// The nav2 amcl parameters this project reads; anything else is named in a warning.
+const KNOWN: &[&str] = &[
+    "alpha1",
+    "alpha2",
+    "alpha3",
+    "alpha4",
+    "alpha5",
+    "z_hit",
+    "z_short",
+    "z_max",
+    "z_rand",
+    "sigma_hit",
+    "lambda_short",
+    "laser_likelihood_max_dist",
+    "laser_model_type",
+    "robot_model_type",
+    "max_beams",
+    "min_particles",
+    "max_particles",
+    "pf_err",
+    "pf_z",
+    "recovery_alpha_slow",
+    "recovery_alpha_fast",
+    "resample_interval",
+    "update_min_d",
+    "update_min_a",
+    "set_initial_pose",
+    "initial_pose",
+    "laser_max_range",
+    "laser_min_range",
+];
+
+/// Parameters nav2 has that change nothing here (frames, topics, timing, ROS plumbing): read
+/// without a warning.
+const IGNORED: &[&str] = &[
+    "base_frame_id",
+    "global_frame_id",
+    "odom_frame_id",
+    "scan_topic",
+    "map_topic",
+    "tf_broadcast",
+    "transform_tolerance",
+    "save_pose_rate",
+    "use_sim_time",
+    "always_reset_initial_pose",
+    "first_map_only",
+    "bond_disable_heartbeat_timeout",
+    "introspection_mode",
+    "do_beamskip",
+    "beam_skip_distance",
+    "beam_skip_threshold",
+    "beam_skip_error_threshold",
+];
+
+/// What a nav2 amcl YAML sets.
+#[derive(Clone, Debug)]
+pub struct Nav2Amcl {
+    /// The filter's settings.
+    pub filter: FilterConfig,
+    /// The beam model's intrinsic parameters (max range filled in by the caller), weights as
+    /// given (nav2's defaults sum to 1.1).
+    pub beam: BeamParams,
+    /// The likelihood fields' z_hit, z_rand, sigma_hit.
+    pub field: (f64, f64, f64),
+    /// `laser_likelihood_max_dist`.
+    pub max_dist: f64,
+    /// `laser_model_type`: "beam", "likelihood_field" or "likelihood_field_prob".
+    pub laser_model: Option<String>,
+    /// `max_beams`.
+    pub max_beams: Option<usize>,
+    /// `initial_pose` when `set_initial_pose` is true.
+    pub initial_pose: Option<Pose2>,
+    /// Warnings: parameters this project does not know, and ones it reads but does not use.
+    pub warnings: Vec<String>,
+}
+
+fn bad(path: &Path, key: &str, value: &Value, reason: &str) -> CliError {
+    CliError::Argument {
+        flag: path.display().to_string(),
+        message: format!("amcl.ros__parameters.{key}: {value} {reason}"),
+    }
+}
+
+fn number(path: &Path, map: &Map<String, Value>, key: &str) -> Result<Option<f64>, CliError> {
+    match map.get(key) {
+        None => Ok(None),
+        Some(v) => match v.as_f64() {
+            Some(x) if x.is_finite() => Ok(Some(x)),
+            _ => Err(bad(path, key, v, "is not a finite number")),
+        },
+    }
+}
+
+fn count(path: &Path, map: &Map<String, Value>, key: &str) -> Result<Option<usize>, CliError> {
+    match map.get(key) {
+        None => Ok(None),
+        Some(v) => match v.as_u64() {
+            Some(n) if (1..=10_000_000).contains(&n) => Ok(Some(n as usize)),
+            _ => Err(bad(path, key, v, "is not a whole number from 1 to 1e7")),
+        },
+    }
+}
+
+/// Reads the `amcl: ros__parameters:` block of a nav2 parameters YAML (the whole
+/// nav2_params.yaml, or a file with only that block).
+///
+/// # Errors
+/// The file cannot be read, is not YAML, has no `amcl.ros__parameters` mapping, or a parameter
+/// has the wrong type or range (named with its path in the file).
+pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+    let doc: Value = serde_saphyr::from_str(&text).map_err(|e| CliError::Argument {
+        flag: path.display().to_string(),
+        message: format!(
+            "not YAML: {}",
+            e.to_string().lines().next().unwrap_or_default()
+        ),
+    })?;
+    let Some(map) = doc
+        .get("amcl")
+        .and_then(|a| a.get("ros__parameters"))
+        .and_then(Value::as_object)
+    else {
+        return Err(CliError::Argument {
+            flag: path.display().to_string(),
+            message: "has no `amcl: ros__parameters:` mapping (nav2_params.yaml's amcl block)"
+                .into(),
+        });
+    };
+    let mut warnings = Vec::new();
+    let unknown: Vec<&str> = map
+        .keys()
+        .map(String::as_str)
+        .filter(|k| !KNOWN.contains(k) && !IGNORED.contains(k))
+        .collect();
+    if !unknown.is_empty() {
+        warnings.push(format!(
+            "{}: unknown amcl parameters ignored: {}",
+            path.display(),
+            unknown.join(", ")
+        ));
+    }
+    if map.get("do_beamskip").and_then(Value::as_bool) == Some(true) {
+        warnings.push(format!(
+            "{}: do_beamskip is not applied by localize yet",
+            path.display()
+        ));
+    }
+    let d = FilterConfig::default();
+    let m = OdometryMotionModel::default();
+    let kind = match map.get("robot_model_type").map(|v| (v, v.as_str())) {
+        None => MotionKind::Differential,
+        Some((_, Some(s))) if s.ends_with("DifferentialMotionModel") || s == "differential" => {
+            MotionKind::Differential
+        }
+        Some((_, Some(s))) if s.ends_with("OmniMotionModel") || s == "omnidirectional" => {
+            MotionKind::Omni
+        }
+        Some((v, _)) => {
+            return Err(bad(
+                path,
+                "robot_model_type",
+                v,
+                "is not nav2_amcl::DifferentialMotionModel or nav2_amcl::OmniMotionModel",
+            ));
+        }
+    };
+    let motion = OdometryMotionModel {
+        alpha1: number(path, map, "alpha1")?.unwrap_or(m.alpha1),
+        alpha2: number(path, map, "alpha2")?.unwrap_or(m.alpha2),
+        alpha3: number(path, map, "alpha3")?.unwrap_or(m.alpha3),
+        alpha4: number(path, map, "alpha4")?.unwrap_or(m.alpha4),
+        alpha5: number(path, map, "alpha5")?.unwrap_or(m.alpha5),
+        kind,
+    };
+    let filter = FilterConfig::default()
+        .with_motion(motion)
+        .with_min_particles(count(path, map, "min_particles")?.unwrap_or(d.min_particles))
+        .with_max_particles(count(path, map, "max_particles")?.unwrap_or(d.max_particles))
+        .with_kld_err(number(path, map, "pf_err")?.unwrap_or(d.kld_err))
+        .with_kld_z(number(path, map, "pf_z")?.unwrap_or(d.kld_z))
+        .with_recovery_alpha_slow(
+            number(path, map, "recovery_alpha_slow")?.unwrap_or(d.recovery_alpha_slow),
+        )
+        .with_recovery_alpha_fast(
+            number(path, map, "recovery_alpha_fast")?.unwrap_or(d.recovery_alpha_fast),
+        )
+        .with_resample(ResamplePolicy::Every(
+            count(path, map, "resample_interval")?.unwrap_or(1),
+        ))
+        .with_update_min_d(number(path, map, "update_min_d")?.unwrap_or(d.update_min_d))
+        .with_update_min_a(number(path, map, "update_min_a")?.unwrap_or(d.update_min_a));
+    filter.validate().map_err(|source| CliError::Invalid {
+        context: format!("{}: amcl.ros__parameters", path.display()),
+        source,
+    })?;
+    let get = |key: &str, default: f64| -> Result<f64, CliError> {
+        Ok(number(path, map, key)?.unwrap_or(default))
+    };
+    let beam = BeamParams {
+        z_hit: get("z_hit", 0.5)?,
+        z_short: get("z_short", 0.05)?,
+        z_max: get("z_max", 0.05)?,
+        z_rand: get("z_rand", 0.5)?,
+        sigma_hit: get("sigma_hit", 0.2)?,
+        lambda_short: get("lambda_short", 0.1)?,
+        max_range: 1.0,
+    };
+    let laser_model = match map.get("laser_model_type") {
+        None => None,
+        Some(Value::String(s))
+            if ["beam", "likelihood_field", "likelihood_field_prob"].contains(&s.as_str()) =>
+        {
+            Some(s.clone())
+        }
+        Some(v) => {
+            return Err(bad(
+                path,
+                "laser_model_type",
+                v,
+                "is not beam, likelihood_field or likelihood_field_prob",
+            ));
+        }
+    };
+    let initial_pose = if map.get("set_initial_pose").and_then(Value::as_bool) == Some(true) {
+        let p = map.get("initial_pose").and_then(Value::as_object);
+        let f = |k: &str| {
+            p.and_then(|p| p.get(k))
+                .and_then(Value::as_f64)
+                .unwrap_or(0.0)
+        };
+        Some(Pose2::new(f("x"), f("y"), f("yaw")))
+    } else {
+        None
+    };
+    Ok(Nav2Amcl {
+        filter,
+        beam,
+        field: (beam.z_hit, beam.z_rand, beam.sigma_hit),
+        max_dist: get("laser_likelihood_max_dist", 2.0)?,
+        laser_model,
+        max_beams: count(path, map, "max_beams")?,
+        initial_pose,
+        warnings,
+    })
+}
