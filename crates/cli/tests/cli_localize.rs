@@ -315,3 +315,48 @@ fn nav2_params_are_read_as_is() {
     std::fs::write(&yaml, "controller_server:\n  ros__parameters: {}\n").unwrap();
     assert_bad_input(&go(&[]), "ros__parameters");
 }
+
+#[test]
+fn the_corrupted_log_is_written_and_runs_the_same() {
+    let (dir, log, map) = setup("localize_write_log");
+    let written = dir.join("corrupted.log.gz");
+    let base = [
+        "localize",
+        "--map",
+        map.to_str().unwrap(),
+        "--carmen",
+        log.to_str().unwrap(),
+        "--model",
+        "likelihood-field",
+        "--particles",
+        "300",
+        "--seed",
+        "4",
+        "--json",
+    ];
+    let mut with_log = base.to_vec();
+    with_log.extend(["--write-log", written.to_str().unwrap()]);
+    let first = run(&with_log);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let a = json_of(&first);
+    // The written log carries the corrupted odometry: localize uses it as the log's own.
+    let mut again = base.to_vec();
+    again[4] = written.to_str().unwrap();
+    let second = run(&again);
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert!(
+        stderr.contains("the log's own odometry is used"),
+        "{stderr}"
+    );
+    let b = json_of(&second);
+    assert_eq!(a["updates"], b["updates"]);
+    let (ra, rb) = (
+        a["position_rmse_m"].as_f64().unwrap(),
+        b["position_rmse_m"].as_f64().unwrap(),
+    );
+    assert!((ra - rb).abs() < 0.05, "{ra} vs {rb}");
+}

@@ -138,6 +138,11 @@ pub struct LocalizeArgs {
     /// Write the estimated path as CSV (update, t, x, y, theta, truth x, y, theta, error m).
     #[arg(long)]
     trajectory: Option<PathBuf>,
+    /// Write the log the filter ran on (CARMEN FLASER lines, `.gz` compressed by name): the
+    /// corrected poses kept, the odometry fields replaced by the odometry the filter saw, so
+    /// that another localizer can run on exactly the same input.
+    #[arg(long)]
+    write_log: Option<PathBuf>,
     /// Draw the map, the true path (green), the estimated path (red) and five particle clouds
     /// along the way (blue) as a PNG (the first run).
     #[arg(long)]
@@ -394,7 +399,10 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         (None, Some(p)) => Init::Gaussian(p, 0.5, 0.26),
         (None, None) => Init::Truth,
     };
-    for out in [&args.trajectory, &args.plot].into_iter().flatten() {
+    for out in [&args.trajectory, &args.plot, &args.write_log]
+        .into_iter()
+        .flatten()
+    {
         crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
     }
     if let Some(p) = &args.plot
@@ -488,6 +496,9 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
                 .iter()
                 .map(|w| format!("sensor-models: warning: {w}")),
         );
+    }
+    if let Some(out) = &args.write_log {
+        write_log(out, &records, &odometry)?;
     }
     let scan_model = build_model(args, model, nav2.as_ref(), &grid, max_range)?;
     for note in notes {
@@ -594,6 +605,56 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     }
     report(args, model, &runs, matches!(init, Init::Global));
     Ok(())
+}
+
+/// The records as CARMEN FLASER lines with `odometry` in the odometry fields (both poses the
+/// laser's, the robot's taken forward by the mounting offset, as the reader expects).
+fn write_log(path: &Path, records: &[LoggedScan], odometry: &[Pose2]) -> Result<(), CliError> {
+    use std::fmt::Write as _;
+    let offset = records[0].scan.geometry().sensor_pose().x;
+    let mut text = String::from(
+        "# written by sensor-models localize: corrected poses kept, odometry fields replaced\n",
+    );
+    let _ = writeln!(
+        text,
+        "PARAM robot_frontlaser_offset {offset} sensor-models 0"
+    );
+    for (r, odom) in records.iter().zip(odometry) {
+        let g = r.scan.geometry();
+        let n = g.beam_count();
+        let span = if n % 2 == 1 && n > 1 { n - 1 } else { n };
+        let flaser = (g.angle_min() + std::f64::consts::FRAC_PI_2).abs() < 1e-9
+            && (g.angle_increment() - std::f64::consts::PI / span as f64).abs() < 1e-9
+            && g.sensor_pose() == Pose2::new(offset, 0.0, 0.0);
+        if !flaser {
+            return Err(CliError::Argument {
+                flag: "--write-log".into(),
+                message: format!(
+                    "the scan of line {} is not a FLASER scan (180 degrees from -90, the laser {offset} m ahead): only FLASER logs can be written",
+                    r.line
+                ),
+            });
+        }
+        let laser = r.pose * Pose2::new(offset, 0.0, 0.0);
+        let odom = *odom * Pose2::new(offset, 0.0, 0.0);
+        let _ = write!(text, "FLASER {n}");
+        for z in r.scan.ranges() {
+            let _ = write!(text, " {z}");
+        }
+        let _ = writeln!(
+            text,
+            " {:.6} {:.6} {:.6} {:.6} {:.6} {:.6} {} sensor-models {}",
+            laser.x, laser.y, laser.theta, odom.x, odom.y, odom.theta, r.timestamp, r.timestamp
+        );
+    }
+    let bytes = if path.extension().is_some_and(|e| e == "gz") {
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+        std::io::Write::write_all(&mut enc, text.as_bytes()).map_err(|e| CliError::io(path, e))?;
+        enc.finish().map_err(|e| CliError::io(path, e))?
+    } else {
+        text.into_bytes()
+    };
+    sensor_models::core::write_atomically(path, &bytes).map_err(|e| CliError::io(path, e))
 }
 
 fn write_trajectory(path: &std::path::Path, steps: &[Step]) -> Result<(), CliError> {
