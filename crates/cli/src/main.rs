@@ -48,7 +48,7 @@ enum Command {
     /// Every model scored on real scans: discrimination, localization, predictive fit, time.
     Evaluate(commands::evaluate::EvaluateArgs),
     /// Monte Carlo localization over a CARMEN log with any model, against its corrected poses.
-    Localize(commands::localize::LocalizeArgs),
+    Localize(Box<commands::localize::LocalizeArgs>),
     /// The main job on the built-in office map: writes pictures and prints a summary.
     Demo(commands::demo::DemoArgs),
 }
