@@ -46,16 +46,7 @@ fn update(c: &mut Criterion) {
         distance_cap: Some(2.0),
         ..field
     };
-    let beam = BeamParams {
-        z_hit: 0.5,
-        z_short: 0.05,
-        z_max: 0.05,
-        z_rand: 0.5,
-        sigma_hit: 0.2,
-        lambda_short: 0.1,
-        max_range,
-    }
-    .renormalized();
+    let beam = BeamParams::nav2_defaults(max_range).renormalized();
     let models: Vec<(&str, Box<dyn ScanModel>)> = vec![
         (
             "likelihood-field",

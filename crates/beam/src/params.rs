@@ -12,8 +12,7 @@ use sensor_models_core::{InvalidValue, Validate};
 /// ```
 /// use sensor_models_beam::BeamParams;
 /// // nav2's defaults sum to 1.1: refused until renormalized on purpose.
-/// let nav2 = BeamParams { z_hit: 0.5, z_short: 0.05, z_max: 0.05, z_rand: 0.5,
-///                         sigma_hit: 0.2, lambda_short: 0.1, max_range: 12.0 };
+/// let nav2 = BeamParams::nav2_defaults(12.0);
 /// assert!(nav2.validate().is_err());
 /// let fixed = nav2.renormalized();
 /// assert!(fixed.validate().is_ok());
@@ -64,6 +63,21 @@ fn bad(field: &'static str, value: f64, reason: &str) -> InvalidValue {
 }
 
 impl BeamParams {
+    /// nav2_amcl's defaults for the beam model (z_hit 0.5, z_short 0.05, z_max 0.05, z_rand 0.5,
+    /// sigma_hit 0.2, lambda_short 0.1) at `max_range`: the weights sum to 1.1, so this does
+    /// not validate until [`BeamParams::renormalized`].
+    pub fn nav2_defaults(max_range: f64) -> Self {
+        Self {
+            z_hit: 0.5,
+            z_short: 0.05,
+            z_max: 0.05,
+            z_rand: 0.5,
+            sigma_hit: 0.2,
+            lambda_short: 0.1,
+            max_range,
+        }
+    }
+
     /// The four mixing weights in order hit, short, max, rand.
     pub fn weights(&self) -> [f64; 4] {
         [self.z_hit, self.z_short, self.z_max, self.z_rand]

@@ -2,6 +2,9 @@
 //! every model tracks it, the report has its keys, the trajectory is written, bad input is
 //! refused with one line.
 
+use std::path::Path;
+use std::process::Output;
+
 use sensor_models::maps::{Pose2, office, save_map};
 
 mod common;
@@ -34,6 +37,19 @@ fn simulated_log() -> String {
     simulated_log_along(&drive())
 }
 
+/// Runs `localize --map MAP --carmen LOG` with more arguments.
+fn localize(map: &Path, log: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "localize",
+        "--map",
+        map.to_str().unwrap(),
+        "--carmen",
+        log.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
 fn setup(name: &str) -> (std::path::PathBuf, std::path::PathBuf, std::path::PathBuf) {
     let dir = tmp(name);
     let log = dir.join("sim.log");
@@ -48,22 +64,21 @@ fn every_model_tracks_the_simulated_run() {
     let (dir, log, map) = setup("localize");
     for model in ["beam", "likelihood-field", "amcl-prob"] {
         let trajectory = dir.join(format!("{model}.csv"));
-        let v = json_of(&run(&[
-            "localize",
-            "--map",
-            map.to_str().unwrap(),
-            "--carmen",
-            log.to_str().unwrap(),
-            "--model",
-            model,
-            "--particles",
-            "300",
-            "--seed",
-            "3",
-            "--trajectory",
-            trajectory.to_str().unwrap(),
-            "--json",
-        ]));
+        let v = json_of(&localize(
+            &map,
+            &log,
+            &[
+                "--model",
+                model,
+                "--particles",
+                "300",
+                "--seed",
+                "3",
+                "--trajectory",
+                trajectory.to_str().unwrap(),
+                "--json",
+            ],
+        ));
         for key in [
             "model",
             "updates",
@@ -100,19 +115,18 @@ fn every_model_tracks_the_simulated_run() {
 fn the_plot_is_a_png_of_the_run() {
     let (dir, log, map) = setup("localize_plot");
     let png = dir.join("run.png");
-    let out = run(&[
-        "localize",
-        "--map",
-        map.to_str().unwrap(),
-        "--carmen",
-        log.to_str().unwrap(),
-        "--model",
-        "likelihood-field",
-        "--particles",
-        "200",
-        "--plot",
-        png.to_str().unwrap(),
-    ]);
+    let out = localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "likelihood-field",
+            "--particles",
+            "200",
+            "--plot",
+            png.to_str().unwrap(),
+        ],
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -124,17 +138,11 @@ fn the_plot_is_a_png_of_the_run() {
     let has = |c: [u8; 3]| img.pixels().any(|p| p.0 == c);
     assert!(has([20, 160, 40]) && has([220, 30, 30]) && has([40, 90, 220]));
     let svg = dir.join("run.svg");
-    let out = run(&[
-        "localize",
-        "--map",
-        map.to_str().unwrap(),
-        "--carmen",
-        log.to_str().unwrap(),
-        "--model",
-        "amcl",
-        "--plot",
-        svg.to_str().unwrap(),
-    ]);
+    let out = localize(
+        &map,
+        &log,
+        &["--model", "amcl", "--plot", svg.to_str().unwrap()],
+    );
     assert_bad_input(&out, "--plot");
     assert!(!svg.exists());
 }
@@ -142,22 +150,21 @@ fn the_plot_is_a_png_of_the_run() {
 #[test]
 fn global_localization_reports_convergence() {
     let (_dir, log, map) = setup("localize_global");
-    let v = json_of(&run(&[
-        "localize",
-        "--map",
-        map.to_str().unwrap(),
-        "--carmen",
-        log.to_str().unwrap(),
-        "--model",
-        "likelihood-field",
-        "--init",
-        "global",
-        "--particles",
-        "3000",
-        "--runs",
-        "2",
-        "--json",
-    ]));
+    let v = json_of(&localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "likelihood-field",
+            "--init",
+            "global",
+            "--particles",
+            "3000",
+            "--runs",
+            "2",
+            "--json",
+        ],
+    ));
     let g = &v["global"];
     assert_eq!(g["runs"], 2, "{v}");
     assert!(g["converged_runs"].as_u64().is_some(), "{v}");
@@ -167,24 +174,7 @@ fn global_localization_reports_convergence() {
 #[test]
 fn bad_input_is_refused_in_one_line() {
     let (dir, log, map) = setup("localize_bad");
-    let base = |extra: &[&str]| {
-        let mut a = vec![
-            "localize",
-            "--map",
-            map.to_str().unwrap(),
-            "--carmen",
-            log.to_str().unwrap(),
-            "--model",
-            "amcl",
-        ];
-        a.extend_from_slice(extra);
-        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
-    };
-    let go = |extra: &[&str]| {
-        let a = base(extra);
-        let r: Vec<&str> = a.iter().map(String::as_str).collect();
-        run(&r)
-    };
+    let go = |extra: &[&str]| localize(&map, &log, &[&["--model", "amcl"], extra].concat());
     assert_bad_input(&go(&["--particles", "0"]), "--particles");
     assert_bad_input(&go(&["--init", "1,2"]), "--init");
     assert_bad_input(&go(&["--kld", "100,10"]), "--kld");
@@ -210,15 +200,7 @@ fn bad_input_is_refused_in_one_line() {
         })
         .collect();
     std::fs::write(&far, shifted).unwrap();
-    let out = run(&[
-        "localize",
-        "--map",
-        map.to_str().unwrap(),
-        "--carmen",
-        far.to_str().unwrap(),
-        "--model",
-        "amcl",
-    ]);
+    let out = localize(&map, &far, &["--model", "amcl"]);
     assert_bad_input(&out, "off the map");
 }
 
@@ -260,23 +242,9 @@ fn nav2_params_are_read_as_is() {
     let (dir, log, map) = setup("localize_nav2");
     let yaml = dir.join("nav2_params.yaml");
     std::fs::write(&yaml, NAV2_YAML).unwrap();
-    let args = |extra: &[&str]| {
-        let mut a = vec![
-            "localize".to_string(),
-            "--map".into(),
-            map.to_str().unwrap().into(),
-            "--carmen".into(),
-            log.to_str().unwrap().into(),
-            "--nav2-params".into(),
-            yaml.to_str().unwrap().into(),
-            "--json".into(),
-        ];
-        a.extend(extra.iter().map(|s| s.to_string()));
-        a
-    };
     let go = |extra: &[&str]| {
-        let a = args(extra);
-        run(&a.iter().map(String::as_str).collect::<Vec<_>>())
+        let head = ["--nav2-params", yaml.to_str().unwrap(), "--json"];
+        localize(&map, &log, &[&head[..], extra].concat())
     };
     // laser_model_type likelihood_field_prob picks AMCL's product; the unknown key is named.
     let out = go(&[]);
@@ -321,11 +289,6 @@ fn the_corrupted_log_is_written_and_runs_the_same() {
     let (dir, log, map) = setup("localize_write_log");
     let written = dir.join("corrupted.log.gz");
     let base = [
-        "localize",
-        "--map",
-        map.to_str().unwrap(),
-        "--carmen",
-        log.to_str().unwrap(),
         "--model",
         "likelihood-field",
         "--particles",
@@ -334,9 +297,11 @@ fn the_corrupted_log_is_written_and_runs_the_same() {
         "4",
         "--json",
     ];
-    let mut with_log = base.to_vec();
-    with_log.extend(["--write-log", written.to_str().unwrap()]);
-    let first = run(&with_log);
+    let first = localize(
+        &map,
+        &log,
+        &[&base[..], &["--write-log", written.to_str().unwrap()]].concat(),
+    );
     assert!(
         first.status.success(),
         "{}",
@@ -344,9 +309,7 @@ fn the_corrupted_log_is_written_and_runs_the_same() {
     );
     let a = json_of(&first);
     // The written log carries the corrupted odometry: localize uses it as the log's own.
-    let mut again = base.to_vec();
-    again[4] = written.to_str().unwrap();
-    let second = run(&again);
+    let second = localize(&map, &written, &base);
     let stderr = String::from_utf8_lossy(&second.stderr);
     assert!(
         stderr.contains("the log's own odometry is used"),

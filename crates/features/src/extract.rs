@@ -200,7 +200,7 @@ fn runs(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Vec<Run> {
         k += 1;
     }
     // A full-circle scan wraps: its last run continues into its first.
-    let full_circle = (n as f64 * dphi) >= std::f64::consts::TAU - 0.5 * dphi;
+    let full_circle = is_full_circle(scan);
     let first_open = scan.ranges.first().is_some_and(|&r| valid(r));
     if full_circle
         && first_open
@@ -219,12 +219,18 @@ fn runs(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Vec<Run> {
     out
 }
 
+/// Whether the beams cover the whole turn (to half a beam), so that the last beam neighbours
+/// the first.
+fn is_full_circle(scan: &ScanPoints<'_>) -> bool {
+    let dphi = scan.angle_increment.abs();
+    scan.ranges.len() as f64 * dphi >= std::f64::consts::TAU - 0.5 * dphi
+}
+
 /// Whether the readings just outside a run lie behind its ends (or return nothing): what a
 /// free-standing object shows at both silhouettes, and a wall's end or a recess does not.
 fn stands_free(scan: &ScanPoints<'_>, run: &Run, margin: f64) -> bool {
     let n = scan.ranges.len() as i64;
-    let full_circle =
-        (scan.ranges.len() as f64 * scan.angle_increment.abs()) >= std::f64::consts::TAU * 0.999;
+    let full_circle = is_full_circle(scan);
     let behind = |end: usize, step: i64| {
         let end_range = f64::from(scan.ranges[end]);
         let mut k = end as i64 + step;

@@ -256,16 +256,7 @@ fn build_model<'g>(
                     p
                 }
                 // nav2's defaults, whose weights sum to 1.1, renormalised.
-                (None, None) => BeamParams {
-                    z_hit: 0.5,
-                    z_short: 0.05,
-                    z_max: 0.05,
-                    z_rand: 0.5,
-                    sigma_hit: 0.2,
-                    lambda_short: 0.1,
-                    max_range,
-                }
-                .renormalized(),
+                (None, None) => BeamParams::nav2_defaults(max_range).renormalized(),
             };
             let caster = build_caster(args.method, grid, max_range, CasterOptions::default())?;
             Box::new(BeamScanModel::new(

@@ -210,14 +210,15 @@ pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, CliError> {
     let get = |key: &str, default: f64| -> Result<f64, CliError> {
         Ok(number(path, map, key)?.unwrap_or(default))
     };
+    let nav2 = BeamParams::nav2_defaults(1.0);
     let beam = BeamParams {
-        z_hit: get("z_hit", 0.5)?,
-        z_short: get("z_short", 0.05)?,
-        z_max: get("z_max", 0.05)?,
-        z_rand: get("z_rand", 0.5)?,
-        sigma_hit: get("sigma_hit", 0.2)?,
-        lambda_short: get("lambda_short", 0.1)?,
-        max_range: 1.0,
+        z_hit: get("z_hit", nav2.z_hit)?,
+        z_short: get("z_short", nav2.z_short)?,
+        z_max: get("z_max", nav2.z_max)?,
+        z_rand: get("z_rand", nav2.z_rand)?,
+        sigma_hit: get("sigma_hit", nav2.sigma_hit)?,
+        lambda_short: get("lambda_short", nav2.lambda_short)?,
+        ..nav2
     };
     let laser_model = match map.get("laser_model_type") {
         None => None,

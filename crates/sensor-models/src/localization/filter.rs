@@ -4,8 +4,8 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use sensor_models_core::{
-    InvalidValue, Pose2, RangeScan, ScanModel, effective_sample_size, log_sum_exp,
-    normalize_log_weights, wrap_angle,
+    InvalidValue, Pose2, RangeScan, ScanModel, add_log_likelihoods, effective_sample_size,
+    log_sum_exp, normalize_log_weights, wrap_angle,
 };
 use sensor_models_maps::{CellState, OccupancyGrid};
 
@@ -397,22 +397,9 @@ impl ParticleFilter {
         let t = std::time::Instant::now();
         let mut ll = vec![0.0; self.poses.len()];
         model.scan_log_likelihoods(scan, beams, &self.poses, &mut ll);
-        // Augmented MCL: the weighted average likelihood, in logs.
-        let exponent = self.config.likelihood_exponent;
-        let weighted: Vec<f64> = self
-            .log_weights
-            .iter()
-            .zip(&ll)
-            .map(|(w, l)| {
-                if *l == f64::NEG_INFINITY {
-                    f64::NEG_INFINITY
-                } else {
-                    w + exponent * l
-                }
-            })
-            .collect();
-        let log_w_avg = log_sum_exp(&weighted);
-        self.log_weights = weighted;
+        add_log_likelihoods(&mut self.log_weights, &ll, self.config.likelihood_exponent);
+        // Augmented MCL's weighted average likelihood: the weights were normalised before.
+        let log_w_avg = log_sum_exp(&self.log_weights);
         normalize_log_weights(&mut self.log_weights);
         self.track_averages(log_w_avg);
         report.seconds[1] = t.elapsed().as_secs_f64();
