@@ -198,8 +198,10 @@ impl SensorTable {
     /// ln p(z | z*) for ranges in metres.
     #[inline]
     pub fn log_p(&self, z_star: f32, z: f32) -> f32 {
-        let a = ((z_star * self.inv_res) as usize).min(self.n - 1);
-        let b = ((z * self.inv_res) as usize).min(self.n - 1);
+        // i32 conversions: a saturating float-to-usize costs several instructions more.
+        let last = self.n as i32 - 1;
+        let a = ((z_star * self.inv_res) as i32).clamp(0, last) as usize;
+        let b = ((z * self.inv_res) as i32).clamp(0, last) as usize;
         self.table[a * self.n + b]
     }
 }

@@ -2,6 +2,7 @@
 
 use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2, wrap_angle};
 
+use crate::batch::StartFrame;
 use crate::error::{RaycastError, invalid};
 use sensor_models_core::ScanGeometry;
 
@@ -47,6 +48,7 @@ pub struct CastGrid {
     unknown: UnknownCells,
     max_range: f32,
     max_range_cells: f64,
+    frame: StartFrame,
 }
 
 /// A cell rays pass through.
@@ -61,23 +63,6 @@ pub(crate) const OUTSIDE_CELL: u8 = 2;
 pub(crate) fn floor_i64(x: f64) -> i64 {
     let t = x as i64;
     t - i64::from(x < t as f64)
-}
-
-/// The heading bin (of `bins` over the full circle) nearest to `heading`, for headings in
-/// [-4 pi, 4 pi]; `scale = bins / (2 pi)`. No libm call and no integer division.
-#[inline(always)]
-pub(crate) fn heading_bin(heading: f64, scale: f64, bins: usize) -> usize {
-    let n = bins as f64;
-    let x = heading * scale + 0.5 + 4.0 * n;
-    let x = if x > 0.0 { x } else { 0.0 };
-    let whole = x as usize;
-    let turns = (x * (1.0 / n)) as usize;
-    let b = whole.wrapping_sub(turns * bins);
-    if b >= bins {
-        b.wrapping_sub(bins).min(bins - 1)
-    } else {
-        b
-    }
 }
 
 impl CastGrid {
@@ -122,7 +107,14 @@ impl CastGrid {
             unknown,
             max_range: max_range as f32,
             max_range_cells,
+            frame: StartFrame::new(&geometry),
         })
+    }
+
+    /// The pose-to-grid transform of batched casts.
+    #[inline(always)]
+    pub(crate) fn frame(&self) -> &StartFrame {
+        &self.frame
     }
 
     /// The grid's geometry.

@@ -20,11 +20,13 @@
 
 use std::f64::consts::TAU;
 
-use sensor_models_maps::{OccupancyGrid, Pose2, wrap_angle};
+use sensor_models_maps::{OccupancyGrid, Pose2};
 
-use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, heading_bin};
+use crate::batch::{HeadingBins, ScanFrame};
+use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster};
 use crate::error::{RaycastError, invalid};
 use crate::method::CasterOptions;
+use crate::prefetch::prefetch;
 use sensor_models_core::ScanGeometry;
 
 /// One heading direction's lanes.
@@ -59,8 +61,7 @@ pub struct CddtCaster {
     intervals: Vec<[u16; 2]>,
     /// Interval units per cell (16, or fewer for maps wider than 4062 cells along a lane).
     quant: f32,
-    /// bins / (2 pi).
-    scale: f64,
+    headings: HeadingBins,
     /// Metres per cell.
     resolution: f32,
 }
@@ -149,7 +150,7 @@ impl CddtCaster {
             offsets,
             intervals,
             quant: quant as f32,
-            scale: bins as f64 / TAU,
+            headings: HeadingBins::new(bins),
             resolution: grid.geometry().resolution() as f32,
         })
     }
@@ -173,7 +174,12 @@ impl CddtCaster {
     /// Where a ray from grid point (u, v) at `heading` runs: its bin's lane and x'.
     #[inline(always)]
     fn locate(&self, u: f64, v: f64, heading: f64) -> LaneQuery {
-        let b = heading_bin(heading, self.scale, self.bins);
+        self.locate_in_bin(u, v, self.headings.bin(heading))
+    }
+
+    /// As [`CddtCaster::locate`], the heading's bin given.
+    #[inline(always)]
+    fn locate_in_bin(&self, u: f64, v: f64, b: usize) -> LaneQuery {
         let half = self.bins / 2;
         let (set, forward) = if b < half {
             (&self.sets[b], true)
@@ -182,11 +188,8 @@ impl CddtCaster {
         };
         let x = u * set.cos + v * set.sin;
         let y = -u * set.sin + v * set.cos - set.y_min;
-        let lane = if y > 0.0 {
-            (y as usize).min(set.lanes - 1)
-        } else {
-            0
-        };
+        // i32 conversions (saturating, NaN to 0): far cheaper than a float-to-usize.
+        let lane = (y as i32).clamp(0, set.lanes as i32 - 1) as usize;
         // The neighbouring lane on the far side of the start from this lane's centre line.
         let other = if y - lane as f64 >= 0.5 {
             lane + 1
@@ -237,6 +240,50 @@ impl CddtCaster {
             }
             let exit = f32::from(lane[i - 1][1]);
             if exit >= x { None } else { Some(x - exit) }
+        }
+    }
+}
+
+impl CddtCaster {
+    /// Expected scans of `robots` (`beams.len()` ranges each), one robot after another.
+    fn scans_serial(
+        &self,
+        robots: &[Pose2],
+        scan: &ScanGeometry,
+        beams: &[usize],
+        out: &mut [f32],
+    ) {
+        let n = beams.len();
+        let max = self.grid.max_range();
+        let frame = self.grid.frame();
+        let scan_frame = ScanFrame::new(self.grid.geometry(), scan);
+        let per_radian = self.headings.per_radian();
+        let step = scan.angle_increment() * per_radian;
+        const CHUNK: usize = 64;
+        let mut queries = [LaneQuery::default(); CHUNK];
+        let mut bounds = [(0u32, 0u32); CHUNK];
+        for (robot, o) in robots.iter().zip(out.chunks_mut(n)) {
+            let (start, base) = scan_frame.sensor(frame, robot);
+            if !start.fast {
+                o.fill(max);
+                continue;
+            }
+            if self.grid.is_obstacle_at(start.u, start.v) {
+                o.fill(0.0);
+                continue;
+            }
+            let (u, v, position) = (start.u, start.v, base * per_radian);
+            for (bs, os) in beams.chunks(CHUNK).zip(o.chunks_mut(CHUNK)) {
+                for ((q, b), &k) in queries.iter_mut().zip(bounds.iter_mut()).zip(bs) {
+                    let bin = self.headings.bin_of_position(position + k as f64 * step);
+                    *q = self.locate_in_bin(u, v, bin);
+                    *b = self.lane_bounds(q.lane);
+                    prefetch(&self.intervals, ((b.0 + b.1) / 2) as usize);
+                }
+                for ((o, q), &b) in os.iter_mut().zip(&queries).zip(&bounds) {
+                    *o = self.answer(q, b);
+                }
+            }
         }
     }
 }
@@ -401,36 +448,68 @@ impl RangeCaster for CddtCaster {
         self.answer(&q, self.lane_bounds(q.lane))
     }
 
-    /// All beams share the sensor's start: its obstacle test runs once, and the beams go in two
-    /// passes (find every lane and its bounds, then search), so that the processor overlaps the
-    /// memory reads of different beams.
-    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
-        assert_eq!(beams.len(), out.len(), "one output per beam");
-        let max = self.grid.max_range();
-        let sensor = scan.sensor_in_world(robot);
-        let Some((u, v, _)) = self.grid.start(&sensor) else {
-            out.fill(max);
-            return;
-        };
-        if self.grid.is_obstacle_at(u, v) {
-            out.fill(0.0);
-            return;
-        }
-        let turn = wrap_angle(robot.theta - self.grid.geometry().origin().theta);
-        let base = turn + wrap_angle(scan.sensor_pose().theta + scan.angle_min());
-        let inc = scan.angle_increment();
+    /// Two passes per chunk of rays: locate each (lane, interval bounds, a prefetch of the
+    /// search's first probe), then search, so that the memory reads of many rays overlap.
+    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
+        assert_eq!(poses.len(), out.len(), "one output per pose");
+        let frame = self.grid.frame();
         const CHUNK: usize = 64;
         let mut queries = [LaneQuery::default(); CHUNK];
         let mut bounds = [(0u32, 0u32); CHUNK];
-        for (bs, os) in beams.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-            for ((q, b), &k) in queries.iter_mut().zip(bounds.iter_mut()).zip(bs) {
-                *q = self.locate(u, v, base + k as f64 * inc);
+        let mut fast = [false; CHUNK];
+        for (ps, os) in poses.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            for (((q, b), f), pose) in queries.iter_mut().zip(&mut bounds).zip(&mut fast).zip(ps) {
+                let s = frame.start(pose);
+                *f = s.fast && !self.grid.is_obstacle_at(s.u, s.v);
+                *q = self.locate(s.u, s.v, if s.fast { s.heading } else { 0.0 });
                 *b = self.lane_bounds(q.lane);
+                prefetch(&self.intervals, ((b.0 + b.1) / 2) as usize);
             }
-            for ((o, q), &b) in os.iter_mut().zip(&queries).zip(&bounds) {
-                *o = self.answer(q, b);
+            for ((((o, q), &b), &f), pose) in
+                os.iter_mut().zip(&queries).zip(&bounds).zip(&fast).zip(ps)
+            {
+                *o = if f {
+                    self.answer(q, b)
+                } else {
+                    self.cast(pose)
+                };
             }
         }
+    }
+
+    /// All beams share the sensor's start: its obstacle test runs once, and the beams go in two
+    /// passes (find every lane and its bounds, prefetching the search's first probe, then
+    /// search), so that the processor overlaps the memory reads of different beams.
+    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
+        assert_eq!(beams.len(), out.len(), "one output per beam");
+        self.scans_serial(std::slice::from_ref(robot), scan, beams, out);
+    }
+
+    /// As [`RangeCaster::expected_scan`] for each pose, the scan's constants computed once; in
+    /// parallel with the `parallel` feature.
+    fn expected_scans(
+        &self,
+        robots: &[Pose2],
+        scan: &ScanGeometry,
+        beams: &[usize],
+        out: &mut [f32],
+    ) {
+        let n = beams.len();
+        assert_eq!(out.len(), robots.len() * n, "beams.len() outputs per pose");
+        if n == 0 {
+            return;
+        }
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            if robots.len() >= 64 {
+                out.par_chunks_mut(n * 32)
+                    .zip(robots.par_chunks(32))
+                    .for_each(|(o, r)| self.scans_serial(r, scan, beams, o));
+                return;
+            }
+        }
+        self.scans_serial(robots, scan, beams, out);
     }
 
     fn name(&self) -> &'static str {

@@ -53,6 +53,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod batch;
 mod bresenham;
 mod carmen;
 mod caster;
@@ -63,6 +64,7 @@ mod lut;
 mod mapping;
 mod marching;
 mod method;
+mod prefetch;
 mod sentinel;
 
 pub use bresenham::BresenhamCaster;

@@ -2,12 +2,15 @@
 
 use std::f64::consts::TAU;
 
+use sensor_models_core::ScanGeometry;
 use sensor_models_maps::{OccupancyGrid, Pose2};
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, heading_bin};
+use crate::batch::{HeadingBins, ScanFrame};
+use crate::caster::{CastGrid, GridRay, RangeCaster};
 use crate::error::{RaycastError, invalid};
 use crate::marching::MarchingCaster;
 use crate::method::CasterOptions;
+use crate::prefetch::prefetch;
 
 /// The default memory budget of a lookup table: 1 GiB.
 pub const DEFAULT_LUT_BUDGET: u64 = 1 << 30;
@@ -26,8 +29,7 @@ pub struct LookupTableCaster {
     /// Ranges, `[cell * bins + bin]`, in units of `quantum` metres.
     table: Vec<u16>,
     quantum: f32,
-    /// bins / (2 pi).
-    scale: f64,
+    headings: HeadingBins,
 }
 
 impl LookupTableCaster {
@@ -111,13 +113,60 @@ impl LookupTableCaster {
             bins,
             table,
             quantum,
-            scale: bins as f64 / TAU,
+            headings: HeadingBins::new(bins),
         })
     }
 
     /// Heading bins over the full circle.
     pub fn bins(&self) -> usize {
         self.bins
+    }
+}
+
+impl LookupTableCaster {
+    /// Expected scans of `robots`, in chunks: first each pose's table row (prefetched), then
+    /// the beams of each row.
+    fn scans_serial(
+        &self,
+        robots: &[Pose2],
+        scan: &ScanGeometry,
+        beams: &[usize],
+        out: &mut [f32],
+    ) {
+        let n = beams.len();
+        let max = self.grid.max_range();
+        let frame = self.grid.frame();
+        let scan_frame = ScanFrame::new(self.grid.geometry(), scan);
+        let per_radian = self.headings.per_radian();
+        let step = scan.angle_increment() * per_radian;
+        const CHUNK: usize = 16;
+        let mut rows = [(usize::MAX, 0.0f64); CHUNK];
+        for (rs, os) in robots.chunks(CHUNK).zip(out.chunks_mut(n * CHUNK)) {
+            for (row, robot) in rows.iter_mut().zip(rs) {
+                let (start, base) = scan_frame.sensor(frame, robot);
+                *row = if start.fast {
+                    let first = start.cell * self.bins;
+                    // A row is bins * 2 bytes: a line every 32 entries.
+                    for line in (0..self.bins).step_by(32) {
+                        prefetch(&self.table, first + line);
+                    }
+                    (first, base * per_radian)
+                } else {
+                    (usize::MAX, 0.0)
+                };
+            }
+            for (&(first, position), o) in rows.iter().zip(os.chunks_mut(n)) {
+                if first == usize::MAX {
+                    o.fill(max);
+                    continue;
+                }
+                let row = &self.table[first..first + self.bins];
+                for (o, &k) in o.iter_mut().zip(beams) {
+                    let b = self.headings.bin_of_position(position + k as f64 * step);
+                    *o = (f32::from(row[b]) * self.quantum).min(max);
+                }
+            }
+        }
     }
 }
 
@@ -137,35 +186,68 @@ impl RangeCaster for LookupTableCaster {
         let g = self.grid.geometry();
         let (w, h) = (g.width(), g.height());
         let cell = (v as usize).min(h - 1) * w + (u as usize).min(w - 1);
-        let b = heading_bin(heading, self.scale, self.bins);
+        let b = self.headings.bin(heading);
         (f32::from(self.table[cell * self.bins + b]) * self.quantum).min(self.grid.max_range())
     }
 
-    /// Two passes per chunk: first every table index, then the reads, which the processor can
-    /// overlap (the table is far larger than the caches, so each read may miss).
+    /// Two passes per chunk: first every table index (branch-free arithmetic, see
+    /// `batch.rs`), then the reads, which the processor can overlap (the table is far larger
+    /// than the caches, so each read may miss). Poses off the fast path (off the grid, not
+    /// finite, headings beyond four turns) take [`RangeCaster::cast`].
     fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
         assert_eq!(poses.len(), out.len(), "one output per pose");
-        let g = self.grid.geometry();
-        let (w, h) = (g.width(), g.height());
+        let frame = self.grid.frame();
         let max = self.grid.max_range();
-        let mut index = [usize::MAX; 256];
-        for (p, o) in poses.chunks(256).zip(out.chunks_mut(256)) {
+        const CHUNK: usize = 256;
+        let mut index = [0usize; CHUNK];
+        for (p, o) in poses.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
             for (i, pose) in index.iter_mut().zip(p) {
-                *i = match self.grid.start(pose) {
-                    Some((u, v, heading)) => {
-                        let cell = (v as usize).min(h - 1) * w + (u as usize).min(w - 1);
-                        cell * self.bins + heading_bin(heading, self.scale, self.bins)
-                    }
-                    None => usize::MAX,
-                };
+                let s = frame.start(pose);
+                let at = s.cell * self.bins + self.headings.bin(s.heading);
+                *i = if s.fast { at } else { usize::MAX };
+                prefetch(&self.table, *i);
             }
-            for (o, &i) in o.iter_mut().zip(&index) {
+            for ((o, &i), pose) in o.iter_mut().zip(&index).zip(p) {
                 *o = match self.table.get(i) {
                     Some(&q) => (f32::from(q) * self.quantum).min(max),
-                    None => max,
+                    None => self.cast(pose),
                 };
             }
         }
+    }
+
+    /// One cell for the whole scan; each beam is then a bin and a read from the cell's row of
+    /// the table (heading-fastest: the scan's reads fall in a few cache lines).
+    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
+        assert_eq!(beams.len(), out.len(), "one output per beam");
+        self.scans_serial(std::slice::from_ref(robot), scan, beams, out);
+    }
+
+    /// As [`RangeCaster::expected_scan`] for each pose, with the next poses' table rows
+    /// prefetched while the current ones are read; in parallel with the `parallel` feature.
+    fn expected_scans(
+        &self,
+        robots: &[Pose2],
+        scan: &ScanGeometry,
+        beams: &[usize],
+        out: &mut [f32],
+    ) {
+        let n = beams.len();
+        assert_eq!(out.len(), robots.len() * n, "beams.len() outputs per pose");
+        if n == 0 {
+            return;
+        }
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            if robots.len() >= 64 {
+                out.par_chunks_mut(n * 64)
+                    .zip(robots.par_chunks(64))
+                    .for_each(|(o, r)| self.scans_serial(r, scan, beams, o));
+                return;
+            }
+        }
+        self.scans_serial(robots, scan, beams, out);
     }
 
     fn name(&self) -> &'static str {

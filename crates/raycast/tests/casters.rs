@@ -263,6 +263,16 @@ fn expected_scan_with_a_mounted_sensor() {
     let mut rng = StdRng::seed_from_u64(1);
     let mut poses = vec![robot];
     poses.extend((0..40).map(|_| random_free_pose(&mut rng, &map.grid)));
+    // Headings many turns out, a start off the map, non-finite poses: the batched paths take
+    // each the way `cast` does.
+    poses.extend([
+        Pose2::new(6.3, 7.2, 2.1 + 6.0 * PI),
+        Pose2::new(6.3, 7.2, -9.0),
+        Pose2::new(6.3, 7.2, 1e6),
+        Pose2::new(-5.0, 3.0, 0.0),
+        Pose2::new(f64::NAN, 3.0, 0.0),
+        Pose2::new(6.3, 7.2, f64::NAN),
+    ]);
     for kind in CasterKind::ALL {
         let caster = build_caster(kind, &map.grid, 12.0, CasterOptions::default()).unwrap();
         let mut batch = vec![0.0; poses.len() * beams.len()];
@@ -279,11 +289,12 @@ fn expected_scan_with_a_mounted_sensor() {
             }
         }
         // cast_batch agrees with cast.
-        let rays: Vec<Pose2> = beams.iter().map(|&k| scan.beam_ray(&robot, k)).collect();
+        let mut rays: Vec<Pose2> = beams.iter().map(|&k| scan.beam_ray(&robot, k)).collect();
+        rays.extend(poses.iter().skip(41));
         let mut out = vec![0.0; rays.len()];
         caster.cast_batch(&rays, &mut out);
         for (r, o) in rays.iter().zip(&out) {
-            assert_eq!(caster.cast(r), *o);
+            assert_eq!(caster.cast(r), *o, "{kind} {r:?}");
         }
     }
     // With the exact caster the endpoints of the expected ranges lie on obstacle boundaries.

@@ -1,0 +1,63 @@
+//! W3's likelihood-field update (2000 particles x 60 beams; z_hit 0.5, z_rand 0.5, sigma 0.2,
+//! max range 30 m) timed as the minimum over repetitions in this process, for the book's field
+//! and AMCL's two aggregations: `cargo run --release -p sensor-models-benches --bin
+//! w3_field_min`. Run it several times and take the minimum (docs/benchmarks.md says why).
+
+use std::time::Instant;
+
+use sensor_models::core::ScanModel;
+use sensor_models::likelihood_field::{
+    AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
+};
+use sensor_models::maps::Pose2;
+use sensor_models::raycast::{BeamSelection, RangeScan, ScanGeometry, ScanLayout};
+use sensor_models_benches::{w3_cloud, w3_map};
+
+fn main() {
+    let (Some(grid), Some((particles, angles, ranges))) = (w3_map(), w3_cloud()) else {
+        eprintln!("W3 files not found (shared/bench/cluster-2000x60)");
+        std::process::exit(2);
+    };
+    let n = ranges.len();
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: angles[0],
+        angle_increment: angles[1] - angles[0],
+        beam_count: n,
+        range_min: 0.0,
+        range_max: 30.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .expect("W3 geometry");
+    let scan = RangeScan::new(geometry, ranges).expect("W3 scan");
+    let beams = BeamSelection::All.indices(n);
+    let params = LikelihoodFieldParams {
+        z_hit: 0.5,
+        z_rand: 0.5,
+        sigma_hit: 0.2,
+        max_range: 30.0,
+        distance_cap: None,
+    };
+    let book = LikelihoodField::new(&grid, params, FieldOptions::default()).expect("builds");
+    let amcl = AmclLikelihoodField::new(&grid, params).expect("builds");
+    let cube = amcl.clone().with_aggregation(AmclAggregation::CubeSum);
+    let product = amcl.with_aggregation(AmclAggregation::Product);
+    let models: [(&str, &dyn ScanModel); 3] = [
+        ("book", &book),
+        ("amcl cube sum", &cube),
+        ("amcl product", &product),
+    ];
+    let mut out = vec![0.0; particles.len()];
+    for (name, model) in models {
+        let prepared = model.prepare(&scan, &beams);
+        let mut best = f64::INFINITY;
+        for _ in 0..200 {
+            let t = Instant::now();
+            prepared.log_likelihoods(&particles, &mut out);
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        println!(
+            "{name}: {:.2} ns per particle-beam (min of 200)",
+            best / (particles.len() * n) as f64 * 1e9
+        );
+    }
+}
