@@ -62,8 +62,8 @@ pub struct CddtCaster {
     /// Interval units per cell (16, or fewer for maps wider than 4062 cells along a lane).
     quant: f32,
     headings: HeadingBins,
-    /// Metres per cell.
-    resolution: f32,
+    /// Metres per interval unit: the cell size over `quant`.
+    metres_per_unit: f32,
 }
 
 /// Default heading bins over the full circle (range_libc's benchmark setting).
@@ -151,7 +151,7 @@ impl CddtCaster {
             intervals,
             quant: quant as f32,
             headings: HeadingBins::new(bins),
-            resolution: grid.geometry().resolution() as f32,
+            metres_per_unit: (grid.geometry().resolution() / quant) as f32,
         })
     }
 
@@ -216,7 +216,7 @@ impl CddtCaster {
             // The centre line is blocked beside the (free) start: the other side answers.
             range = self.along_lane(self.lane_bounds(q.other), q.x, q.forward);
         }
-        (range.unwrap_or(0.0) / self.quant * self.resolution).min(self.grid.max_range())
+        (range.unwrap_or(0.0) * self.metres_per_unit).min(self.grid.max_range())
     }
 
     /// Range in interval units along a lane (its interval bounds) from `x` (in those units),
@@ -226,15 +226,19 @@ impl CddtCaster {
     fn along_lane(&self, (a, b): (u32, u32), x: f32, forward: bool) -> Option<f32> {
         let (a, b) = (a as usize, b as usize);
         let lane = &self.intervals[a..b];
+        // The searches compare integers: for x >= 0 and whole-number positions p,
+        // p <= x exactly when p <= floor(x), and p < x exactly when p < ceil(x).
+        let floor = x as u32;
         if forward {
-            let i = lane.partition_point(|&[_, exit]| f32::from(exit) <= x);
+            let i = lane.partition_point(|&[_, exit]| u32::from(exit) <= floor);
             match lane.get(i) {
                 None => Some(f32::INFINITY),
                 Some(&[enter, _]) if f32::from(enter) <= x => None,
                 Some(&[enter, _]) => Some(f32::from(enter) - x),
             }
         } else {
-            let i = lane.partition_point(|&[enter, _]| f32::from(enter) < x);
+            let ceil = floor + u32::from((floor as f32) < x);
+            let i = lane.partition_point(|&[enter, _]| u32::from(enter) < ceil);
             if i == 0 {
                 return Some(f32::INFINITY);
             }
