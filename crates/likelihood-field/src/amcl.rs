@@ -16,6 +16,7 @@ use sensor_models_maps::{DistanceField, OccupancyGrid, Pose2};
 
 use crate::error::LikelihoodFieldError;
 use crate::field::AMCL_DEFAULT_DISTANCE_CAP;
+use crate::lanes::{LaneEndpoints, sum_nearest};
 use crate::params::LikelihoodFieldParams;
 
 /// nav2's beam-skipping thresholds (`do_beamskip` and friends), with nav2's defaults.
@@ -71,7 +72,7 @@ pub struct AmclLikelihoodField {
     max_occ_dist: f64,
     /// Per cell, nav2's `pz^3` (cube sum) and `ln pz` (product), so that the [`ScanModel`]
     /// reads one value per beam instead of evaluating an exp (and a ln); and the same two off
-    /// the map.
+    /// the map. Each table holds one entry more, 0, read by the scoring lanes off the map.
     cube: Vec<f32>,
     log_pz: Vec<f32>,
     off_map: (f32, f32),
@@ -96,13 +97,16 @@ impl AmclLikelihoodField {
         let rand = params.z_rand / params.max_range;
         let pz_of = |z: f64| params.z_hit * (-(z * z) / denom).exp() + rand;
         let occ_dist = field.distances().to_vec();
+        // Each with one entry more, 0, which the scoring lanes read off the map.
         let cube = occ_dist
             .iter()
             .map(|&z| pz_of(f64::from(z)).powi(3) as f32)
+            .chain([0.0])
             .collect();
         let log_pz = occ_dist
             .iter()
             .map(|&z| pz_of(f64::from(z)).ln() as f32)
+            .chain([0.0])
             .collect();
         let off = pz_of(max_occ_dist);
         Ok(Self {
@@ -238,18 +242,20 @@ impl AmclLikelihoodField {
     pub fn prepare_scan(&self, scan: &RangeScan, beams: &[usize]) -> AmclScan<'_> {
         assert_beams_in_scan(scan, beams);
         let g = scan.geometry();
+        let inv = 1.0 / self.resolution;
         let endpoints = beams
             .iter()
             .filter_map(|&k| match scan.reading(k) {
                 Reading::Valid(r) if !Reading::reaches(r, self.params.max_range) => {
-                    Some(g.endpoint_in_robot(k, f64::from(r)))
+                    let [x, y] = g.endpoint_in_robot(k, f64::from(r));
+                    Some([x * inv, y * inv])
                 }
                 _ => None,
             })
             .collect();
         AmclScan {
             field: self,
-            endpoints,
+            endpoints: LaneEndpoints::new(endpoints),
         }
     }
 }
@@ -258,7 +264,8 @@ impl AmclLikelihoodField {
 #[derive(Clone, Debug)]
 pub struct AmclScan<'a> {
     field: &'a AmclLikelihoodField,
-    endpoints: Vec<[f64; 2]>,
+    /// Robot-frame endpoints of the readings nav2 uses, in cells.
+    endpoints: LaneEndpoints,
 }
 
 impl PreparedScan for AmclScan<'_> {
@@ -278,20 +285,36 @@ impl PreparedScan for AmclScan<'_> {
             AmclAggregation::CubeSum => (&f.cube, f.off_map.0),
             AmclAggregation::Product => (&f.log_pz, f.off_map.1),
         };
-        let mut total = 0.0f64;
-        for &[ex, ey] in &self.endpoints {
-            let x = pose.x + cos * ex - sin * ey;
-            let y = pose.y + sin * ex + cos * ey;
-            let u = (x - f.origin[0]) * inv + 0.5;
-            let v = (y - f.origin[1]) * inv + 0.5;
-            // Truncation is floor for the non-negative values that pass.
-            let value = if u >= 0.0 && v >= 0.0 && u < w && v < h {
-                table[v as usize * f.width + u as usize]
-            } else {
-                off
-            };
-            total += f64::from(value);
-        }
+        // nav2's cell of an endpoint, floor((x - origin) / resolution + 0.5), in grid units.
+        let pu = (pose.x - f.origin[0]) * inv + 0.5;
+        let pv = (pose.y - f.origin[1]) * inv + 0.5;
+        let total = match sum_nearest(
+            table,
+            f.width,
+            f.height,
+            (pu, pv),
+            (cos, sin),
+            &self.endpoints,
+        ) {
+            Some((sum, outside)) => sum + outside as f64 * f64::from(off),
+            // The pose off the map (or a map too large for the lanes): the f64 way.
+            None => self
+                .endpoints
+                .all()
+                .iter()
+                .map(|&[ex, ey]| {
+                    let u = pu + cos * ex - sin * ey;
+                    let v = pv + sin * ex + cos * ey;
+                    // Truncation is floor for the non-negative values that pass.
+                    let value = if u >= 0.0 && v >= 0.0 && u < w && v < h {
+                        table[v as usize * f.width + u as usize]
+                    } else {
+                        off
+                    };
+                    f64::from(value)
+                })
+                .sum(),
+        };
         match f.aggregation {
             AmclAggregation::CubeSum => total.ln_1p(),
             AmclAggregation::Product => total,

@@ -8,6 +8,7 @@ use sensor_models_maps::{
 };
 
 use crate::error::LikelihoodFieldError;
+use crate::lanes::{LaneEndpoints, sum_nearest};
 use crate::params::LikelihoodFieldParams;
 
 /// What an endpoint in unknown space, or off the map, scores.
@@ -107,7 +108,10 @@ impl LikelihoodField {
         );
         let no_info = (1.0 / params.max_range).ln();
         let book = options.unknown == UnknownSpace::Book;
-        let log_q = log_q_table(grid, &field, &params, book, no_info);
+        let mut log_q = log_q_table(grid, &field, &params, book, no_info);
+        // One entry more: 0, read by the nearest-cell score's lanes for an endpoint off the map
+        // (which it counts and scores as `off_map`).
+        log_q.push(0.0);
         let off_map = match options.unknown {
             UnknownSpace::Book => no_info,
             UnknownSpace::Amcl => params.q(cap.unwrap_or(AMCL_DEFAULT_DISTANCE_CAP)).ln(),
@@ -142,7 +146,7 @@ impl LikelihoodField {
 
     /// The table: ln q per cell, row-major, row 0 at the bottom.
     pub fn table(&self) -> &[f32] {
-        &self.log_q
+        &self.log_q[..self.log_q.len() - 1]
     }
 
     /// ln q of an endpoint off the map.
@@ -185,11 +189,11 @@ impl LikelihoodField {
 
     /// The endpoints (in the robot frame, in cells) of the beams that count: valid readings
     /// below `max_range`.
-    fn endpoints(&self, scan: &RangeScan, beams: &[usize]) -> Vec<[f64; 2]> {
+    fn endpoints(&self, scan: &RangeScan, beams: &[usize]) -> LaneEndpoints {
         assert_beams_in_scan(scan, beams);
         let g = scan.geometry();
         let inv = 1.0 / self.geometry.resolution();
-        beams
+        let all: Vec<[f64; 2]> = beams
             .iter()
             .filter_map(|&k| match scan.reading(k) {
                 Reading::Valid(z) if !Reading::reaches(z, self.params.max_range) => {
@@ -198,50 +202,46 @@ impl LikelihoodField {
                 }
                 _ => None,
             })
-            .collect()
+            .collect();
+        LaneEndpoints::new(all)
     }
 
     #[inline]
-    fn score(&self, endpoints: &[[f64; 2]], pose: &Pose2) -> f64 {
+    fn score(&self, endpoints: &LaneEndpoints, pose: &Pose2) -> f64 {
         if !pose.is_finite() {
             return f64::NEG_INFINITY;
         }
         let [pu, pv] = self.geometry.world_to_grid(pose.x, pose.y);
         let (s, c) = (pose.theta - self.geometry.origin().theta).sin_cos();
         let (w, h) = (self.geometry.width(), self.geometry.height());
-        let mut total = 0.0f64;
         if self.bilinear.is_some() {
-            for &[ex, ey] in endpoints {
-                total += self.log_q_grid(pu + c * ex - s * ey, pv + s * ex + c * ey);
-            }
-            return total;
+            return endpoints
+                .all()
+                .iter()
+                .map(|&[ex, ey]| self.log_q_grid(pu + c * ex - s * ey, pv + s * ex + c * ey))
+                .sum();
         }
+        let table = &self.log_q[..];
+        let off_map = self.off_map;
         // Shift by one cell so that truncation toward zero floors every point that matters:
         // a point left of (or below) the map truncates to a negative index, caught by one
-        // unsigned comparison. Four sums shorten the chain of dependent additions.
+        // unsigned comparison.
         let (pu1, pv1) = (pu + 1.0, pv + 1.0);
-        let lookup = |&[ex, ey]: &[f64; 2]| -> f64 {
+        let lookup = |[ex, ey]: [f64; 2]| -> f64 {
             let col = ((pu1 + c * ex - s * ey) as i64).wrapping_sub(1);
             let row = ((pv1 + s * ex + c * ey) as i64).wrapping_sub(1);
-            // A negative index wraps to a huge unsigned one: one compare per axis.
             if (col as u64) < w as u64 && (row as u64) < h as u64 {
                 let index = row as usize * w + col as usize;
-                self.log_q
-                    .get(index)
-                    .map_or(self.off_map, |&q| f64::from(q))
+                table.get(index).map_or(off_map, |&q| f64::from(q))
             } else {
-                self.off_map
+                off_map
             }
         };
-        let mut sums = [0.0f64; 4];
-        let mut quads = endpoints.chunks_exact(4);
-        for quad in &mut quads {
-            for (sum, e) in sums.iter_mut().zip(quad) {
-                *sum += lookup(e);
-            }
+        match sum_nearest(table, w, h, (pu, pv), (c, s), endpoints) {
+            Some((sum, outside)) => sum + outside as f64 * off_map,
+            // A pose off the map (or a map too large for the lanes): the f64 way.
+            None => endpoints.all().iter().map(|&e| lookup(e)).sum(),
         }
-        let rest: f64 = quads.remainder().iter().map(lookup).sum();
-        total + (sums[0] + sums[1]) + (sums[2] + sums[3]) + rest
     }
 
     /// Prepares beams `beams` of a scan for scoring at many poses: the endpoints of the valid
@@ -290,13 +290,13 @@ impl LikelihoodField {
 pub struct FieldScan<'a> {
     field: &'a LikelihoodField,
     /// Robot-frame endpoints of the beams that count, in cells.
-    endpoints: Vec<[f64; 2]>,
+    endpoints: LaneEndpoints,
 }
 
 impl FieldScan<'_> {
     /// How many beams count (valid readings below max range).
     pub fn beams_used(&self) -> usize {
-        self.endpoints.len()
+        self.endpoints.all().len()
     }
 }
 

@@ -48,6 +48,7 @@
 mod amcl;
 mod error;
 mod field;
+mod lanes;
 mod learn;
 mod params;
 

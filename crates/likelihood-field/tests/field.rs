@@ -494,3 +494,89 @@ fn bad_parameters_name_the_field() {
         assert!(e.contains(field), "{field}: {e}");
     }
 }
+
+/// The nearest-cell score runs its endpoints in f32 lanes; against the f64 lookup of every
+/// world endpoint it may differ only where an endpoint lies within rounding of a cell edge:
+/// a cloud of 3000 poses on a 5 cm map (a rotated origin, 8 m beams) agrees on nearly every
+/// pose, and each disagreement is one beam's worth.
+#[test]
+fn lane_score_equals_the_f64_lookup() {
+    let mut rng = StdRng::seed_from_u64(31);
+    let origin = Pose2::new(-4.0, 2.5, 0.3);
+    let grid = {
+        let g = GridGeometry::new(300, 200, 0.05, origin).unwrap();
+        let mut grid = OccupancyGrid::filled(g, 0);
+        for _ in 0..60 {
+            let (c, r) = (rng.random_range(0..290), rng.random_range(0..190));
+            grid.fill_rect(
+                c,
+                r,
+                c + rng.random_range(0..10),
+                r + rng.random_range(0..10),
+                100,
+            );
+        }
+        grid
+    };
+    let p = LikelihoodFieldParams {
+        z_hit: 0.7,
+        z_rand: 0.3,
+        sigma_hit: 0.1,
+        max_range: 8.0,
+        distance_cap: None,
+    };
+    let field = LikelihoodField::new(&grid, p, FieldOptions::default()).unwrap();
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: -PI,
+        angle_increment: 2.0 * PI / 90.0,
+        beam_count: 90,
+        range_min: 0.0,
+        range_max: 8.0,
+        sensor_pose: Pose2::new(0.1, 0.02, 0.05),
+    })
+    .unwrap();
+    let ranges: Vec<f32> = (0..90).map(|_| rng.random_range(0.05..7.9)).collect();
+    let scan = RangeScan::new(geometry.clone(), ranges.clone()).unwrap();
+    let beams: Vec<usize> = (0..90).collect();
+    let poses: Vec<Pose2> = (0..3000)
+        .map(|_| {
+            let [x, y] = grid
+                .geometry()
+                .grid_to_world(rng.random_range(0.0..300.0), rng.random_range(0.0..200.0));
+            Pose2::new(x, y, rng.random_range(-PI..PI))
+        })
+        .collect();
+    let mut got = vec![0.0; poses.len()];
+    field.scan_log_likelihoods(&scan, &beams, &poses, &mut got);
+    let worst_beam = field
+        .table()
+        .iter()
+        .map(|&q| f64::from(q))
+        .chain([field.off_map_log_q()])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+            (lo.min(q), hi.max(q))
+        });
+    let one_beam = worst_beam.1 - worst_beam.0;
+    let mut differ = 0;
+    for (pose, &g) in poses.iter().zip(&got) {
+        let want: f64 = beams
+            .iter()
+            .map(|&k| {
+                let [x, y] = geometry.endpoint(pose, k, f64::from(ranges[k]));
+                field.log_q_at(x, y)
+            })
+            .sum();
+        if (g - want).abs() > 1e-9 * want.abs().max(1.0) {
+            differ += 1;
+            assert!(
+                (g - want).abs() <= one_beam + 1e-9,
+                "{pose:?}: {g} vs {want}"
+            );
+        }
+    }
+    assert!(
+        differ <= poses.len() / 100,
+        "{differ} of {} poses differ",
+        poses.len()
+    );
+}
