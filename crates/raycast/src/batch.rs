@@ -30,6 +30,8 @@ pub(crate) struct StartFrame {
 pub(crate) struct Start {
     /// The cell index `row * width + col`, 0 unless `fast`.
     pub(crate) cell: usize,
+    /// The cell's row, 0 unless `fast`.
+    pub(crate) row: usize,
     /// Start, x in cells (0 unless `fast`).
     pub(crate) u: f64,
     /// Start, y in cells (0 unless `fast`).
@@ -73,13 +75,19 @@ impl StartFrame {
     pub(crate) fn start(&self, pose: &Pose2) -> Start {
         let (u, v) = self.grid_point(pose.x, pose.y);
         let heading = pose.theta - self.origin_theta;
-        let fast =
-            u >= 0.0 && v >= 0.0 && u < self.width && v < self.height && heading.abs() <= 4.0 * PI;
+        // `&`, not `&&`: five compares and no branch.
+        let fast = (u >= 0.0)
+            & (v >= 0.0)
+            & (u < self.width)
+            & (v < self.height)
+            & (heading.abs() <= 4.0 * PI);
         let (u, v) = if fast { (u, v) } else { (0.0, 0.0) };
         // In range and non-negative: the i32 conversions are exact floors.
-        let cell = (v as i32) as usize * self.columns + (u as i32) as usize;
+        let row = (v as i32) as usize;
+        let cell = row * self.columns + (u as i32) as usize;
         Start {
             cell,
+            row,
             u,
             v,
             heading,

@@ -2,7 +2,7 @@
 
 use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2, wrap_angle};
 
-use crate::batch::StartFrame;
+use crate::batch::{Start, StartFrame};
 use crate::error::{RaycastError, invalid};
 use sensor_models_core::ScanGeometry;
 
@@ -173,11 +173,21 @@ impl CastGrid {
     pub fn is_obstacle_at(&self, u: f64, v: f64) -> bool {
         let (w, h) = (self.geometry.width(), self.geometry.height());
         if u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64 {
-            let i = self.padded_index((u as usize).min(w - 1), (v as usize).min(h - 1));
+            // In range: i32 conversions are exact floors (and far cheaper than to usize).
+            let (col, row) = ((u as i32) as usize, (v as i32) as usize);
+            let i = self.padded_index(col.min(w - 1), row.min(h - 1));
             self.padded[i] == OBSTACLE_CELL
         } else {
             false
         }
+    }
+
+    /// True when a batched start (on the fast path) is in an obstacle cell; false otherwise.
+    #[inline(always)]
+    pub(crate) fn is_obstacle_start(&self, start: &Start) -> bool {
+        // (row + 1) * stride + col + 1 with stride = width + 2.
+        let i = start.cell + 2 * start.row + self.geometry.width() + 3;
+        start.fast && self.padded.get(i) == Some(&OBSTACLE_CELL)
     }
 
     /// The grid ray of a world pose, or `None` when the pose is not finite or starts off the

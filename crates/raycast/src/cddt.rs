@@ -181,40 +181,47 @@ impl CddtCaster {
     #[inline(always)]
     fn locate_in_bin(&self, u: f64, v: f64, b: usize) -> LaneQuery {
         let half = self.bins / 2;
-        let (set, forward) = if b < half {
-            (&self.sets[b], true)
-        } else {
-            (&self.sets[b - half], false)
-        };
+        // Without a branch: bins >= half search their opposite bin's lanes backwards.
+        let forward = b < half;
+        let set = &self.sets[if forward { b } else { b - half }];
         let x = u * set.cos + v * set.sin;
         let y = -u * set.sin + v * set.cos - set.y_min;
         // i32 conversions (saturating, NaN to 0): far cheaper than a float-to-usize.
         let lane = (y as i32).clamp(0, set.lanes as i32 - 1) as usize;
-        // The neighbouring lane on the far side of the start from this lane's centre line.
-        let other = if y - lane as f64 >= 0.5 {
-            lane + 1
-        } else {
-            lane.wrapping_sub(1)
-        };
         LaneQuery {
             lane: set.first_lane + lane,
-            other: if other < set.lanes {
-                set.first_lane + other
-            } else {
-                usize::MAX
-            },
+            // The neighbouring lane on the far side of the start from this lane's centre line,
+            // found only when needed (`CddtCaster::other_lane`).
+            upper: y - lane as f64 >= 0.5,
+            set: if forward { b } else { b - half },
             x: ((x - set.x_min) * f64::from(self.quant)) as f32,
             forward,
         }
+    }
+
+    /// The lane beside a query's on the far side of its start from the lane's centre line, if
+    /// the set has one.
+    #[cold]
+    fn other_lane(&self, q: &LaneQuery) -> Option<usize> {
+        let set = &self.sets[q.set];
+        let local = q.lane - set.first_lane;
+        let other = if q.upper {
+            local + 1
+        } else {
+            local.wrapping_sub(1)
+        };
+        (other < set.lanes).then_some(set.first_lane + other)
     }
 
     /// The range in metres of a located ray, given its lane's interval bounds.
     #[inline(always)]
     fn answer(&self, q: &LaneQuery, bounds: (u32, u32)) -> f32 {
         let mut range = self.along_lane(bounds, q.x, q.forward);
-        if range.is_none() && q.other != usize::MAX {
+        if range.is_none()
+            && let Some(other) = self.other_lane(q)
+        {
             // The centre line is blocked beside the (free) start: the other side answers.
-            range = self.along_lane(self.lane_bounds(q.other), q.x, q.forward);
+            range = self.along_lane(self.lane_bounds(other), q.x, q.forward);
         }
         (range.unwrap_or(0.0) * self.metres_per_unit).min(self.grid.max_range())
     }
@@ -228,7 +235,8 @@ impl CddtCaster {
         let lane = &self.intervals[a..b];
         // The searches compare integers: for x >= 0 and whole-number positions p,
         // p <= x exactly when p <= floor(x), and p < x exactly when p < ceil(x).
-        let floor = x as u32;
+        // x >= 0 (the start is on the map): the i32 conversion is a floor.
+        let floor = x as i32 as u32;
         if forward {
             let i = lane.partition_point(|&[_, exit]| u32::from(exit) <= floor);
             match lane.get(i) {
@@ -272,15 +280,18 @@ impl CddtCaster {
                 o.fill(max);
                 continue;
             }
-            if self.grid.is_obstacle_at(start.u, start.v) {
+            if self.grid.is_obstacle_start(&start) {
                 o.fill(0.0);
                 continue;
             }
             let (u, v, position) = (start.u, start.v, base * per_radian);
             for (bs, os) in beams.chunks(CHUNK).zip(o.chunks_mut(CHUNK)) {
-                for ((q, b), &k) in queries.iter_mut().zip(bounds.iter_mut()).zip(bs) {
+                for (q, &k) in queries.iter_mut().zip(bs) {
                     let bin = self.headings.bin_of_position(position + k as f64 * step);
                     *q = self.locate_in_bin(u, v, bin);
+                    prefetch(&self.offsets, q.lane);
+                }
+                for (q, b) in queries.iter().zip(bounds.iter_mut()).take(bs.len()) {
                     *b = self.lane_bounds(q.lane);
                     prefetch(&self.intervals, ((b.0 + b.1) / 2) as usize);
                 }
@@ -292,13 +303,15 @@ impl CddtCaster {
     }
 }
 
-/// A ray located in the CDDT: its lane (and the fallback lane), x' and direction.
+/// A ray located in the CDDT: its lane, x' and direction (and what finds the fallback lane).
 #[derive(Clone, Copy, Debug, Default)]
 struct LaneQuery {
     lane: usize,
-    other: usize,
+    set: usize,
     x: f32,
     forward: bool,
+    /// The start lies in the upper half of its lane (the fallback is the lane above).
+    upper: bool,
 }
 
 /// The obstacle cells with a free 8-neighbour: the only cells a ray from free space can enter
@@ -464,8 +477,12 @@ impl RangeCaster for CddtCaster {
         for (ps, os) in poses.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
             for (((q, b), f), pose) in queries.iter_mut().zip(&mut bounds).zip(&mut fast).zip(ps) {
                 let s = frame.start(pose);
-                *f = s.fast && !self.grid.is_obstacle_at(s.u, s.v);
+                *f = s.fast & !self.grid.is_obstacle_start(&s);
                 *q = self.locate(s.u, s.v, if s.fast { s.heading } else { 0.0 });
+                prefetch(&self.offsets, q.lane);
+                *b = (0, 0);
+            }
+            for (q, b) in queries.iter().zip(&mut bounds).take(ps.len()) {
                 *b = self.lane_bounds(q.lane);
                 prefetch(&self.intervals, ((b.0 + b.1) / 2) as usize);
             }
