@@ -54,8 +54,9 @@ pub(crate) fn traverse(
     if !(pu >= 0.0 && pv >= 0.0 && pu < w as f64 && pv < h as f64) {
         return None;
     }
-    let cx = (pu as usize).min(w - 1);
-    let cy = (pv as usize).min(h - 1);
+    // On the grid: i32 conversions are exact floors (and cheaper than to usize).
+    let cx = ((pu as i32) as usize).min(w - 1);
+    let cy = ((pv as i32) as usize).min(h - 1);
     let mut index = grid.padded_index(cx, cy);
     if cells[index] == OBSTACLE_CELL {
         return Some(t0);

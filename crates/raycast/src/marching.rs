@@ -10,8 +10,9 @@ use sensor_models_core::ScanGeometry;
 
 /// Leaps shorter than this many cells are not worth it: the exact traversal takes over.
 const LEAP_MIN: f64 = 1.0;
-/// Length (cells) of each stretch the exact traversal covers near obstacles.
-const NEAR_STRETCH: f64 = 3.0;
+/// Length (cells) of each stretch the exact traversal covers near obstacles (6: measured best
+/// on W1 and W2 among 3 to 10; shorter stretches hand back and forth too often along walls).
+const NEAR_STRETCH: f64 = 6.0;
 /// Half a cell's diagonal twice: a point is within sqrt(2)/2 of its cell's centre, and an
 /// obstacle cell's region within sqrt(2)/2 of its centre; plus a hair for rounding.
 const CLEARANCE_SLACK: f32 = std::f32::consts::SQRT_2 + 1e-4;
@@ -73,8 +74,9 @@ impl MarchingCaster {
     }
 }
 
-/// Rays marched side by side.
-const LANES: usize = 4;
+/// Rays marched side by side (16: measured best on W1 among 4 to 32; each march is a chain of
+/// dependent reads, and more chains in flight hide more of their latency).
+const LANES: usize = 16;
 
 /// One ray's march in progress.
 #[derive(Clone, Copy)]
@@ -116,7 +118,10 @@ impl MarchingCaster {
             m.result = max;
             return false;
         }
-        let i = (pv as usize).min(h - 1) * w + (pu as usize).min(w - 1);
+        // On the grid (tested above): i32 conversions are exact floors below w and h, and far
+        // cheaper than saturating conversions to usize (a fifth of all instructions here, by
+        // callgrind, before).
+        let i = (pv as i32) as usize * w + (pu as i32) as usize;
         let leap = f64::from(self.clearance[i]) * 0.25;
         if leap >= LEAP_MIN {
             m.t += leap;
