@@ -13,6 +13,9 @@ const LEAP_MIN: f64 = 1.0;
 /// Length (cells) of each stretch the exact traversal covers near obstacles (6: measured best
 /// on W1 and W2 among 3 to 10; shorter stretches hand back and forth too often along walls).
 const NEAR_STRETCH: f64 = 6.0;
+/// 1.5 * 2^52: adding it to an f64 below 2^31 in magnitude rounds that to a whole number, held
+/// in the sum's low bits.
+const ROUND_F64: f64 = 6_755_399_441_055_744.0;
 /// Half a cell's diagonal twice: a point is within sqrt(2)/2 of its cell's centre, and an
 /// obstacle cell's region within sqrt(2)/2 of its centre; plus a hair for rounding.
 const CLEARANCE_SLACK: f32 = std::f32::consts::SQRT_2 + 1e-4;
@@ -118,10 +121,12 @@ impl MarchingCaster {
             m.result = max;
             return false;
         }
-        // On the grid (tested above): i32 conversions are exact floors below w and h, and far
-        // cheaper than saturating conversions to usize (a fifth of all instructions here, by
-        // callgrind, before).
-        let i = (pv as i32) as usize * w + (pu as i32) as usize;
+        // The cell by rounding pu - 0.5 to nearest (adding 1.5 * 2^52 leaves the whole number
+        // in the low bits: three instructions, where a saturating conversion takes a dozen). On
+        // a cell edge this may pick the neighbour below, which is as good: the clearance bound
+        // of a cell holds on its closed square.
+        let round = |x: f64| ((x - 0.5) + ROUND_F64).to_bits() as u32 as usize;
+        let i = round(pv) * w + round(pu);
         let leap = f64::from(self.clearance[i]) * 0.25;
         if leap >= LEAP_MIN {
             m.t += leap;
@@ -136,10 +141,15 @@ impl MarchingCaster {
         true
     }
 
-    /// Marches rays `ray_of(0..n)` (`None`: max range) into `out`, [`LANES`] at a time.
-    fn march_many(&self, n: usize, ray_of: impl Fn(usize) -> Option<GridRay>, out: &mut [f32]) {
+    /// Marches rays `ray_of(0..n)` (`Err(range)`: answered without a march) into `out`,
+    /// [`LANES`] at a time.
+    fn march_many(
+        &self,
+        n: usize,
+        ray_of: impl Fn(usize) -> Result<GridRay, f32>,
+        out: &mut [f32],
+    ) {
         let stride = self.grid.padded().1;
-        let max = self.grid.max_range();
         let mut lanes: [(usize, March); LANES] = [(
             usize::MAX,
             March::new(
@@ -160,11 +170,11 @@ impl MarchingCaster {
                 let i = *next;
                 *next += 1;
                 match ray_of(i) {
-                    Some(ray) => {
+                    Ok(ray) => {
                         *slot = (i, March::new(ray, stride));
                         return true;
                     }
-                    None => out[i] = max,
+                    Err(range) => out[i] = range,
                 }
             }
             slot.0 = usize::MAX;
@@ -206,7 +216,21 @@ impl RangeCaster for MarchingCaster {
     /// the leaps of different rays (each a chain of dependent reads) overlap.
     fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
         assert_eq!(poses.len(), out.len(), "one output per pose");
-        self.march_many(poses.len(), |i| self.grid.ray(&poses[i]), out);
+        let frame = self.grid.frame();
+        let max = self.grid.max_range();
+        // A start in an obstacle (half the grid workload's rays on a map with wide walls)
+        // answers 0 before its direction is even computed.
+        self.march_many(
+            poses.len(),
+            |i| {
+                let start = frame.start(&poses[i]);
+                if self.grid.is_obstacle_start(&start) {
+                    return Err(0.0);
+                }
+                self.grid.ray(&poses[i]).ok_or(max)
+            },
+            out,
+        );
     }
 
     fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
@@ -223,7 +247,7 @@ impl RangeCaster for MarchingCaster {
             beams.len(),
             |i| {
                 let [c, s] = directions[beams[i]];
-                Some(GridRay {
+                Ok(GridRay {
                     u,
                     v,
                     cos: ct * c - st * s,
