@@ -64,31 +64,26 @@ impl RangeCaster for BresenhamCaster {
         let y1 = floor_i64(ray.v + t_end * ray.sin);
         let dx = (x1 - x0).abs();
         let dy = -(y1 - y0).abs();
-        let (sx, step_x) = if x0 < x1 { (1, 1isize) } else { (-1, -1) };
-        let (sy, step_y) = if y0 < y1 {
-            (1, stride as isize)
+        let step_x: isize = if x0 < x1 { 1 } else { -1 };
+        let step_y: isize = if y0 < y1 {
+            stride as isize
         } else {
-            (-1, -(stride as isize))
+            -(stride as isize)
         };
         let mut err = dx + dy;
-        let (mut x, mut y) = (x0, y0);
+        // Branch-free steps: which axes advance is as good as random to the branch predictor,
+        // so both updates are computed and masked. The cell's column and row come back from
+        // its index at the end.
         for _ in 0..dx.max(-dy) {
             let e2 = 2 * err;
-            if e2 >= dy {
-                err += dy;
-                x += sx;
-                index = index.wrapping_add_signed(step_x);
-            }
-            if e2 <= dx {
-                err += dx;
-                y += sy;
-                index = index.wrapping_add_signed(step_y);
-            }
+            let (mx, my) = (i64::from(e2 >= dy), i64::from(e2 <= dx));
+            err += mx * dy + my * dx;
+            index = index.wrapping_add_signed(mx as isize * step_x + my as isize * step_y);
             match cells[index] {
                 FREE_CELL => {}
                 OBSTACLE_CELL => {
-                    let along =
-                        (x as f64 + 0.5 - ray.u) * ray.cos + (y as f64 + 0.5 - ray.v) * ray.sin;
+                    let (x, y) = ((index % stride) as f64 - 1.0, (index / stride) as f64 - 1.0);
+                    let along = (x + 0.5 - ray.u) * ray.cos + (y + 0.5 - ray.v) * ray.sin;
                     let entry = (along - 0.5 * (ray.cos.abs() + ray.sin.abs())).max(0.0);
                     return ((entry * g.resolution()) as f32).min(self.grid.max_range());
                 }
