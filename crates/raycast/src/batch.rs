@@ -96,6 +96,10 @@ impl StartFrame {
     }
 }
 
+/// 1.5 * 2^52: adding it to an f64 below 2^31 in magnitude rounds that to a whole number, held
+/// in the sum's low 32 bits (as two's complement for negative numbers).
+const ROUND_F64: f64 = 6_755_399_441_055_744.0;
+
 /// Headings to the nearest of `bins` bins over the full circle, bin `b` centred on `b 2 pi / bins`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct HeadingBins {
@@ -134,6 +138,21 @@ impl HeadingBins {
     /// The bin of a heading given in bins (`heading * bins / (2 pi)`), within [-4, 4] turns.
     #[inline(always)]
     pub(crate) fn bin_of_position(&self, position: f64) -> usize {
+        // The common case, headings within [-1, 2) turns: round to nearest by adding 1.5 * 2^52
+        // (the whole number lands in the low bits; ties go to even, and either bin is nearest
+        // there), then at most one turn added or taken off, without a branch.
+        let r = ((position + ROUND_F64).to_bits() as u32) as i32;
+        let n = self.bins;
+        let b = r + (n & -i32::from(r < 0)) - (n & -i32::from(r >= n));
+        if (b as u32) < n as u32 {
+            return b as usize;
+        }
+        self.bin_far(position)
+    }
+
+    /// [`HeadingBins::bin_of_position`] for headings more than a turn out.
+    #[cold]
+    fn bin_far(&self, position: f64) -> usize {
         let x = position + self.offset;
         // x >= 0 here; saturating conversions keep any other input in range below.
         let whole = x as i32;
