@@ -115,7 +115,8 @@ impl DirectDensity {
 
     #[inline(always)]
     fn interpolate(table: &[f32], x: f64) -> f64 {
-        let i = (x as usize).min(table.len() - 2);
+        // Through i32 (saturating, NaN to 0): a float-to-usize costs several instructions more.
+        let i = ((x as i32).max(0) as usize).min(table.len() - 2);
         let t = (x - i as f64).min(1.0);
         let (a, b) = (f64::from(table[i]), f64::from(table[i + 1]));
         a + t * (b - a)

@@ -74,11 +74,14 @@ impl BeamTable {
     /// be NaN or negative (the scoring functions skip such readings).
     #[inline(always)]
     pub fn log_p(&self, z: f32, z_star: f32) -> f32 {
-        let row = ((f64::from(z_star) * self.inv_resolution + 0.5) as usize).min(self.rows - 1);
+        // Through i32 (saturating, NaN to 0; the inputs are not negative): a float-to-usize
+        // costs several instructions more.
+        let row =
+            ((f64::from(z_star) * self.inv_resolution + 0.5) as i32 as usize).min(self.rows - 1);
         let column = if f64::from(z) >= self.max_range {
             self.columns - 1
         } else {
-            ((f64::from(z) * self.inv_resolution) as usize).min(self.columns - 2)
+            ((f64::from(z) * self.inv_resolution) as i32 as usize).min(self.columns - 2)
         };
         self.log_p[row * self.columns + column]
     }
