@@ -82,9 +82,8 @@ impl StartFrame {
             & (v < self.height)
             & (heading.abs() <= 4.0 * PI);
         let (u, v) = if fast { (u, v) } else { (0.0, 0.0) };
-        // In range and non-negative: the i32 conversions are exact floors.
-        let row = (v as i32) as usize;
-        let cell = row * self.columns + (u as i32) as usize;
+        let row = floor_small(v);
+        let cell = row * self.columns + floor_small(u);
         Start {
             cell,
             row,
@@ -99,6 +98,15 @@ impl StartFrame {
 /// 1.5 * 2^52: adding it to an f64 below 2^31 in magnitude rounds that to a whole number, held
 /// in the sum's low 32 bits (as two's complement for negative numbers).
 const ROUND_F64: f64 = 6_755_399_441_055_744.0;
+
+/// `floor(x)` for 0 <= x < 2^31, exactly: round to nearest by adding 1.5 * 2^52, one less where
+/// that rounded up. Five instructions and no branch, where a saturating `x as i32` needs more.
+#[inline(always)]
+pub(crate) fn floor_small(x: f64) -> usize {
+    let t = x + ROUND_F64;
+    let nearest = t.to_bits() as u32;
+    (nearest - u32::from(t - ROUND_F64 > x)) as usize
+}
 
 /// Headings to the nearest of `bins` bins over the full circle, bin `b` centred on `b 2 pi / bins`.
 #[derive(Clone, Copy, Debug)]
@@ -254,6 +262,28 @@ mod tests {
             for heading in [f64::NAN, f64::INFINITY, -1e300, 1e300] {
                 assert!(h.bin(heading) < bins);
             }
+        }
+    }
+
+    #[test]
+    fn floor_small_is_floor() {
+        let mut x = 0.0f64;
+        while x < 5.0 {
+            assert_eq!(floor_small(x), x.floor() as usize, "{x}");
+            // Whole numbers, halves and their neighbours included.
+            for y in [
+                x,
+                x.next_up(),
+                (x + 0.5).next_down(),
+                x + 0.5,
+                (x + 0.5).next_up(),
+            ] {
+                assert_eq!(floor_small(y), y.floor() as usize, "{y}");
+            }
+            x += 0.125;
+        }
+        for x in [1e6 + 0.999_999, 2_147_483_647.5, 123_456.0, 0.0] {
+            assert_eq!(floor_small(x), x.floor() as usize, "{x}");
         }
     }
 
