@@ -205,3 +205,23 @@ impl SensorTable {
         self.table[a * self.n + b]
     }
 }
+
+/// An `n` x `n` map at 0.05 m: border walls and random boxes (2 to 100 cells a side, one per
+/// 40,000 cells: 400 on 4000 x 4000), seeded.
+pub fn random_boxes_map(n: usize, seed: u64) -> OccupancyGrid {
+    let geometry = GridGeometry::new(n, n, 0.05, Pose2::IDENTITY).expect("valid geometry");
+    let mut grid = OccupancyGrid::filled(geometry, 0);
+    grid.fill_rect(0, 0, n - 1, 1, 100);
+    grid.fill_rect(0, n - 2, n - 1, n - 1, 100);
+    grid.fill_rect(0, 0, 1, n - 1, 100);
+    grid.fill_rect(n - 2, 0, n - 1, n - 1, 100);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let side = 100.min(n / 4);
+    for _ in 0..(n * n / 40_000).max(1) {
+        let c = rng.random_range(0..n - side);
+        let r = rng.random_range(0..n - side);
+        let (w, h) = (rng.random_range(2..side), rng.random_range(2..side));
+        grid.fill_rect(c, r, c + w, r + h, 100);
+    }
+    grid
+}

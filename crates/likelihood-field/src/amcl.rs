@@ -11,7 +11,9 @@
 //! - endpoints map to cells by `floor((x - origin_x) / resolution + 0.5)`, half a cell off the
 //!   ROS convention, and the map's origin yaw is ignored (as nav2's `MAP_GXWX` does).
 
-use sensor_models_core::{PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan};
+use sensor_models_core::{
+    PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan, assert_one_output_per_pose,
+};
 use sensor_models_maps::{DistanceField, OccupancyGrid, Pose2};
 
 use crate::error::LikelihoodFieldError;
@@ -318,6 +320,28 @@ impl PreparedScan for AmclScan<'_> {
         match f.aggregation {
             AmclAggregation::CubeSum => total.ln_1p(),
             AmclAggregation::Product => total,
+        }
+    }
+
+    /// Each pose in turn; in parallel with the `parallel` feature.
+    fn log_likelihoods(&self, poses: &[Pose2], out: &mut [f64]) {
+        assert_one_output_per_pose(poses, out);
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            if poses.len() >= 256 {
+                out.par_chunks_mut(128)
+                    .zip(poses.par_chunks(128))
+                    .for_each(|(o, p)| {
+                        for (o, p) in o.iter_mut().zip(p) {
+                            *o = self.log_likelihood(p);
+                        }
+                    });
+                return;
+            }
+        }
+        for (o, p) in out.iter_mut().zip(poses) {
+            *o = self.log_likelihood(p);
         }
     }
 }

@@ -183,15 +183,22 @@ struct Strip<D> {
     g: Vec<D>,
 }
 
-fn strip_count(width: usize) -> usize {
+/// Maps smaller than this many cells are transformed on one thread even with `parallel`: on the
+/// project's 2-vCPU machine the threads' start-up outweighs the work below it (the office map,
+/// 0.12 M cells, ran 20% slower in parallel; W3's 1 M cells gained 5%, within noise; 16 M
+/// cells gained 16%; docs/benchmarks.md).
+#[cfg(feature = "parallel")]
+const PARALLEL_MIN_CELLS: usize = 1 << 21;
+
+fn strip_count(width: usize, height: usize) -> usize {
     #[cfg(feature = "parallel")]
     {
         let threads = rayon::current_num_threads();
-        if threads > 1 && width >= 256 {
+        if threads > 1 && width >= 256 && width * height >= PARALLEL_MIN_CELLS {
             return (threads * 2).min(width / 64).max(1);
         }
     }
-    let _ = width;
+    let _ = (width, height);
     1
 }
 
@@ -202,7 +209,7 @@ fn column_pass<T: Copy + Sync, D: ColumnDistance>(
     w: usize,
     h: usize,
 ) -> Vec<Strip<D>> {
-    let n = strip_count(w);
+    let n = strip_count(w, h);
     let bounds: Vec<(usize, usize)> = (0..n).map(|i| (i * w / n, (i + 1) * w / n)).collect();
     let one = |&(c0, c1): &(usize, usize)| {
         let sw = c1 - c0;

@@ -256,6 +256,28 @@ impl CastGrid {
     }
 }
 
+/// Runs a batched cast `serial` over `poses` and `out`, in parallel chunks with the `parallel`
+/// feature when the batch is large enough to pay for the threads.
+#[inline]
+pub(crate) fn batch_in_chunks(
+    poses: &[Pose2],
+    out: &mut [f32],
+    serial: impl Fn(&[Pose2], &mut [f32]) + Sync,
+) {
+    assert_eq!(poses.len(), out.len(), "one output per pose");
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        if poses.len() >= 4096 {
+            out.par_chunks_mut(1024)
+                .zip(poses.par_chunks(1024))
+                .for_each(|(o, p)| serial(p, o));
+            return;
+        }
+    }
+    serial(poses, out);
+}
+
 /// A range caster: given a world pose, the distance along its heading to the first obstacle.
 ///
 /// The semantics are those of docs/architecture.md: from the pose's position along its heading, the distance in

@@ -23,7 +23,7 @@ use std::f64::consts::TAU;
 use sensor_models_maps::{OccupancyGrid, Pose2};
 
 use crate::batch::{HeadingBins, ScanFrame};
-use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster};
+use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, batch_in_chunks};
 use crate::error::{RaycastError, invalid};
 use crate::method::CasterOptions;
 use crate::prefetch::prefetch;
@@ -445,30 +445,10 @@ fn build_lane_set(
     )
 }
 
-impl RangeCaster for CddtCaster {
-    #[inline]
-    fn cast_grid(&self) -> &CastGrid {
-        &self.grid
-    }
-
-    #[inline]
-    fn cast_ray(&self, ray: &GridRay) -> f32 {
-        self.cast_heading(ray.u, ray.v, ray.heading)
-    }
-
-    #[inline]
-    fn cast_heading(&self, u: f64, v: f64, heading: f64) -> f32 {
-        if self.grid.is_obstacle_at(u, v) {
-            return 0.0;
-        }
-        let q = self.locate(u, v, heading);
-        self.answer(&q, self.lane_bounds(q.lane))
-    }
-
+impl CddtCaster {
     /// Two passes per chunk of rays: locate each (lane, interval bounds, a prefetch of the
     /// search's first probe), then search, so that the memory reads of many rays overlap.
-    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
-        assert_eq!(poses.len(), out.len(), "one output per pose");
+    fn cast_batch_serial(&self, poses: &[Pose2], out: &mut [f32]) {
         let frame = self.grid.frame();
         const CHUNK: usize = 64;
         let mut queries = [LaneQuery::default(); CHUNK];
@@ -496,6 +476,32 @@ impl RangeCaster for CddtCaster {
                 };
             }
         }
+    }
+}
+
+impl RangeCaster for CddtCaster {
+    #[inline]
+    fn cast_grid(&self) -> &CastGrid {
+        &self.grid
+    }
+
+    #[inline]
+    fn cast_ray(&self, ray: &GridRay) -> f32 {
+        self.cast_heading(ray.u, ray.v, ray.heading)
+    }
+
+    #[inline]
+    fn cast_heading(&self, u: f64, v: f64, heading: f64) -> f32 {
+        if self.grid.is_obstacle_at(u, v) {
+            return 0.0;
+        }
+        let q = self.locate(u, v, heading);
+        self.answer(&q, self.lane_bounds(q.lane))
+    }
+
+    /// Chunks of [`Self::cast_batch_serial`], in parallel with the `parallel` feature.
+    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
+        batch_in_chunks(poses, out, |p, o| self.cast_batch_serial(p, o));
     }
 
     /// All beams share the sensor's start: its obstacle test runs once, and the beams go in two

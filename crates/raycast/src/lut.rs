@@ -6,7 +6,7 @@ use sensor_models_core::ScanGeometry;
 use sensor_models_maps::{OccupancyGrid, Pose2};
 
 use crate::batch::{HeadingBins, ScanFrame};
-use crate::caster::{CastGrid, GridRay, RangeCaster};
+use crate::caster::{CastGrid, GridRay, RangeCaster, batch_in_chunks};
 use crate::error::{RaycastError, invalid};
 use crate::marching::MarchingCaster;
 use crate::method::CasterOptions;
@@ -170,6 +170,33 @@ impl LookupTableCaster {
     }
 }
 
+impl LookupTableCaster {
+    /// Two passes per chunk: first every table index (branch-free arithmetic, see
+    /// `batch.rs`), then the reads, which the processor can overlap (the table is far larger
+    /// than the caches, so each read may miss). Poses off the fast path (off the grid, not
+    /// finite, headings beyond four turns) take [`RangeCaster::cast`].
+    fn cast_batch_serial(&self, poses: &[Pose2], out: &mut [f32]) {
+        let frame = self.grid.frame();
+        let max = self.grid.max_range();
+        const CHUNK: usize = 256;
+        let mut index = [0usize; CHUNK];
+        for (p, o) in poses.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            for (i, pose) in index.iter_mut().zip(p) {
+                let s = frame.start(pose);
+                let at = s.cell * self.bins + self.headings.bin(s.heading);
+                *i = if s.fast { at } else { usize::MAX };
+                prefetch(&self.table, *i);
+            }
+            for ((o, &i), pose) in o.iter_mut().zip(&index).zip(p) {
+                *o = match self.table.get(i) {
+                    Some(&q) => (f32::from(q) * self.quantum).min(max),
+                    None => self.cast(pose),
+                };
+            }
+        }
+    }
+}
+
 impl RangeCaster for LookupTableCaster {
     #[inline]
     fn cast_grid(&self) -> &CastGrid {
@@ -190,30 +217,9 @@ impl RangeCaster for LookupTableCaster {
         (f32::from(self.table[cell * self.bins + b]) * self.quantum).min(self.grid.max_range())
     }
 
-    /// Two passes per chunk: first every table index (branch-free arithmetic, see
-    /// `batch.rs`), then the reads, which the processor can overlap (the table is far larger
-    /// than the caches, so each read may miss). Poses off the fast path (off the grid, not
-    /// finite, headings beyond four turns) take [`RangeCaster::cast`].
+    /// Chunks of [`Self::cast_batch_serial`], in parallel with the `parallel` feature.
     fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
-        assert_eq!(poses.len(), out.len(), "one output per pose");
-        let frame = self.grid.frame();
-        let max = self.grid.max_range();
-        const CHUNK: usize = 256;
-        let mut index = [0usize; CHUNK];
-        for (p, o) in poses.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-            for (i, pose) in index.iter_mut().zip(p) {
-                let s = frame.start(pose);
-                let at = s.cell * self.bins + self.headings.bin(s.heading);
-                *i = if s.fast { at } else { usize::MAX };
-                prefetch(&self.table, *i);
-            }
-            for ((o, &i), pose) in o.iter_mut().zip(&index).zip(p) {
-                *o = match self.table.get(i) {
-                    Some(&q) => (f32::from(q) * self.quantum).min(max),
-                    None => self.cast(pose),
-                };
-            }
-        }
+        batch_in_chunks(poses, out, |p, o| self.cast_batch_serial(p, o));
     }
 
     /// One cell for the whole scan; each beam is then a bin and a read from the cell's row of

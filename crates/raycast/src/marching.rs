@@ -2,7 +2,7 @@
 
 use sensor_models_maps::{DistanceField, DistanceOptions, OccupancyGrid, Pose2, wrap_angle};
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells};
+use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells, batch_in_chunks};
 use crate::dda::{Stepper, traverse};
 use crate::error::RaycastError;
 use crate::method::CasterOptions;
@@ -200,22 +200,10 @@ impl MarchingCaster {
     }
 }
 
-impl RangeCaster for MarchingCaster {
-    #[inline]
-    fn cast_grid(&self) -> &CastGrid {
-        &self.grid
-    }
-
-    fn cast_ray(&self, ray: &GridRay) -> f32 {
-        let mut m = March::new(*ray, self.grid.padded().1);
-        while self.step(&mut m) {}
-        m.result
-    }
-
-    /// Marches four rays in lockstep, refilling each lane as its ray ends, so that
+impl MarchingCaster {
+    /// Marches [`LANES`] rays in lockstep, refilling each lane as its ray ends, so that
     /// the leaps of different rays (each a chain of dependent reads) overlap.
-    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
-        assert_eq!(poses.len(), out.len(), "one output per pose");
+    fn cast_batch_serial(&self, poses: &[Pose2], out: &mut [f32]) {
         let frame = self.grid.frame();
         let max = self.grid.max_range();
         // A start in an obstacle (half the grid workload's rays on a map with wide walls)
@@ -231,6 +219,24 @@ impl RangeCaster for MarchingCaster {
             },
             out,
         );
+    }
+}
+
+impl RangeCaster for MarchingCaster {
+    #[inline]
+    fn cast_grid(&self) -> &CastGrid {
+        &self.grid
+    }
+
+    fn cast_ray(&self, ray: &GridRay) -> f32 {
+        let mut m = March::new(*ray, self.grid.padded().1);
+        while self.step(&mut m) {}
+        m.result
+    }
+
+    /// Chunks of [`Self::cast_batch_serial`], in parallel with the `parallel` feature.
+    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
+        batch_in_chunks(poses, out, |p, o| self.cast_batch_serial(p, o));
     }
 
     fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
