@@ -137,7 +137,7 @@ fn particle_counts(grid: &OccupancyGrid, white: &[(usize, usize)]) {
     for k in kinds {
         header.push_str(&format!(" {} |", k.name()));
     }
-    println!("{header} (ms per update; ns per beam)");
+    println!("{header}");
     println!("|---|---|---|---|---|");
     for n in [100usize, 1000, 10_000, 100_000] {
         let particles = w2_particles(grid, white, n, 2);
@@ -164,6 +164,8 @@ fn main() {
     map_sizes();
     println!("\n## Heading bins and max range\n");
     bins_and_range(&basement_map, &office().grid);
-    println!("\n## Particles (W2-style update: 61 beams, 10 m, 112 bins, basement)\n");
+    println!(
+        "\n## Particles (W2-style update: 61 beams, 10 m, 112 bins, basement; ms, ns per beam)\n"
+    );
     particle_counts(&basement_map, &white);
 }

@@ -1,6 +1,6 @@
 //! W3's likelihood-field update (2000 particles x 60 beams; z_hit 0.5, z_rand 0.5, sigma 0.2,
 //! max range 30 m) timed as the minimum over repetitions in this process, for the book's field
-//! and AMCL's two aggregations: `cargo run --release -p sensor-models-benches --bin
+//! (and its build: exact EDT and ln q table) and AMCL's two aggregations: `cargo run --release -p sensor-models-benches --bin
 //! w3_field_min`. Run it several times and take the minimum (docs/benchmarks.md says why).
 
 use std::time::Instant;
@@ -37,6 +37,17 @@ fn main() {
         max_range: 30.0,
         distance_cap: None,
     };
+    let mut build = f64::INFINITY;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let field = LikelihoodField::new(&grid, params, FieldOptions::default()).expect("builds");
+        build = build.min(t.elapsed().as_secs_f64());
+        drop(field);
+    }
+    println!(
+        "build: {:.2} ns per cell (min of 5)",
+        build / grid.geometry().len() as f64 * 1e9
+    );
     let book = LikelihoodField::new(&grid, params, FieldOptions::default()).expect("builds");
     let amcl = AmclLikelihoodField::new(&grid, params).expect("builds");
     let cube = amcl.clone().with_aggregation(AmclAggregation::CubeSum);

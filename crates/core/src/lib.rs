@@ -49,6 +49,7 @@ mod model;
 mod pose;
 mod scan;
 mod selection;
+mod sincos;
 mod weights;
 
 pub use contract::{ContractViolation, check_scan_model};
@@ -61,6 +62,7 @@ pub use scan::{
     MAX_ANGLE, MAX_BEAMS, MAX_DISTANCE, RangeScan, Reading, ScanGeometry, ScanLayout, f32_as_f64,
 };
 pub use selection::BeamSelection;
+pub use sincos::sin_cos;
 pub use weights::{add_log_likelihoods, effective_sample_size, log_sum_exp, normalize_log_weights};
 
 /// Builder-style setters for an options struct whose fields are public but which is

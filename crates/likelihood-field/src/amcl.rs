@@ -13,6 +13,7 @@
 
 use sensor_models_core::{
     PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan, assert_one_output_per_pose,
+    sin_cos,
 };
 use sensor_models_maps::{DistanceField, OccupancyGrid, Pose2};
 
@@ -280,7 +281,7 @@ impl PreparedScan for AmclScan<'_> {
             return f64::NEG_INFINITY;
         }
         let f = self.field;
-        let (sin, cos) = pose.theta.sin_cos();
+        let (sin, cos) = sin_cos(pose.theta);
         let inv = 1.0 / f.resolution;
         let (w, h) = (f.width as f64, f.height as f64);
         let (table, off) = match f.aggregation {

@@ -2,6 +2,7 @@
 
 use sensor_models_core::{
     PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan, assert_one_output_per_pose,
+    sin_cos,
 };
 use sensor_models_maps::{
     CellState, DistanceField, DistanceOptions, GridGeometry, OccupancyGrid, Pose2,
@@ -212,7 +213,7 @@ impl LikelihoodField {
             return f64::NEG_INFINITY;
         }
         let [pu, pv] = self.geometry.world_to_grid(pose.x, pose.y);
-        let (s, c) = (pose.theta - self.geometry.origin().theta).sin_cos();
+        let (s, c) = sin_cos(pose.theta - self.geometry.origin().theta);
         let (w, h) = (self.geometry.width(), self.geometry.height());
         if self.bilinear.is_some() {
             return endpoints

@@ -9,6 +9,8 @@ use std::f64::consts::{PI, TAU};
 use sensor_models_core::ScanGeometry;
 use sensor_models_maps::{GridGeometry, Pose2, wrap_angle};
 
+use sensor_models_core::sin_cos;
+
 /// A world pose to its grid start, as [`crate::CastGrid::start`] computes it, for poses whose
 /// heading in the grid's frame lies in [-4 pi, 4 pi] (the rest go the general way).
 #[derive(Clone, Copy, Debug)]
@@ -210,7 +212,7 @@ impl ScanFrame {
         let (x, y) = if self.centred {
             (robot.x, robot.y)
         } else {
-            let (sin, cos) = robot.theta.sin_cos();
+            let (sin, cos) = sin_cos(robot.theta);
             (
                 robot.x + cos * self.offset_x - sin * self.offset_y,
                 robot.y + sin * self.offset_x + cos * self.offset_y,

@@ -5,6 +5,7 @@ use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2, wrap_ang
 use crate::batch::{Start, StartFrame};
 use crate::error::{RaycastError, invalid};
 use sensor_models_core::ScanGeometry;
+use sensor_models_core::sin_cos;
 
 /// How a caster treats unknown cells (-1).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -195,7 +196,7 @@ impl CastGrid {
     #[inline]
     pub fn ray(&self, pose: &Pose2) -> Option<GridRay> {
         let (u, v, heading) = self.start(pose)?;
-        let (sin, cos) = heading.sin_cos();
+        let (sin, cos) = sin_cos(heading);
         Some(GridRay {
             u,
             v,
@@ -316,7 +317,7 @@ pub trait RangeCaster: Send + Sync {
     /// `sin_cos`.
     #[inline]
     fn cast_heading(&self, u: f64, v: f64, heading: f64) -> f32 {
-        let (sin, cos) = heading.sin_cos();
+        let (sin, cos) = sin_cos(heading);
         self.cast_ray(&GridRay {
             u,
             v,
@@ -387,7 +388,7 @@ pub trait RangeCaster: Send + Sync {
         };
         // Robot-frame directions rotate by the robot's heading, then into the grid's frame.
         let turn = wrap_angle(robot.theta - grid.geometry().origin().theta);
-        let (st, ct) = turn.sin_cos();
+        let (st, ct) = sin_cos(turn);
         // Within [-4 pi, 4 pi] for any scan of at most a turn (cast_ray's bin range).
         let base = turn + wrap_angle(scan.sensor_pose().theta + scan.angle_min());
         let directions = scan.directions();

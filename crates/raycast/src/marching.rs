@@ -7,6 +7,7 @@ use crate::dda::{Stepper, traverse};
 use crate::error::RaycastError;
 use crate::method::CasterOptions;
 use sensor_models_core::ScanGeometry;
+use sensor_models_core::sin_cos;
 
 /// Leaps shorter than this many cells are not worth it: the exact traversal takes over.
 const LEAP_MIN: f64 = 1.0;
@@ -247,7 +248,7 @@ impl RangeCaster for MarchingCaster {
             return;
         };
         let turn = wrap_angle(robot.theta - self.grid.geometry().origin().theta);
-        let (st, ct) = turn.sin_cos();
+        let (st, ct) = sin_cos(turn);
         let directions = scan.directions();
         self.march_many(
             beams.len(),
