@@ -27,7 +27,8 @@ const ROUND_F64: f64 = 6_755_399_441_055_744.0;
 /// ```
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() <= 1e5) {
+    // Beyond 1e5 or not finite (NaN fails the first test too): libm.
+    if x.is_nan() || x.abs() > 1e5 {
         return x.sin_cos();
     }
     let t = x * FRAC_2_PI + ROUND_F64;
