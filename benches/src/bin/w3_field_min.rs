@@ -37,6 +37,17 @@ fn main() {
         max_range: 30.0,
         distance_cap: None,
     };
+    let mut edt = f64::INFINITY;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let field = sensor_models::maps::DistanceField::new(&grid);
+        edt = edt.min(t.elapsed().as_secs_f64());
+        drop(field);
+    }
+    println!(
+        "exact EDT alone: {:.2} ns per cell (min of 5)",
+        edt / grid.geometry().len() as f64 * 1e9
+    );
     let mut build = f64::INFINITY;
     for _ in 0..5 {
         let t = Instant::now();

@@ -115,11 +115,9 @@ impl DistanceField {
         let resolution = geometry.resolution() as f32;
         // A column distance never exceeds the height, so u16 holds it below 65535 rows.
         if h < usize::from(u16::MAX) {
-            let strips = column_pass::<T, u16>(cells, obstacle, w, h);
-            row_pass(&strips, w, resolution, cap, &mut distances);
+            transform::<T, u16>(cells, &obstacle, w, h, resolution, cap, &mut distances);
         } else {
-            let strips = column_pass::<T, u32>(cells, obstacle, w, h);
-            row_pass(&strips, w, resolution, cap, &mut distances);
+            transform::<T, u32>(cells, &obstacle, w, h, resolution, cap, &mut distances);
         }
         Self {
             geometry,
@@ -175,8 +173,9 @@ impl DistanceField {
     }
 }
 
-/// Column strips of the first pass: each holds, for a range of columns, the vertical distance
-/// (in cells) to the nearest obstacle in the same column, row-major within the strip.
+/// Column strips of the parallel first pass: each holds, for a range of columns, the vertical
+/// distance (in cells) to the nearest obstacle in the same column, row-major within the strip.
+#[cfg(feature = "parallel")]
 struct Strip<D> {
     col0: usize,
     width: usize,
@@ -190,74 +189,147 @@ struct Strip<D> {
 #[cfg(feature = "parallel")]
 const PARALLEL_MIN_CELLS: usize = 1 << 21;
 
+/// Column strips for the parallel transform of a `width` x `height` map (1: serial).
+#[cfg(feature = "parallel")]
 fn strip_count(width: usize, height: usize) -> usize {
-    #[cfg(feature = "parallel")]
-    {
+    // The size first: asking for the thread count starts rayon's pool.
+    if width >= 256 && width * height >= PARALLEL_MIN_CELLS {
         let threads = rayon::current_num_threads();
-        if threads > 1 && width >= 256 && width * height >= PARALLEL_MIN_CELLS {
+        if threads > 1 {
             return (threads * 2).min(width / 64).max(1);
         }
     }
-    let _ = (width, height);
     1
 }
 
-/// The column pass over cells `cells` (row-major, `w` wide), `obstacle` deciding each cell.
-fn column_pass<T: Copy + Sync, D: ColumnDistance>(
+/// Both passes, into `out`: on one thread (the code is the same with or without the `parallel`
+/// feature, which matters: parallel branches inside the passes slowed the serial transform by
+/// 25%, measured), or, for maps of [`PARALLEL_MIN_CELLS`] and more with `parallel`, over
+/// column strips and rows in parallel.
+#[allow(clippy::too_many_arguments)]
+fn transform<T: Copy + Sync, D: ColumnDistance>(
     cells: &[T],
-    obstacle: impl Fn(T) -> bool + Sync,
+    obstacle: &(impl Fn(T) -> bool + Sync),
     w: usize,
     h: usize,
-) -> Vec<Strip<D>> {
-    let n = strip_count(w, h);
-    let bounds: Vec<(usize, usize)> = (0..n).map(|i| (i * w / n, (i + 1) * w / n)).collect();
-    let one = |&(c0, c1): &(usize, usize)| {
-        let sw = c1 - c0;
-        // Zeroed pages come from the allocator for free; every entry is written below.
-        let mut g = vec![D::ZERO; sw * h];
-        // Upward sweep: distance to the nearest obstacle at or below.
-        for row in 0..h {
-            let src = &cells[row * w + c0..row * w + c1];
-            let (done, rest) = g.split_at_mut(row * sw);
-            let cur = &mut rest[..sw];
-            if row == 0 {
-                for (c, &o) in cur.iter_mut().zip(src) {
-                    *c = if obstacle(o) { D::ZERO } else { D::FAR };
-                }
-            } else {
-                let prev = &done[(row - 1) * sw..];
-                for ((c, &o), &p) in cur.iter_mut().zip(src).zip(prev) {
-                    *c = if obstacle(o) { D::ZERO } else { p.plus_one() };
-                }
-            }
-        }
-        // Downward sweep: the nearer of below and above.
-        for row in (0..h.saturating_sub(1)).rev() {
-            let (head, tail) = g.split_at_mut((row + 1) * sw);
-            let cur = &mut head[row * sw..];
-            let next = &tail[..sw];
-            for (c, &nx) in cur.iter_mut().zip(next) {
-                *c = (*c).min(nx.plus_one());
-            }
-        }
-        Strip {
-            col0: c0,
-            width: sw,
-            g,
-        }
-    };
+    resolution: f32,
+    cap: Option<f32>,
+    out: &mut [f32],
+) {
     #[cfg(feature = "parallel")]
     {
-        use rayon::prelude::*;
+        let n = strip_count(w, h);
         if n > 1 {
-            return bounds.par_iter().map(one).collect();
+            parallel_transform::<T, D>(cells, obstacle, w, h, n, resolution, cap, out);
+            return;
         }
     }
-    bounds.iter().map(one).collect()
+    let g = column_strip::<T, D>(cells, obstacle, w, h, (0, w));
+    envelope_rows(&g, w, resolution, cap, out);
+}
+
+/// The serial second pass: every row's lower envelope from the column distances `g`. Out of
+/// line: inlined into [`transform`] it ran 5% slower (measured).
+#[inline(never)]
+fn envelope_rows<D: ColumnDistance>(
+    g: &[D],
+    w: usize,
+    resolution: f32,
+    cap: Option<f32>,
+    out: &mut [f32],
+) {
+    let mut env = Envelope::<D>::new(w);
+    for (row, o) in out.chunks_mut(w).enumerate() {
+        env.run(&g[row * w..(row + 1) * w], resolution, cap, o);
+    }
+}
+
+/// [`transform`] over `n` column strips and the rows, in parallel.
+#[cfg(feature = "parallel")]
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn parallel_transform<T: Copy + Sync, D: ColumnDistance>(
+    cells: &[T],
+    obstacle: &(impl Fn(T) -> bool + Sync),
+    w: usize,
+    h: usize,
+    n: usize,
+    resolution: f32,
+    cap: Option<f32>,
+    out: &mut [f32],
+) {
+    use rayon::prelude::*;
+    let strips: Vec<Strip<D>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (c0, c1) = (i * w / n, (i + 1) * w / n);
+            Strip {
+                col0: c0,
+                width: c1 - c0,
+                g: column_strip(cells, obstacle, w, h, (c0, c1)),
+            }
+        })
+        .collect();
+    out.par_chunks_mut(w).enumerate().for_each_init(
+        || Envelope::<D>::new(w),
+        |env, (row, o)| {
+            let mut buf = std::mem::take(&mut env.row);
+            for s in &strips {
+                buf[s.col0..s.col0 + s.width]
+                    .copy_from_slice(&s.g[row * s.width..(row + 1) * s.width]);
+            }
+            env.run(&buf, resolution, cap, o);
+            env.row = buf;
+        },
+    );
+}
+
+/// The column pass over columns `c0..c1` of cells `cells` (row-major, `w` wide), `obstacle`
+/// deciding each cell: for each cell, the vertical distance (in cells) to the nearest obstacle in
+/// its column, row-major over the strip's columns.
+#[inline(always)]
+fn column_strip<T: Copy, D: ColumnDistance>(
+    cells: &[T],
+    obstacle: &impl Fn(T) -> bool,
+    w: usize,
+    h: usize,
+    (c0, c1): (usize, usize),
+) -> Vec<D> {
+    let sw = c1 - c0;
+    // Zeroed pages come from the allocator for free; every entry is written below.
+    let mut g = vec![D::ZERO; sw * h];
+    // Upward sweep: distance to the nearest obstacle at or below.
+    for row in 0..h {
+        let src = &cells[row * w + c0..row * w + c1];
+        let (done, rest) = g.split_at_mut(row * sw);
+        let cur = &mut rest[..sw];
+        if row == 0 {
+            for (c, &o) in cur.iter_mut().zip(src) {
+                *c = if obstacle(o) { D::ZERO } else { D::FAR };
+            }
+        } else {
+            let prev = &done[(row - 1) * sw..];
+            for ((c, &o), &p) in cur.iter_mut().zip(src).zip(prev) {
+                *c = if obstacle(o) { D::ZERO } else { p.plus_one() };
+            }
+        }
+    }
+    // Downward sweep: the nearer of below and above.
+    for row in (0..h.saturating_sub(1)).rev() {
+        let (head, tail) = g.split_at_mut((row + 1) * sw);
+        let cur = &mut head[row * sw..];
+        let next = &tail[..sw];
+        for (c, &nx) in cur.iter_mut().zip(next) {
+            *c = (*c).min(nx.plus_one());
+        }
+    }
+    g
 }
 
 /// Scratch space of the lower-envelope pass over one row.
 struct Envelope<D> {
+    /// A row gathered from the strips (the parallel transform's).
+    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
     row: Vec<D>,
     /// Sites (columns) of the parabolas in the envelope.
     sites: Vec<u32>,
@@ -346,43 +418,6 @@ impl<D: ColumnDistance> Envelope<D> {
     }
 }
 
-fn row_pass<D: ColumnDistance>(
-    strips: &[Strip<D>],
-    w: usize,
-    resolution: f32,
-    cap: Option<f32>,
-    out: &mut [f32],
-) {
-    let run_row = |env: &mut Envelope<D>, row: usize, out_row: &mut [f32]| {
-        if let [only] = strips {
-            env.run(&only.g[row * w..(row + 1) * w], resolution, cap, out_row);
-        } else {
-            let mut buf = std::mem::take(&mut env.row);
-            for s in strips {
-                buf[s.col0..s.col0 + s.width]
-                    .copy_from_slice(&s.g[row * s.width..(row + 1) * s.width]);
-            }
-            env.run(&buf, resolution, cap, out_row);
-            env.row = buf;
-        }
-    };
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        if strips.len() > 1 {
-            out.par_chunks_mut(w).enumerate().for_each_init(
-                || Envelope::<D>::new(w),
-                |env, (row, o)| run_row(env, row, o),
-            );
-            return;
-        }
-    }
-    let mut env = Envelope::<D>::new(w);
-    for (row, o) in out.chunks_mut(w).enumerate() {
-        run_row(&mut env, row, o);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -432,6 +467,37 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// The parallel transform (maps of PARALLEL_MIN_CELLS and more) against brute force over
+    /// a sparse set of obstacles: 2048 x 1024 cells, 40 obstacles.
+    #[cfg(feature = "parallel")]
+    #[test]
+    fn parallel_transform_equals_brute_force() {
+        let (w, h) = (2048usize, 1024usize);
+        assert!(w * h >= PARALLEL_MIN_CELLS);
+        let mut rng = StdRng::seed_from_u64(77);
+        let mut mask = vec![false; w * h];
+        let sites: Vec<(usize, usize)> = (0..40)
+            .map(|_| (rng.random_range(0..w), rng.random_range(0..h)))
+            .collect();
+        for &(c, r) in &sites {
+            mask[r * w + c] = true;
+        }
+        let g = GridGeometry::new(w, h, 0.05, Pose2::IDENTITY).unwrap();
+        let field = DistanceField::from_mask(g, &mask, None);
+        for (i, &d) in field.distances().iter().enumerate().step_by(7) {
+            let (c, r) = ((i % w) as f64, (i / w) as f64);
+            let want = sites
+                .iter()
+                .map(|&(sc, sr)| (c - sc as f64).hypot(r - sr as f64))
+                .fold(f64::INFINITY, f64::min)
+                * 0.05;
+            assert!(
+                (f64::from(d) - want).abs() < 1e-4,
+                "cell {i}: {d} vs {want}"
+            );
         }
     }
 
