@@ -312,7 +312,8 @@ impl PreparedScan for FieldScan<'_> {
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;
-            if poses.len() >= 256 {
+            // Endpoints of work (about 1.5 ns each), not poses: the threads pay from ~65,000.
+            if poses.len() * self.endpoints.all().len() >= 65_536 {
                 out.par_chunks_mut(128)
                     .zip(poses.par_chunks(128))
                     .for_each(|(o, p)| {

@@ -529,7 +529,9 @@ impl RangeCaster for CddtCaster {
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;
-            if robots.len() >= 64 {
+            // Beams of work, not poses: below ~16,000 beams (10-20 ns each) the threads'
+            // hand-off costs about what it saves (measured at 100 particles x 61 beams).
+            if robots.len() * n >= 16_384 {
                 out.par_chunks_mut(n * 32)
                     .zip(robots.par_chunks(32))
                     .for_each(|(o, r)| self.scans_serial(r, scan, beams, o));

@@ -246,7 +246,10 @@ impl RangeCaster for LookupTableCaster {
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;
-            if robots.len() >= 64 {
+            // Beams of work, not poses: a LUT beam is a few ns, and below ~30,000 of them the
+            // threads' hand-off costs more than it saves (measured: 100 particles x 61 beams
+            // took twice as long on two threads).
+            if robots.len() * n >= 32_768 {
                 out.par_chunks_mut(n * 64)
                     .zip(robots.par_chunks(64))
                     .for_each(|(o, r)| self.scans_serial(r, scan, beams, o));
