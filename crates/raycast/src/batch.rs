@@ -1,15 +1,13 @@
 //! The arithmetic every batched cast starts with, written for throughput: a world pose's start
-//! on the grid ([`StartFrame`]) and a heading's bin ([`HeadingBins`]), both without branches,
-//! libm calls, divisions or unsigned float conversions (plain x86-64 has no instruction for
-//! those, and a saturating `f64 as usize` costs a dozen), so that a batch loop stays a straight
-//! run of multiplies and `i32` conversions.
+//! on the grid ([`StartFrame`]), a heading's bin ([`HeadingBins`]) and a scan's constants
+//! ([`ScanFrame`]), without branches, libm calls, divisions or saturating float-to-integer
+//! conversions (plain x86-64 has no instruction for those, and `f64 as usize` costs a dozen):
+//! whole numbers come from adding 1.5 * 2^52, which leaves them in an f64's low bits.
 
 use std::f64::consts::{PI, TAU};
 
-use sensor_models_core::ScanGeometry;
+use sensor_models_core::{ScanGeometry, sin_cos};
 use sensor_models_maps::{GridGeometry, Pose2, wrap_angle};
-
-use sensor_models_core::sin_cos;
 
 /// A world pose to its grid start, as [`crate::CastGrid::start`] computes it, for poses whose
 /// heading in the grid's frame lies in [-4 pi, 4 pi] (the rest go the general way).

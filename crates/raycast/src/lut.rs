@@ -121,9 +121,7 @@ impl LookupTableCaster {
     pub fn bins(&self) -> usize {
         self.bins
     }
-}
 
-impl LookupTableCaster {
     /// Expected scans of `robots`, in chunks: first each pose's table row (prefetched), then
     /// the beams of each row.
     fn scans_serial(
@@ -168,9 +166,7 @@ impl LookupTableCaster {
             }
         }
     }
-}
 
-impl LookupTableCaster {
     /// Two passes per chunk: first every table index (branch-free arithmetic, see
     /// `batch.rs`), then the reads, which the processor can overlap (the table is far larger
     /// than the caches, so each read may miss). Poses off the fast path (off the grid, not

@@ -199,9 +199,7 @@ impl MarchingCaster {
             }
         }
     }
-}
 
-impl MarchingCaster {
     /// Marches [`LANES`] rays in lockstep, refilling each lane as its ray ends, so that
     /// the leaps of different rays (each a chain of dependent reads) overlap.
     fn cast_batch_serial(&self, poses: &[Pose2], out: &mut [f32]) {
