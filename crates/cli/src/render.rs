@@ -298,9 +298,10 @@ pub fn plot_beam_fit(
     Ok(chosen.len())
 }
 
-/// The localization picture (PNG): the map around the logged path, the true path (green), the
+/// The localization picture: the map around the logged path, the true path (green), the
 /// estimated path (red) and a few particle clouds along the way (blue), cells scaled up so that
-/// the picture's longer side is about 1600 pixels.
+/// the picture's longer side is about 1600 pixels. A path ending in `.svg` gets an SVG (the map
+/// embedded as a PNG, the paths and particles as vectors); any other a PNG.
 pub fn plot_localization(
     grid: &OccupancyGrid,
     truth: &[sensor_models::maps::Pose2],
@@ -308,76 +309,203 @@ pub fn plot_localization(
     clouds: &[Vec<sensor_models::maps::Pose2>],
     path: &Path,
 ) -> Result<(), CliError> {
-    let g = grid.geometry();
-    let margin = 2.0;
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-    for p in truth {
-        x0 = x0.min(p.x - margin);
-        y0 = y0.min(p.y - margin);
-        x1 = x1.max(p.x + margin);
-        y1 = y1.max(p.y + margin);
+    let svg = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    let picture = LocalizationPicture::new(grid, truth);
+    if !svg {
+        return picture.png(truth, estimate, clouds, path);
     }
-    let cell = |x: f64, y: f64| {
-        let [u, v] = g.world_to_grid(x, y);
-        (u, v)
-    };
-    let (c0, r0) = cell(x0, y0);
-    let (c1, r1) = cell(x1, y1);
-    let (w, h) = (g.width() as f64, g.height() as f64);
-    let c0 = c0.floor().clamp(0.0, w - 1.0) as usize;
-    let r0 = r0.floor().clamp(0.0, h - 1.0) as usize;
-    let c1 = c1.ceil().clamp(1.0, w) as usize;
-    let r1 = r1.ceil().clamp(1.0, h) as usize;
-    let (cols, rows) = (c1.saturating_sub(c0).max(1), r1.saturating_sub(r0).max(1));
-    let scale = (1600 / cols.max(rows)).clamp(1, 8);
-    let (pw, ph) = ((cols * scale) as u32, (rows * scale) as u32);
-    let mut img = RgbImage::from_fn(pw, ph, |x, y| {
-        let col = c0 + x as usize / scale;
-        let row = r0 + (ph - 1 - y) as usize / scale;
-        match grid.state(col.min(g.width() - 1), row.min(g.height() - 1)) {
-            CellState::Occupied => Rgb([0, 0, 0]),
-            CellState::Free => Rgb([254, 254, 254]),
-            CellState::Unknown => Rgb([205, 205, 205]),
+    let mut png = std::io::Cursor::new(Vec::new());
+    picture
+        .map
+        .write_to(&mut png, image::ImageFormat::Png)
+        .map_err(|e| CliError::Image {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    let (pw, ph) = picture.map.dimensions();
+    let mut text = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{pw}\" height=\"{ph}\" viewBox=\"0 0 {pw} {ph}\">\n\
+         <image width=\"{pw}\" height=\"{ph}\" href=\"data:image/png;base64,{}\"/>\n",
+        base64(png.get_ref())
+    );
+    for (poses, colour, name) in [
+        (truth, "#14a028", "true path"),
+        (estimate, "#dc1e1e", "estimate"),
+    ] {
+        let points: Vec<String> = poses
+            .iter()
+            .map(|p| {
+                let (x, y) = picture.pixel(p.x, p.y);
+                format!("{x:.1},{y:.1}")
+            })
+            .collect();
+        text.push_str(&format!(
+            "<polyline fill=\"none\" stroke=\"{colour}\" stroke-width=\"2\" points=\"{}\"><title>{name}</title></polyline>\n",
+            points.join(" ")
+        ));
+    }
+    text.push_str("<g fill=\"#285adc\"><title>particles</title>\n");
+    for p in clouds.iter().flatten() {
+        let (x, y) = picture.pixel(p.x, p.y);
+        text.push_str(&format!(
+            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"1.5\"/>\n"
+        ));
+    }
+    text.push_str("</g>\n</svg>\n");
+    crate::input::write_text(path, &text)
+}
+
+/// Standard base64 (RFC 4648, with padding).
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = u32::from(b[0]) << 16 | u32::from(b[1]) << 8 | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(char::from(ALPHABET[(n >> (18 - 6 * k)) as usize & 63]));
+            } else {
+                out.push('=');
+            }
         }
-    });
-    let pixel = |x: f64, y: f64| {
-        let (u, v) = cell(x, y);
-        let px = (u - c0 as f64) * scale as f64;
-        let py = f64::from(ph) - 1.0 - (v - r0 as f64) * scale as f64;
+    }
+    out
+}
+
+/// The map crop and pixel mapping of a localization picture.
+struct LocalizationPicture<'a> {
+    grid: &'a OccupancyGrid,
+    map: RgbImage,
+    c0: usize,
+    r0: usize,
+    scale: usize,
+}
+
+impl<'a> LocalizationPicture<'a> {
+    fn new(grid: &'a OccupancyGrid, truth: &[sensor_models::maps::Pose2]) -> Self {
+        let g = grid.geometry();
+        let margin = 2.0;
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for p in truth {
+            x0 = x0.min(p.x - margin);
+            y0 = y0.min(p.y - margin);
+            x1 = x1.max(p.x + margin);
+            y1 = y1.max(p.y + margin);
+        }
+        let (c0, r0) = {
+            let [u, v] = g.world_to_grid(x0, y0);
+            (u, v)
+        };
+        let (c1, r1) = {
+            let [u, v] = g.world_to_grid(x1, y1);
+            (u, v)
+        };
+        let (w, h) = (g.width() as f64, g.height() as f64);
+        let c0 = c0.floor().clamp(0.0, w - 1.0) as usize;
+        let r0 = r0.floor().clamp(0.0, h - 1.0) as usize;
+        let c1 = c1.ceil().clamp(1.0, w) as usize;
+        let r1 = r1.ceil().clamp(1.0, h) as usize;
+        let (cols, rows) = (c1.saturating_sub(c0).max(1), r1.saturating_sub(r0).max(1));
+        let scale = (1600 / cols.max(rows)).clamp(1, 8);
+        let (pw, ph) = ((cols * scale) as u32, (rows * scale) as u32);
+        let map = RgbImage::from_fn(pw, ph, |x, y| {
+            let col = c0 + x as usize / scale;
+            let row = r0 + (ph - 1 - y) as usize / scale;
+            match grid.state(col.min(g.width() - 1), row.min(g.height() - 1)) {
+                CellState::Occupied => Rgb([0, 0, 0]),
+                CellState::Free => Rgb([254, 254, 254]),
+                CellState::Unknown => Rgb([205, 205, 205]),
+            }
+        });
+        Self {
+            grid,
+            map,
+            c0,
+            r0,
+            scale,
+        }
+    }
+
+    /// The picture's pixel of a world point.
+    fn pixel(&self, x: f64, y: f64) -> (f64, f64) {
+        let [u, v] = self.grid.geometry().world_to_grid(x, y);
+        let ph = f64::from(self.map.height());
+        let px = (u - self.c0 as f64) * self.scale as f64;
+        let py = ph - 1.0 - (v - self.r0 as f64) * self.scale as f64;
         (px, py)
-    };
-    let dot = |img: &mut RgbImage, x: f64, y: f64, colour: Rgb<u8>, radius: i64| {
-        let (px, py) = pixel(x, y);
-        for dx in -radius..=radius {
-            for dy in -radius..=radius {
-                let (qx, qy) = (px.round() as i64 + dx, py.round() as i64 + dy);
-                if qx >= 0 && qy >= 0 && qx < i64::from(pw) && qy < i64::from(ph) {
-                    img.put_pixel(qx as u32, qy as u32, colour);
+    }
+
+    /// The picture as a PNG, the paths and clouds drawn into the map.
+    fn png(
+        &self,
+        truth: &[sensor_models::maps::Pose2],
+        estimate: &[sensor_models::maps::Pose2],
+        clouds: &[Vec<sensor_models::maps::Pose2>],
+        path: &Path,
+    ) -> Result<(), CliError> {
+        let mut img = self.map.clone();
+        let (pw, ph) = img.dimensions();
+        let scale = self.scale;
+        let resolution = self.grid.geometry().resolution();
+        let dot = |img: &mut RgbImage, x: f64, y: f64, colour: Rgb<u8>, radius: i64| {
+            let (px, py) = self.pixel(x, y);
+            for dx in -radius..=radius {
+                for dy in -radius..=radius {
+                    let (qx, qy) = (px.round() as i64 + dx, py.round() as i64 + dy);
+                    if qx >= 0 && qy >= 0 && qx < i64::from(pw) && qy < i64::from(ph) {
+                        img.put_pixel(qx as u32, qy as u32, colour);
+                    }
                 }
             }
-        }
-    };
-    let polyline = |img: &mut RgbImage, poses: &[sensor_models::maps::Pose2], colour| {
-        for pair in poses.windows(2) {
-            let steps = ((pair[1].x - pair[0].x).hypot(pair[1].y - pair[0].y) / g.resolution()
-                * scale as f64)
-                .ceil()
-                .clamp(1.0, 10_000.0) as usize;
-            for s in 0..=steps {
-                let t = s as f64 / steps as f64;
-                let x = pair[0].x + t * (pair[1].x - pair[0].x);
-                let y = pair[0].y + t * (pair[1].y - pair[0].y);
-                dot(img, x, y, colour, 1);
+        };
+        let polyline = |img: &mut RgbImage, poses: &[sensor_models::maps::Pose2], colour| {
+            for pair in poses.windows(2) {
+                let steps = ((pair[1].x - pair[0].x).hypot(pair[1].y - pair[0].y) / resolution
+                    * scale as f64)
+                    .ceil()
+                    .clamp(1.0, 10_000.0) as usize;
+                for s in 0..=steps {
+                    let t = s as f64 / steps as f64;
+                    let x = pair[0].x + t * (pair[1].x - pair[0].x);
+                    let y = pair[0].y + t * (pair[1].y - pair[0].y);
+                    dot(img, x, y, colour, 1);
+                }
+            }
+        };
+        polyline(&mut img, truth, Rgb([20, 160, 40]));
+        polyline(&mut img, estimate, Rgb([220, 30, 30]));
+        // The clouds on top: each particle a 3 x 3 dot.
+        for cloud in clouds {
+            for p in cloud {
+                dot(&mut img, p.x, p.y, Rgb([40, 90, 220]), 1);
             }
         }
-    };
-    polyline(&mut img, truth, Rgb([20, 160, 40]));
-    polyline(&mut img, estimate, Rgb([220, 30, 30]));
-    // The clouds on top: each particle a 3 x 3 dot.
-    for cloud in clouds {
-        for p in cloud {
-            dot(&mut img, p.x, p.y, Rgb([40, 90, 220]), 1);
+        save(&img, path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn base64_matches_rfc_4648() {
+        // RFC 4648, section 10.
+        for (raw, encoded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(super::base64(raw.as_bytes()), encoded);
         }
     }
-    save(&img, path)
 }

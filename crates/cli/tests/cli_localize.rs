@@ -112,7 +112,7 @@ fn every_model_tracks_the_simulated_run() {
 }
 
 #[test]
-fn the_plot_is_a_png_of_the_run() {
+fn the_plot_is_a_png_or_an_svg_of_the_run() {
     let (dir, log, map) = setup("localize_plot");
     let png = dir.join("run.png");
     let out = localize(
@@ -137,14 +137,39 @@ fn the_plot_is_a_png_of_the_run() {
     // The true path (green), the estimate (red) and the clouds (blue) are all drawn.
     let has = |c: [u8; 3]| img.pixels().any(|p| p.0 == c);
     assert!(has([20, 160, 40]) && has([220, 30, 30]) && has([40, 90, 220]));
+    // Named .svg: the same picture with the paths and particles as vectors.
     let svg = dir.join("run.svg");
     let out = localize(
         &map,
         &log,
-        &["--model", "amcl", "--plot", svg.to_str().unwrap()],
+        &[
+            "--model",
+            "likelihood-field",
+            "--particles",
+            "200",
+            "--plot",
+            svg.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"));
+    assert!(text.contains("href=\"data:image/png;base64,"));
+    assert_eq!(text.matches("<polyline").count(), 2);
+    assert!(text.matches("<circle").count() >= 200);
+    // Any other name is refused before the run, and nothing is written.
+    let jpg = dir.join("run.jpg");
+    let out = localize(
+        &map,
+        &log,
+        &["--model", "amcl", "--plot", jpg.to_str().unwrap()],
     );
     assert_bad_input(&out, "--plot");
-    assert!(!svg.exists());
+    assert!(!jpg.exists());
 }
 
 #[test]

@@ -144,7 +144,8 @@ pub struct LocalizeArgs {
     #[arg(long)]
     write_log: Option<PathBuf>,
     /// Draw the map, the true path (green), the estimated path (red) and five particle clouds
-    /// along the way (blue) as a PNG (the first run).
+    /// along the way (blue), as a PNG or (named .svg) an SVG with the paths as vectors (the
+    /// first run).
     #[arg(long)]
     plot: Option<PathBuf>,
     #[command(flatten)]
@@ -397,11 +398,16 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
     }
     if let Some(p) = &args.plot
-        && !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"))
+        && !p
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("svg"))
     {
         return Err(CliError::Argument {
             flag: "--plot".into(),
-            message: format!("{}: the picture is a PNG (name it .png)", p.display()),
+            message: format!(
+                "{}: the picture is a PNG or an SVG (name it .png or .svg)",
+                p.display()
+            ),
         });
     }
     let mut config = nav2
