@@ -1,6 +1,6 @@
 //! `localize` on a CARMEN log the test writes itself (a simulated robot in the built-in office):
-//! every model tracks it, the report has its keys, the trajectory is written, bad input is
-//! refused with one line.
+//! every model tracks it, global localization finds it from nothing, the report has its keys,
+//! the trajectory and the plot are written, bad input is refused with one line.
 
 use std::path::Path;
 use std::process::Output;
@@ -172,28 +172,64 @@ fn the_plot_is_a_png_or_an_svg_of_the_run() {
     assert!(!jpg.exists());
 }
 
+/// The whole corridor west to east (16 m), a quarter turn on the spot, then south through the
+/// door into the south-east room: 0.15 m steps, 142 scans, about 70 filter updates.
+fn corridor_and_room() -> Vec<Pose2> {
+    let mut path: Vec<Pose2> = (0..107)
+        .map(|i| Pose2::new(1.5 + 0.15 * i as f64, 7.0, 0.0))
+        .collect();
+    let end = *path.last().unwrap();
+    for i in 1..=10 {
+        let theta = -(i as f64) / 10.0 * std::f64::consts::FRAC_PI_2;
+        path.push(Pose2::new(end.x, end.y, theta));
+    }
+    let turned = *path.last().unwrap();
+    for i in 1..=25 {
+        path.push(Pose2::new(
+            turned.x,
+            turned.y - 0.15 * i as f64,
+            turned.theta,
+        ));
+    }
+    path
+}
+
 #[test]
-fn global_localization_reports_convergence() {
-    let (_dir, log, map) = setup("localize_global");
-    let v = json_of(&localize(
-        &map,
-        &log,
-        &[
-            "--model",
-            "likelihood-field",
-            "--init",
-            "global",
-            "--particles",
-            "3000",
-            "--runs",
-            "2",
-            "--json",
-        ],
-    ));
-    let g = &v["global"];
-    assert_eq!(g["runs"], 2, "{v}");
-    assert!(g["converged_runs"].as_u64().is_some(), "{v}");
-    assert!(g.get("median_updates_to_converge").is_some());
+fn global_localization_finds_the_robot_in_the_office() {
+    // From nothing: 5000 particles uniform over the office's free cells, ten seeds, nav2's
+    // defaults otherwise. Measured (2026-12-15): the likelihood field and AMCL's product converge
+    // in 10 of 10 runs after a median of 2 updates (0.6 m); the documented bound is 5 updates.
+    // A run that locks onto the corridor's mirror image (the same walls seen facing west, 1 m
+    // to the north) is what a failure looks like; none of these ten does.
+    let dir = tmp("localize_global");
+    let log = dir.join("sim.log");
+    std::fs::write(&log, simulated_log_along(&corridor_and_room())).unwrap();
+    let map = dir.join("office.json");
+    save_map(&office().grid, &map).unwrap();
+    for model in ["likelihood-field", "amcl-prob"] {
+        let v = json_of(&localize(
+            &map,
+            &log,
+            &[
+                "--model",
+                model,
+                "--init",
+                "global",
+                "--particles",
+                "5000",
+                "--runs",
+                "10",
+                "--json",
+            ],
+        ));
+        let g = &v["global"];
+        assert_eq!(g["runs"], 10, "{model}: {v}");
+        assert_eq!(g["converged_runs"], 10, "{model}: {v}");
+        let median = g["median_updates_to_converge"].as_f64().unwrap();
+        assert!(median <= 5.0, "{model}: median {median} updates: {v}");
+        let metres = g["median_metres_to_converge"].as_f64().unwrap();
+        assert!(metres <= 1.5, "{model}: median {metres} m: {v}");
+    }
 }
 
 #[test]
