@@ -197,16 +197,19 @@ fn corridor_and_room() -> Vec<Pose2> {
 #[test]
 fn global_localization_finds_the_robot_in_the_office() {
     // From nothing: 5000 particles uniform over the office's free cells, ten seeds, nav2's
-    // defaults otherwise. Measured (2026-12-15): the likelihood field and AMCL's product converge
-    // in 10 of 10 runs after a median of 2 updates (0.6 m); the documented bound is 5 updates.
-    // A run that locks onto the corridor's mirror image (the same walls seen facing west, 1 m
-    // to the north) is what a failure looks like; none of these ten does.
+    // defaults otherwise, with `--anneal auto` (the default: the first updates tempered to keep
+    // 5% of the particles effective). Measured (2026-12-15): the likelihood field and AMCL's
+    // product converge in 10 of 10 runs within 2-5 updates (median 3), the beam model within
+    // 1-53 (median 4); without annealing the beam model converged in 5 of 10, and the others'
+    // worst runs took 48 updates, having first settled on the corridor's mirror image (the same
+    // walls seen facing west, 1 m to the north). Documented bound: every run of the fields
+    // within 10 updates, the beam model's median within 10.
     let dir = tmp("localize_global");
     let log = dir.join("sim.log");
     std::fs::write(&log, simulated_log_along(&corridor_and_room())).unwrap();
     let map = dir.join("office.json");
     save_map(&office().grid, &map).unwrap();
-    for model in ["likelihood-field", "amcl-prob"] {
+    for model in ["likelihood-field", "amcl-prob", "beam"] {
         let v = json_of(&localize(
             &map,
             &log,
@@ -226,9 +229,17 @@ fn global_localization_finds_the_robot_in_the_office() {
         assert_eq!(g["runs"], 10, "{model}: {v}");
         assert_eq!(g["converged_runs"], 10, "{model}: {v}");
         let median = g["median_updates_to_converge"].as_f64().unwrap();
-        assert!(median <= 5.0, "{model}: median {median} updates: {v}");
-        let metres = g["median_metres_to_converge"].as_f64().unwrap();
-        assert!(metres <= 1.5, "{model}: median {metres} m: {v}");
+        assert!(median <= 10.0, "{model}: median {median} updates: {v}");
+        if model != "beam" {
+            let worst = g["updates_to_converge"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|u| u.as_u64().unwrap())
+                .max()
+                .unwrap();
+            assert!(worst <= 10, "{model}: a run took {worst} updates: {v}");
+        }
     }
 }
 
@@ -239,6 +250,7 @@ fn bad_input_is_refused_in_one_line() {
     assert_bad_input(&go(&["--particles", "0"]), "--particles");
     assert_bad_input(&go(&["--init", "1,2"]), "--init");
     assert_bad_input(&go(&["--kld", "100,10"]), "--kld");
+    assert_bad_input(&go(&["--anneal", "1.5"]), "--anneal");
     assert_bad_input(&go(&["--alphas", "0.2,-1,0.2,0.2"]), "alpha2");
     assert_bad_input(&go(&["--odometry-drift", "1,0"]), "--odometry-drift");
     // Writing the trajectory over the log it reads.

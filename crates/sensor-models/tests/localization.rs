@@ -10,8 +10,8 @@ use sensor_models::likelihood_field::{
     AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
 };
 use sensor_models::localization::{
-    FilterConfig, OdometryDelta, OdometryMotionModel, ParticleFilter, kld_bound,
-    low_variance_indices, normal_quantile,
+    FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter, ResamplePolicy,
+    kld_bound, low_variance_indices, normal_quantile,
 };
 use sensor_models::maps::{Pose2, office, wrap_angle};
 use sensor_models::raycast::{
@@ -318,6 +318,79 @@ fn the_filter_tracks_a_simulated_run_with_every_model() {
         eprintln!("{name}: rmse {rmse:.3} m, worst {worst:.3} m");
         assert!(rmse < 0.15, "{name}: rmse {rmse}");
     }
+}
+
+#[test]
+fn annealing_keeps_the_target_sample_size_then_ends() {
+    // A global start in the office: 3000 particles uniform over the free cells. Resampling only
+    // when the ESS falls under 1%, so the weights after each annealed update can be read. (That
+    // annealing finds the robot is the CLI's test, on a longer drive: this one is a corridor.)
+    let run = simulated_run(4);
+    let map = office();
+    let field = LikelihoodField::new(
+        &map.grid,
+        LikelihoodFieldParams {
+            z_hit: 0.9,
+            z_rand: 0.1,
+            sigma_hit: 0.1,
+            max_range: 10.0,
+            distance_cap: None,
+        },
+        FieldOptions::default(),
+    )
+    .unwrap();
+    let config = FilterConfig::default()
+        .with_particles(3000)
+        .with_resample(ResamplePolicy::EffectiveSampleSize(0.01))
+        .with_anneal_ess(Some(0.05));
+    let mut filter = ParticleFilter::uniform(config, FreeSpace::new(&map.grid), 3).unwrap();
+    let beams = BeamSelection::Every(3).indices(180);
+    let (mut exponents, mut checked) = (Vec::new(), 0);
+    for (odom, scan) in run.odometry.iter().zip(&run.scans) {
+        let before = filter.log_weights().to_vec();
+        let report = filter.update(odom, scan, &beams, &field);
+        if !report.updated {
+            continue;
+        }
+        exponents.push(report.exponent);
+        if report.exponent < 1.0 && !report.resampled {
+            checked += 1;
+            // This update's conditional ESS, from the weights before and after it:
+            // N / sum(after^2 / before), both normalised.
+            let sum: f64 = before
+                .iter()
+                .zip(filter.log_weights())
+                .map(|(b, a)| (2.0 * a - b).exp())
+                .sum();
+            let cess = 3000.0 / sum;
+            assert!(cess >= 0.05 * 3000.0 * (1.0 - 1e-9), "CESS {cess}");
+        }
+    }
+    // The first update from a uniform cloud needs tempering; once an update needs none,
+    // annealing is over for good.
+    assert!(exponents[0] < 0.2, "{exponents:?}");
+    assert!(
+        checked >= 2,
+        "{checked} annealed updates without resampling"
+    );
+    let end = exponents
+        .iter()
+        .position(|&e| e == 1.0)
+        .expect("annealing ends");
+    assert!(exponents[end..].iter().all(|&e| e == 1.0), "{exponents:?}");
+    // Without annealing the same run's first update leaves fewer than 1% (30) effective
+    // particles: the filter resamples at once.
+    let mut plain =
+        ParticleFilter::uniform(config.with_anneal_ess(None), FreeSpace::new(&map.grid), 3)
+            .unwrap();
+    let first = run
+        .odometry
+        .iter()
+        .zip(&run.scans)
+        .map(|(odom, scan)| plain.update(odom, scan, &beams, &field))
+        .find(|r| r.updated)
+        .unwrap();
+    assert!(first.resampled && first.exponent == 1.0);
 }
 
 #[test]

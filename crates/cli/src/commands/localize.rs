@@ -110,6 +110,11 @@ pub struct LocalizeArgs {
     /// smaller tempers a likelihood made too sure by scoring correlated beams as independent.
     #[arg(long, default_value_t = 1.0, value_parser = args::positive)]
     likelihood_exponent: f64,
+    /// Adaptive annealing: each update's likelihood tempered to keep this share of the
+    /// particles effective, until an update keeps it untempered (docs/cli.md). `auto` (default):
+    /// 0.05 for `--init global`, off for a start from a pose; a share in (0, 1); or `off`.
+    #[arg(long, default_value = "auto")]
+    anneal: String,
     /// Random seed (the filter's; the odometry noise uses seed + 1).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -132,7 +137,8 @@ pub struct LocalizeArgs {
     /// Systematic odometry error: translation scale, rotation scale.
     #[arg(long, default_value = "1.02,0.98", allow_hyphen_values = true)]
     odometry_drift: String,
-    /// Independent runs (seeds seed..seed+R), for global localization's convergence rate.
+    /// Independent runs (seeds seed, seed + 7919, seed + 2 x 7919, ...), for global
+    /// localization's convergence rate.
     #[arg(long, default_value = "1")]
     runs: NonZeroUsize,
     /// Write the estimated path as CSV (update, t, x, y, theta, truth x, y, theta, error m).
@@ -295,12 +301,29 @@ struct Step {
     particles: usize,
     seconds: [f64; 3],
     travelled: f64,
+    /// The exponent on this update's likelihood (below 1 while annealing).
+    exponent: f64,
 }
 
 enum Init {
     Gaussian(Pose2, f64, f64),
     Truth,
     Global,
+}
+
+/// `--anneal`: `auto` anneals a global start to 5%, `off` never, a share in (0, 1) any start.
+fn parse_anneal(text: &str, global: bool) -> Result<Option<f64>, CliError> {
+    match text {
+        "auto" => Ok(global.then_some(0.05)),
+        "off" => Ok(None),
+        _ => match text.parse::<f64>() {
+            Ok(t) if t > 0.0 && t < 1.0 => Ok(Some(t)),
+            _ => Err(CliError::Argument {
+                flag: "--anneal".into(),
+                message: format!("{text:?}: expected auto, off or a share in (0, 1)"),
+            }),
+        },
+    }
 }
 
 fn parse_init(text: &str) -> Result<Init, CliError> {
@@ -414,7 +437,8 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         .as_ref()
         .map_or_else(FilterConfig::default, |n| n.filter)
         .with_motion(alphas)
-        .with_likelihood_exponent(args.likelihood_exponent);
+        .with_likelihood_exponent(args.likelihood_exponent)
+        .with_anneal_ess(parse_anneal(&args.anneal, matches!(init, Init::Global))?);
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
     }
@@ -587,6 +611,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
                 particles: report.particles,
                 seconds: report.seconds,
                 travelled,
+                exponent: report.exponent,
             });
         }
         bar.finish_and_clear();
@@ -720,6 +745,7 @@ fn report(args: &LocalizeArgs, model: LocalizeModel, runs: &[Vec<Step>], global:
         "ms_per_update": ms,
         "ms_per_update_parts": {"motion": parts[0], "sensor": parts[1], "resampling": parts[2]},
         "particles_mean": particles,
+        "annealed_updates": steps.iter().filter(|s| s.exponent < args.likelihood_exponent).count(),
     });
     if global {
         let ok: Vec<(usize, f64)> = runs
@@ -731,6 +757,7 @@ fn report(args: &LocalizeArgs, model: LocalizeModel, runs: &[Vec<Step>], global:
             "runs": runs.len(),
             "median_updates_to_converge": median(ok.iter().map(|c| c.0 as f64).collect()),
             "median_metres_to_converge": median(ok.iter().map(|c| c.1).collect()),
+            "updates_to_converge": runs.iter().map(|r| converged_at(r).map(|k| k + 1)).collect::<Vec<_>>(),
         });
     }
     if args.output.json {

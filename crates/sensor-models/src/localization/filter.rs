@@ -9,6 +9,7 @@ use sensor_models_core::{
 };
 use sensor_models_maps::{CellState, OccupancyGrid};
 
+use super::anneal::annealing_exponent;
 use super::estimate::{Estimate, estimate_heaviest_cluster, estimate_whole_cloud};
 use super::motion::{OdometryDelta, OdometryMotionModel};
 use super::resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};
@@ -56,6 +57,12 @@ pub struct FilterConfig {
     /// tempers a likelihood that treats correlated beams as independent and so is too sure of
     /// itself (with parameters learned from the map's own scans, say): 1/k counts k beams as one.
     pub likelihood_exponent: f64,
+    /// Adaptive annealing ([`annealing_exponent`](super::annealing_exponent)): while on, each
+    /// update's likelihood is tempered to keep the effective sample size at this share of the
+    /// particles, until the first update that keeps it untempered. None (the default, and
+    /// nav2's way) is the plain filter; 0.05 is what global localization wants
+    /// (`sensor-models localize --init global` uses it unless told `--anneal off`).
+    pub anneal_ess: Option<f64>,
 }
 
 impl Default for FilterConfig {
@@ -74,6 +81,7 @@ impl Default for FilterConfig {
             motion: OdometryMotionModel::default(),
             estimate_heaviest_cluster: true,
             likelihood_exponent: 1.0,
+            anneal_ess: None,
         }
     }
 }
@@ -91,6 +99,7 @@ sensor_models_core::option_setters!(FilterConfig {
     with_motion => motion: OdometryMotionModel,
     with_estimate_heaviest_cluster => estimate_heaviest_cluster: bool,
     with_likelihood_exponent => likelihood_exponent: f64,
+    with_anneal_ess => anneal_ess: Option<f64>,
 });
 
 impl FilterConfig {
@@ -157,6 +166,11 @@ impl FilterConfig {
                 self.likelihood_exponent,
                 "must be in (0, 1]",
             ));
+        }
+        if let Some(t) = self.anneal_ess
+            && !(t > 0.0 && t < 1.0)
+        {
+            return Err(InvalidValue::new("anneal_ess", t, "must be in (0, 1)"));
         }
         match self.resample {
             ResamplePolicy::Every(0) => {
@@ -234,6 +248,9 @@ pub struct UpdateReport {
     pub particles: usize,
     /// Seconds in the motion, sensor and resampling steps.
     pub seconds: [f64; 3],
+    /// The exponent the scan's likelihood was raised to (below `likelihood_exponent` while
+    /// annealing).
+    pub exponent: f64,
 }
 
 /// Monte Carlo localization (Table 8.2, with KLD-sampling and augmented MCL's recovery) over any
@@ -256,6 +273,8 @@ pub struct ParticleFilter {
     log_w_slow: Option<f64>,
     log_w_fast: Option<f64>,
     free: Option<FreeSpace>,
+    /// Whether adaptive annealing is over (or was never asked for).
+    annealed: bool,
 }
 
 impl ParticleFilter {
@@ -271,6 +290,7 @@ impl ParticleFilter {
             log_w_slow: None,
             log_w_fast: None,
             free: None,
+            annealed: config.anneal_ess.is_none(),
         }
     }
 
@@ -376,6 +396,7 @@ impl ParticleFilter {
             injected: 0,
             particles: self.poses.len(),
             seconds: [0.0; 3],
+            exponent: self.config.likelihood_exponent,
         };
         let Some(last) = self.last_odometry else {
             self.last_odometry = Some(*odometry);
@@ -397,7 +418,17 @@ impl ParticleFilter {
         let t = std::time::Instant::now();
         let mut ll = vec![0.0; self.poses.len()];
         model.scan_log_likelihoods(scan, beams, &self.poses, &mut ll);
-        add_log_likelihoods(&mut self.log_weights, &ll, self.config.likelihood_exponent);
+        if let (false, Some(target)) = (self.annealed, self.config.anneal_ess) {
+            let (exponent, done) = annealing_exponent(
+                &self.log_weights,
+                &ll,
+                self.config.likelihood_exponent,
+                target,
+            );
+            report.exponent = exponent;
+            self.annealed = done;
+        }
+        add_log_likelihoods(&mut self.log_weights, &ll, report.exponent);
         // Augmented MCL's weighted average likelihood: the weights were normalised before.
         let log_w_avg = log_sum_exp(&self.log_weights);
         normalize_log_weights(&mut self.log_weights);

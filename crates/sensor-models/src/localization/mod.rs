@@ -1,6 +1,6 @@
 //! Monte Carlo localization on the measurement trait: the odometry motion model (Tables 5.5,
 //! 5.6), low-variance resampling (Table 4.4), KLD-sampling (Fox 2003), augmented MCL's recovery
-//! (Table 8.3) and nav2's estimate, in a [`ParticleFilter`] that takes any
+//! (Table 8.3), nav2's estimate and adaptive annealing for global localization, in a [`ParticleFilter`] that takes any
 //! [`ScanModel`](sensor_models_core::ScanModel).
 //!
 //! ```
@@ -17,11 +17,13 @@
 //! assert!((e.pose.x - 6.5).abs() < 0.1);
 //! ```
 
+mod anneal;
 mod estimate;
 mod filter;
 mod motion;
 mod resample;
 
+pub use anneal::{annealing_exponent, conditional_effective_sample_size};
 pub use estimate::{Estimate, estimate_heaviest_cluster, estimate_whole_cloud};
 pub use filter::{FilterConfig, FreeSpace, ParticleFilter, ResamplePolicy, UpdateReport};
 pub use motion::{MotionKind, OdometryDelta, OdometryMotionModel};
