@@ -15,8 +15,9 @@
 //! temperature schedule of sequential Monte Carlo samplers chosen by ESS (Jasra, Stephens,
 //! Doucet and Tsagaris 2011; Zhou, Johansen and Aston 2016), with the exponents not made up to
 //! one afterwards: the annealed updates are a search, not the Bayes filter, which starts at the
-//! first update that no longer needs tempering. docs/evaluation.md has the effect on the Intel
-//! log.
+//! first update that no longer needs tempering (with thousands of particles spread by nav2's
+//! motion noise that can be never; on the Intel log the lingering tempering helped).
+//! docs/evaluation.md has the effect on the Intel log.
 
 /// The conditional effective sample size of an update that raises the scan's likelihood to
 /// `exponent` (Zhou, Johansen and Aston 2016): with `W` the normalised weights before and
