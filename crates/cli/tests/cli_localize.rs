@@ -62,23 +62,28 @@ fn setup(name: &str) -> (std::path::PathBuf, std::path::PathBuf, std::path::Path
 #[test]
 fn every_model_tracks_the_simulated_run() {
     let (dir, log, map) = setup("localize");
-    for model in ["beam", "likelihood-field", "amcl-prob"] {
-        let trajectory = dir.join(format!("{model}.csv"));
-        let v = json_of(&localize(
-            &map,
-            &log,
-            &[
-                "--model",
-                model,
-                "--particles",
-                "300",
-                "--seed",
-                "3",
-                "--trajectory",
-                trajectory.to_str().unwrap(),
-                "--json",
-            ],
-        ));
+    for model in [
+        "beam",
+        "likelihood-field",
+        "amcl-prob",
+        "amcl-prob --beam-skip",
+    ] {
+        let trajectory = dir.join(format!("{}.csv", model.replace(' ', "_")));
+        let mut words = model.split(' ');
+        let (model, skip) = (words.next().unwrap(), words.next());
+        let mut extra = vec![
+            "--model",
+            model,
+            "--particles",
+            "300",
+            "--seed",
+            "3",
+            "--trajectory",
+            trajectory.to_str().unwrap(),
+            "--json",
+        ];
+        extra.extend(skip);
+        let v = json_of(&localize(&map, &log, &extra));
         for key in [
             "model",
             "updates",
@@ -251,6 +256,10 @@ fn bad_input_is_refused_in_one_line() {
     assert_bad_input(&go(&["--init", "1,2"]), "--init");
     assert_bad_input(&go(&["--kld", "100,10"]), "--kld");
     assert_bad_input(&go(&["--anneal", "1.5"]), "--anneal");
+    assert_bad_input(
+        &localize(&map, &log, &["--model", "beam", "--beam-skip"]),
+        "--beam-skip",
+    );
     assert_bad_input(&go(&["--alphas", "0.2,-1,0.2,0.2"]), "alpha2");
     assert_bad_input(&go(&["--odometry-drift", "1,0"]), "--odometry-drift");
     // Writing the trajectory over the log it reads.
@@ -351,6 +360,31 @@ fn nav2_params_are_read_as_is() {
     )
     .unwrap();
     assert_bad_input(&go(&[]), "max_particles");
+    // nav2's beam skipping is read and applied to likelihood_field_prob; a bad flag is named.
+    std::fs::write(
+        &yaml,
+        NAV2_YAML.replace(
+            "pf_z: 0.99",
+            "pf_z: 0.99\n    do_beamskip: true\n    beam_skip_threshold: 0.4",
+        ),
+    )
+    .unwrap();
+    let out = go(&["--particles", "300"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("beamskip"), "{stderr}");
+    let v = json_of(&out);
+    assert!(v["position_rmse_m"].as_f64().unwrap() < 0.3, "{v}");
+    std::fs::write(
+        &yaml,
+        NAV2_YAML.replace("pf_z: 0.99", "pf_z: 0.99\n    do_beamskip: yes please"),
+    )
+    .unwrap();
+    assert_bad_input(&go(&[]), "do_beamskip");
     std::fs::write(&yaml, "amcl: [1, 2\n").unwrap();
     assert_bad_input(&go(&[]), "not YAML");
     std::fs::write(&yaml, "controller_server:\n  ros__parameters: {}\n").unwrap();

@@ -14,11 +14,11 @@ use sensor_models::ScanModel;
 use sensor_models::beam::{BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
 use sensor_models::core::JsonDocument;
 use sensor_models::likelihood_field::{
-    AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
-    UnknownSpace,
+    AmclAggregation, AmclLikelihoodField, BeamSkip, FieldOptions, LikelihoodField,
+    LikelihoodFieldParams, UnknownSpace,
 };
 use sensor_models::localization::{
-    FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter,
+    FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter, cloud_converged,
 };
 use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map, wrap_angle};
 use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, LoggedScan, build_caster};
@@ -37,7 +37,7 @@ pub enum LocalizeModel {
     LikelihoodField,
     /// nav2's `likelihood_field`: AMCL's cube sum.
     Amcl,
-    /// nav2's `likelihood_field_prob`: AMCL's product (without beam skipping).
+    /// nav2's `likelihood_field_prob`: AMCL's product (beam skipping with `--beam-skip`).
     AmclProb,
 }
 
@@ -115,6 +115,12 @@ pub struct LocalizeArgs {
     /// 0.05 for `--init global`, off for a start from a pose; a share in (0, 1); or `off`.
     #[arg(long, default_value = "auto")]
     anneal: String,
+    /// nav2's beam skipping for `--model amcl-prob` (do_beamskip with beam_skip_distance 0.5,
+    /// beam_skip_threshold 0.3, beam_skip_error_threshold 0.9, or the nav2 YAML's): once the
+    /// cloud has converged, beams on which fewer than 30% of the particles agree with the map
+    /// are left out of every particle's weight.
+    #[arg(long)]
+    beam_skip: bool,
     /// Random seed (the filter's; the odometry noise uses seed + 1).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -289,6 +295,35 @@ fn build_model<'g>(
         ),
     })
 }
+
+/// nav2's beam skipping for `amcl-prob`: `--beam-skip` (nav2's thresholds, or the YAML's), or
+/// `do_beamskip: true` in the nav2 YAML. Refused with any other model when asked by flag.
+fn beam_skip_of(
+    args: &LocalizeArgs,
+    model: LocalizeModel,
+    nav2: Option<&Nav2Amcl>,
+) -> Result<Option<BeamSkip>, CliError> {
+    let from_yaml = nav2.and_then(|n| n.beam_skip);
+    let skip = if args.beam_skip {
+        Some(from_yaml.unwrap_or_default())
+    } else {
+        from_yaml
+    };
+    match (skip, model) {
+        (Some(s), LocalizeModel::AmclProb) => Ok(Some(s)),
+        (Some(_), _) if args.beam_skip => Err(CliError::Argument {
+            flag: "--beam-skip".into(),
+            message: format!(
+                "beam skipping is nav2's likelihood_field_prob's: use --model amcl-prob, not {}",
+                model.name()
+            ),
+        }),
+        _ => Ok(None),
+    }
+}
+
+/// nav2's `dist_threshold` for a converged cloud (`pf_update_converged`).
+const NAV2_CONVERGED_DISTANCE: f64 = 0.5;
 
 /// One run's per-update record.
 struct Step {
@@ -522,6 +557,39 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         write_log(out, &records, &odometry)?;
     }
     let scan_model = build_model(args, model, nav2.as_ref(), &grid, max_range)?;
+    // nav2's beam skipping scores the cloud as a whole: the product field, unwrapped.
+    let beam_skip = beam_skip_of(args, model, nav2.as_ref())?;
+    if nav2.as_ref().is_some_and(|n| n.beam_skip.is_some()) && beam_skip.is_none() {
+        notes.push(format!(
+            "sensor-models: warning: do_beamskip applies to likelihood_field_prob only (as in nav2), not to {}",
+            model.name()
+        ));
+    }
+    let skipping = match beam_skip {
+        Some(skip) => {
+            let cap = nav2.as_ref().map_or(2.0, |n| n.max_dist);
+            let params = match &args.params {
+                Some(p) => LikelihoodFieldParams {
+                    max_range,
+                    distance_cap: Some(cap),
+                    ..LikelihoodFieldParams::read(p)?
+                },
+                None => {
+                    let (z_hit, z_rand, sigma_hit) =
+                        nav2.as_ref().map_or((0.5, 0.5, 0.2), |n| n.field);
+                    LikelihoodFieldParams {
+                        z_hit,
+                        z_rand,
+                        sigma_hit,
+                        max_range,
+                        distance_cap: Some(cap),
+                    }
+                }
+            };
+            Some((AmclLikelihoodField::new(&grid, params)?, skip))
+        }
+        None => None,
+    };
     for note in notes {
         eprintln!("{note}");
     }
@@ -587,7 +655,14 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             if i > 0 {
                 travelled += r.pose.distance(&records[i - 1].pose);
             }
-            let report = filter.update(odom, &r.scan, &beams, scan_model.as_ref());
+            let report = match &skipping {
+                Some((field, skip)) => filter.update_cloud(odom, &mut |poses, out| {
+                    let converged = cloud_converged(poses, NAV2_CONVERGED_DISTANCE);
+                    let w = field.prob_log_weights(&r.scan, &beams, poses, Some(*skip), converged);
+                    out.copy_from_slice(&w);
+                }),
+                None => filter.update(odom, &r.scan, &beams, scan_model.as_ref()),
+            };
             bar.inc(1);
             if !report.updated {
                 continue;

@@ -6,6 +6,7 @@ use std::path::Path;
 use serde_json::{Map, Value};
 
 use sensor_models::beam::BeamParams;
+use sensor_models::likelihood_field::BeamSkip;
 use sensor_models::localization::{FilterConfig, MotionKind, OdometryMotionModel, ResamplePolicy};
 use sensor_models::maps::Pose2;
 
@@ -41,6 +42,10 @@ const KNOWN: &[&str] = &[
     "initial_pose",
     "laser_max_range",
     "laser_min_range",
+    "do_beamskip",
+    "beam_skip_distance",
+    "beam_skip_threshold",
+    "beam_skip_error_threshold",
 ];
 
 /// Parameters nav2 has that change nothing here (frames, topics, timing, ROS plumbing): read
@@ -59,10 +64,6 @@ const IGNORED: &[&str] = &[
     "first_map_only",
     "bond_disable_heartbeat_timeout",
     "introspection_mode",
-    "do_beamskip",
-    "beam_skip_distance",
-    "beam_skip_threshold",
-    "beam_skip_error_threshold",
 ];
 
 /// What a nav2 amcl YAML sets.
@@ -81,6 +82,9 @@ pub struct Nav2Amcl {
     pub laser_model: Option<String>,
     /// `max_beams`.
     pub max_beams: Option<usize>,
+    /// `do_beamskip` with `beam_skip_distance`, `beam_skip_threshold` and
+    /// `beam_skip_error_threshold` (nav2's defaults 0.5, 0.3, 0.9), when `do_beamskip` is true.
+    pub beam_skip: Option<BeamSkip>,
     /// `initial_pose` when `set_initial_pose` is true.
     pub initial_pose: Option<Pose2>,
     /// Warnings: parameters this project does not know, and ones it reads but does not use.
@@ -151,12 +155,6 @@ pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, CliError> {
             "{}: unknown amcl parameters ignored: {}",
             path.display(),
             unknown.join(", ")
-        ));
-    }
-    if map.get("do_beamskip").and_then(Value::as_bool) == Some(true) {
-        warnings.push(format!(
-            "{}: do_beamskip is not applied by localize yet",
-            path.display()
         ));
     }
     let d = FilterConfig::default();
@@ -247,8 +245,38 @@ pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, CliError> {
     } else {
         None
     };
+    let beam_skip = match map.get("do_beamskip") {
+        None | Some(Value::Bool(false)) => None,
+        Some(Value::Bool(true)) => {
+            let d = BeamSkip::default();
+            let skip = BeamSkip {
+                distance: get("beam_skip_distance", d.distance)?,
+                threshold: get("beam_skip_threshold", d.threshold)?,
+                error_threshold: get("beam_skip_error_threshold", d.error_threshold)?,
+            };
+            if skip.distance <= 0.0 {
+                return Err(bad(
+                    path,
+                    "beam_skip_distance",
+                    &Value::from(skip.distance),
+                    "must be positive",
+                ));
+            }
+            for (key, v) in [
+                ("beam_skip_threshold", skip.threshold),
+                ("beam_skip_error_threshold", skip.error_threshold),
+            ] {
+                if !(0.0..=1.0).contains(&v) {
+                    return Err(bad(path, key, &Value::from(v), "must be in [0, 1]"));
+                }
+            }
+            Some(skip)
+        }
+        Some(v) => return Err(bad(path, "do_beamskip", v, "is not true or false")),
+    };
     Ok(Nav2Amcl {
         filter,
+        beam_skip,
         beam,
         field: (beam.z_hit, beam.z_rand, beam.sigma_hit),
         max_dist: get("laser_likelihood_max_dist", 2.0)?,

@@ -127,3 +127,39 @@ pub fn estimate_heaviest_cluster(
         .unzip();
     weighted_estimate(&p, &wi)
 }
+
+/// nav2's test of a converged cloud (`pf_update_converged`): every particle within
+/// `distance` (nav2: 0.5 m) of the cloud's unweighted mean in both x and y. nav2 applies beam
+/// skipping only to a converged cloud.
+pub fn cloud_converged(poses: &[Pose2], distance: f64) -> bool {
+    if poses.is_empty() {
+        return false;
+    }
+    let n = poses.len() as f64;
+    let mx = poses.iter().map(|p| p.x).sum::<f64>() / n;
+    let my = poses.iter().map(|p| p.y).sum::<f64>() / n;
+    poses
+        .iter()
+        .all(|p| (p.x - mx).abs() <= distance && (p.y - my).abs() <= distance)
+}
+
+#[cfg(test)]
+mod converged_tests {
+    use super::*;
+
+    #[test]
+    fn converged_is_every_particle_within_the_distance_of_the_mean() {
+        let tight = [
+            Pose2::new(1.0, 1.0, 0.0),
+            Pose2::new(1.4, 0.8, 3.0),
+            Pose2::new(0.8, 1.3, -2.0),
+        ];
+        // Mean (1.067, 1.033): the farthest x is 0.33 away, the farthest y 0.27.
+        assert!(cloud_converged(&tight, 0.5));
+        assert!(!cloud_converged(&tight, 0.3));
+        let mut spread = tight.to_vec();
+        spread.push(Pose2::new(3.0, 1.0, 0.0));
+        assert!(!cloud_converged(&spread, 0.5));
+        assert!(!cloud_converged(&[], 0.5));
+    }
+}

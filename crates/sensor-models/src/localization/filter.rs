@@ -390,6 +390,22 @@ impl ParticleFilter {
         beams: &[usize],
         model: &dyn ScanModel,
     ) -> UpdateReport {
+        self.update_cloud(odometry, &mut |poses, out| {
+            model.scan_log_likelihoods(scan, beams, poses, out);
+        })
+    }
+
+    /// [`ParticleFilter::update`] with a score of the whole cloud at once instead of a
+    /// [`ScanModel`]: `score(poses, out)` writes each moved particle's log-likelihood of the
+    /// scan taken at `odometry`. For models whose score of a particle depends on the others,
+    /// as nav2's beam skipping does (`AmclLikelihoodField::prob_log_weights` of the
+    /// likelihood-field crate, told whether the cloud has [`cloud_converged`](super::cloud_converged)).
+    /// `score` is called only when the odometry has moved enough for an update.
+    pub fn update_cloud(
+        &mut self,
+        odometry: &Pose2,
+        score: &mut dyn FnMut(&[Pose2], &mut [f64]),
+    ) -> UpdateReport {
         let mut report = UpdateReport {
             updated: false,
             resampled: false,
@@ -417,7 +433,7 @@ impl ParticleFilter {
         report.seconds[0] = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let mut ll = vec![0.0; self.poses.len()];
-        model.scan_log_likelihoods(scan, beams, &self.poses, &mut ll);
+        score(&self.poses, &mut ll);
         if let (false, Some(target)) = (self.annealed, self.config.anneal_ess) {
             let (exponent, done) = annealing_exponent(
                 &self.log_weights,

@@ -24,7 +24,7 @@ mod motion;
 mod resample;
 
 pub use anneal::{annealing_exponent, conditional_effective_sample_size};
-pub use estimate::{Estimate, estimate_heaviest_cluster, estimate_whole_cloud};
+pub use estimate::{Estimate, cloud_converged, estimate_heaviest_cluster, estimate_whole_cloud};
 pub use filter::{FilterConfig, FreeSpace, ParticleFilter, ResamplePolicy, UpdateReport};
 pub use motion::{MotionKind, OdometryDelta, OdometryMotionModel};
 pub use resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};
