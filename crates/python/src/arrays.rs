@@ -1,0 +1,56 @@
+//! Checks on numpy arguments: shape and contiguity, with errors that name the argument.
+
+use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use sm::core::Pose2;
+
+/// A C-contiguous 1-D array's data, or a `ValueError` naming `name`.
+pub fn slice1<'a, T: numpy::Element>(
+    array: &'a PyReadonlyArray1<'_, T>,
+    name: &str,
+) -> PyResult<&'a [T]> {
+    array
+        .as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))
+}
+
+/// A writable C-contiguous 1-D array's data of exactly `len` entries.
+pub fn slice1_mut<'a, T: numpy::Element>(
+    array: &'a mut PyReadwriteArray1<'_, T>,
+    name: &str,
+    len: usize,
+) -> PyResult<&'a mut [T]> {
+    let got = array.len();
+    let data = array
+        .as_slice_mut()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;
+    if got != len {
+        return Err(PyValueError::new_err(format!(
+            "{name} has {got} entries, expected {len}"
+        )));
+    }
+    Ok(data)
+}
+
+/// The rows of an (N, 3) C-contiguous array as poses (x, y, theta), converted by `f`.
+pub fn poses<T: numpy::Element + Copy>(
+    array: &PyReadonlyArray2<'_, T>,
+    name: &str,
+    f: impl Fn([T; 3]) -> Pose2,
+) -> PyResult<Vec<Pose2>> {
+    let shape = array.shape();
+    if shape[1] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (N, 3) (x, y, theta per row), got ({}, {})",
+            shape[0], shape[1]
+        )));
+    }
+    let data = array
+        .as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;
+    Ok(data
+        .chunks_exact(3)
+        .map(|r| f([r[0], r[1], r[2]]))
+        .collect())
+}

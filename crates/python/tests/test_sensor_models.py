@@ -1,0 +1,184 @@
+"""The Python layer against independent checks: brute-force distances, the exact caster, the
+Rust CLI's fixtures, range_libc's frames, and errors for bad arrays."""
+
+import json
+import math
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+import sensor_models as sm
+from sensor_models import range_libc
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+
+
+def boxes_map(seed=3, size=120, res=0.05):
+    """A walled square with random boxes, row 0 at the bottom."""
+    rng = np.random.default_rng(seed)
+    g = np.zeros((size, size), dtype=np.int8)
+    g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 100
+    for _ in range(12):
+        r, c = rng.integers(5, size - 15, size=2)
+        h, w = rng.integers(2, 10, size=2)
+        g[r : r + h, c : c + w] = 100
+    return g, res
+
+
+def test_the_map_round_trips_and_its_distances_are_the_brute_force_ones():
+    g, res = boxes_map()
+    m = sm.Map.from_array(g, res, (1.0, -2.0, 0.0))
+    assert (m.width, m.height, m.resolution, m.origin) == (120, 120, res, (1.0, -2.0, 0.0))
+    assert np.array_equal(m.data(), g)
+    d = m.distance_field()
+    assert d.shape == g.shape and d.dtype == np.float32
+    occ = np.argwhere(g >= 65)
+    rng = np.random.default_rng(1)
+    for r, c in rng.integers(0, 120, size=(200, 2)):
+        brute = np.sqrt(((occ - [r, c]) ** 2).sum(axis=1)).min() * res
+        assert d[r, c] == pytest.approx(brute, abs=1e-5)
+
+
+def test_distances_equal_the_cli_fixture_on_the_office():
+    points = np.array(json.loads((ROOT / "fixtures/office_points.json").read_text()), dtype=np.float64)
+    want = json.loads((ROOT / "fixtures/office_distances.json").read_text())["distances"]
+    got = sm.office().distance_at(points)
+    for g, w in zip(got, want):
+        if w is None:
+            assert math.isnan(g)
+        else:
+            assert g == pytest.approx(w, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "method,tolerance",
+    [("bresenham", 0.08), ("ray-marching", 0.06), ("cddt", 0.08), ("pcddt", 0.08), ("lut", 0.08)],
+)
+def test_every_method_agrees_with_the_exact_caster(method, tolerance):
+    g, res = boxes_map()
+    m = sm.Map.from_array(g, res)
+    exact = sm.Caster(m, "dda", 5.0)
+    other = sm.Caster(m, method, 5.0, heading_bins=720)
+    rng = np.random.default_rng(7)
+    poses = np.column_stack([rng.uniform(0.2, 5.8, 2000), rng.uniform(0.2, 5.8, 2000), rng.uniform(-np.pi, np.pi, 2000)])
+    a, b = exact.cast(poses), other.cast(poses)
+    assert a.shape == (2000,) and a.dtype == np.float32
+    # Documented errors (docs/models.md): a cell or two, more at grazing angles; the median is
+    # well inside a cell.
+    assert np.median(np.abs(a - b)) <= tolerance
+    scans = other.expected_scans(poses[:50], np.linspace(-np.pi / 2, np.pi / 2, 61))
+    assert scans.shape == (50, 61)
+    # Uneven angles take the per-ray path and agree with it.
+    uneven = np.array([0.0, 0.3, 0.31, 1.0])
+    s = exact.expected_scans(poses[:20], uneven)
+    rays = np.repeat(poses[:20], 4, axis=0)
+    rays[:, 2] += np.tile(uneven, 20)
+    assert np.allclose(s.ravel(), exact.cast(rays), atol=1e-5)
+
+
+def test_range_libc_frames_pixels_from_the_top():
+    # An image: a wall in column 80; rows counted from the top.
+    img = np.zeros((100, 100), dtype=np.uint8)
+    img[:, 80] = 1
+    img[10, :] = 1  # a wall along row 10 from the top
+    omap = range_libc.PyOMap(img)
+    assert omap.is_occupied(80, 3) and omap.is_occupied(40, 10) and not omap.is_occupied(40, 11)
+    for cls, args in [
+        (range_libc.PyBresenhamsLine, (500,)),
+        (range_libc.PyRayMarching, (500,)),
+        (range_libc.PyCDDTCast, (500, 720)),
+        (range_libc.PyGiantLUTCast, (500, 720)),
+    ]:
+        caster = cls(omap, *args)
+        # East along row 50: the wall at column 80, 60 pixels away.
+        assert caster.calc_range(20.0, 50.0, 0.0) == pytest.approx(60.0, abs=1.5)
+        # Heading -pi/2 in the image frame moves up the image (y decreasing): row 10 is hit.
+        assert caster.calc_range(40.5, 50.0, -np.pi / 2) == pytest.approx(39.0, abs=1.5)
+        q = np.array([[20.0, 50.0, 0.0], [40.5, 50.0, -np.pi / 2]], dtype=np.float32)
+        out = np.zeros(2, dtype=np.float32)
+        caster.calc_range_many(q, out)
+        assert out == pytest.approx([60.0, 39.0], abs=1.5)
+        angles = np.array([0.0, -np.pi / 2], dtype=np.float32)
+        rep = np.zeros(4, dtype=np.float32)
+        caster.calc_range_repeat_angles(q[:1], angles, rep[:2])
+        assert rep[:2] == pytest.approx([60.0, 39.0], abs=1.5)
+
+
+def test_range_libc_sensor_model_is_a_product_of_table_entries():
+    img = np.zeros((60, 60), dtype=np.uint8)
+    img[:, 50] = 1
+    caster = range_libc.PyRayMarching(range_libc.PyOMap(img), 100)
+    rng = np.random.default_rng(2)
+    table = rng.uniform(0.1, 1.0, size=(101, 101))
+    with pytest.raises(ValueError, match="set_sensor_model"):
+        caster.eval_sensor_model(np.zeros(3, np.float32), np.zeros(6, np.float32), np.zeros(2), 3, 2)
+    caster.set_sensor_model(table)
+    obs = np.array([10.7, 200.0, -3.0], dtype=np.float32)
+    ranges = np.array([1.2, 5.9, 99.99, 0.0, 100.5, 50.0], dtype=np.float32)
+    out = np.zeros(2)
+    caster.eval_sensor_model(obs, ranges, out, 3, 2)
+    clamp = lambda v: int(min(max(v, 0.0), 100.0))  # noqa: E731
+    for i in range(2):
+        want = np.prod([table[clamp(obs[j]), clamp(ranges[3 * i + j])] for j in range(3)])
+        assert out[i] == pytest.approx(want, rel=1e-12)
+    # Cast and weigh in one call equals the two steps.
+    particles = np.array([[10.0, 30.0, 0.0], [20.0, 30.0, 0.1]], dtype=np.float32)
+    angles = np.array([-0.2, 0.0, 0.2], dtype=np.float32)
+    w = np.zeros(2)
+    caster.calc_range_repeat_angles_eval_sensor_model(particles, angles, obs, w)
+    r = np.zeros(6, dtype=np.float32)
+    caster.calc_range_repeat_angles(particles, angles, r)
+    two = np.zeros(2)
+    caster.eval_sensor_model(obs, r, two, 3, 2)
+    assert np.array_equal(w, two)
+
+
+def test_bad_arrays_raise_errors_that_name_the_argument():
+    m = sm.office()
+    caster = sm.Caster(m, "pcddt", 10.0)
+    with pytest.raises(TypeError):
+        caster.cast(np.zeros((4, 3), dtype=np.int32))
+    with pytest.raises(ValueError, match="poses"):
+        caster.cast(np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        caster.cast(np.zeros((3, 4))[:, :3])
+    with pytest.raises(ValueError, match="method"):
+        sm.Caster(m, "warp-drive", 10.0)
+    with pytest.raises(ValueError, match="unknown"):
+        sm.Caster(m, "dda", 10.0, unknown="maybe")
+    rl = range_libc.PyBresenhamsLine(range_libc.PyOMap(np.zeros((10, 10), np.uint8)), 20)
+    with pytest.raises(ValueError, match="out"):
+        rl.calc_range_many(np.zeros((3, 3), np.float32), np.zeros(2, np.float32))
+    with pytest.raises(TypeError):
+        range_libc.PyBresenhamsLine(range_libc.PyOMap(np.zeros((10, 10), np.uint8)), 20, 180)
+    with pytest.raises(OSError):
+        sm.Map.load("/nonexistent/map.yaml")
+    with pytest.raises(ValueError):
+        sm.Map.from_array(np.zeros((3, 3), np.int8), -1.0)
+
+
+def test_a_large_array_is_not_copied_on_the_way_out():
+    caster = sm.Caster(sm.office(), "lut", 10.0)
+    poses = np.tile([[6.5, 7.5, 0.0]], (200_000, 1))
+    out = caster.cast(poses)
+    # The array views the buffer Rust filled (handed over, not copied into a new one).
+    assert out.shape == (200_000,) and not out.flags["OWNDATA"] and out.base is not None
+
+
+@pytest.mark.skipif(not os.environ.get("SENSOR_MODELS_DATA_DIR"), reason="needs ../shared/data")
+def test_range_libc_on_the_basement_map():
+    data = pathlib.Path(os.environ["SENSOR_MODELS_DATA_DIR"])
+    pngs = sorted(data.rglob("basement*.png"))
+    if not pngs:
+        pytest.skip("no basement map")
+    omap = range_libc.PyOMap(str(pngs[0]), 250)
+    rng = np.random.default_rng(0)
+    q = np.column_stack([rng.uniform(0, omap.width(), 4000), rng.uniform(0, omap.height(), 4000), rng.uniform(-np.pi, np.pi, 4000)]).astype(np.float32)
+    exact = np.zeros(4000, np.float32)
+    range_libc.PyRayMarching(omap, 500).calc_range_many(q, exact)
+    for cls, args in [(range_libc.PyCDDTCast, (500, 108)), (range_libc.PyGiantLUTCast, (500, 108)), (range_libc.PyBresenhamsLine, (500,))]:
+        out = np.zeros(4000, np.float32)
+        cls(omap, *args).calc_range_many(q, out)
+        assert np.median(np.abs(out - exact)) < 2.0
