@@ -182,3 +182,43 @@ def test_range_libc_on_the_basement_map():
         out = np.zeros(4000, np.float32)
         cls(omap, *args).calc_range_many(q, out)
         assert np.median(np.abs(out - exact)) < 2.0
+
+
+def test_the_beam_density_integrates_to_one_and_scores_sum_its_logs():
+    model = sm.BeamModel(0.7, 0.1, 0.05, 0.15, 0.2, 0.5, 10.0)
+    for z_star in [0.5, 4.0, 9.9]:
+        z = np.linspace(0.0, 10.0, 200_001)[:-1]
+        p = model.density(z, np.full_like(z, z_star))
+        mass = np.trapezoid(p, z) if hasattr(np, "trapezoid") else np.trapz(p, z)
+        at_max = model.density(np.array([10.0]), np.array([z_star]))[0]
+        assert mass + at_max == pytest.approx(1.0, abs=2e-4)
+    # A scan's score is the sum of its beams' log densities against the exact z*.
+    g, res = boxes_map()
+    m = sm.Map.from_array(g, res)
+    exact = sm.Caster(m, "dda", 10.0)
+    angles = np.linspace(-np.pi / 2, np.pi / 2, 31)
+    pose = np.array([[3.0, 3.0, 0.4]])
+    z_star = exact.expected_scans(pose, angles)[0].astype(np.float64)
+    ranges = (z_star + np.random.default_rng(4).normal(0, 0.05, 31)).clip(0, 9.99).astype(np.float32)
+    want = np.log(model.density(ranges.astype(np.float64), z_star)).sum()
+    got = model.score(exact, ranges, -np.pi / 2, np.pi / 30, pose)
+    assert got.shape == (1,) and got[0] == pytest.approx(want, abs=31 * 1e-3)
+
+
+def test_the_likelihood_field_scores_each_endpoint_by_its_distance():
+    g, res = boxes_map()
+    m = sm.Map.from_array(g, res)
+    z_hit, z_rand, sigma, z_max = 0.8, 0.2, 0.1, 8.0
+    field = sm.LikelihoodField(m, z_hit, z_rand, sigma, z_max)
+    angles = np.linspace(-np.pi / 2, np.pi / 2, 19)
+    ranges = np.full(19, 1.5, dtype=np.float32)
+    # Off the cell boundaries (an endpoint exactly on one may fall either side in f32).
+    poses = np.array([[3.0123, 3.0071, 0.0], [2.0049, 4.0113, 1.0], [4.1137, 2.2029, -2.0]])
+    got = field.score(ranges, -np.pi / 2, np.pi / 18, poses)
+    for pose, g_ in zip(poses, got):
+        ends = np.column_stack([pose[0] + 1.5 * np.cos(pose[2] + angles), pose[1] + 1.5 * np.sin(pose[2] + angles)])
+        d = m.distance_at(ends)
+        q = z_hit * np.exp(-0.5 * (d / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi)) + z_rand / z_max
+        assert g_ == pytest.approx(np.log(q).sum(), abs=19 * 1e-4)
+    with pytest.raises(ValueError, match="beams"):
+        field.score(ranges, -np.pi / 2, np.pi / 18, poses, beams=[0, 19])

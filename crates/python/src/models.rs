@@ -1,0 +1,228 @@
+//! `sensor_models.BeamModel` and `sensor_models.LikelihoodField`: Table 6.1 and Table 6.3 on
+//! arrays. Each `score` takes a scan (ranges and its angles) and (N, 3) poses and returns (N,)
+//! log-likelihoods, through the Rust `ScanModel` trait.
+
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use sm::beam::{BeamModel as RustBeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
+use sm::core::{Pose2, RangeScan, ScanGeometry, ScanLayout, ScanModel};
+use sm::likelihood_field::{
+    FieldOptions, LikelihoodField as RustField, LikelihoodFieldParams, UnknownSpace,
+};
+
+use crate::arrays;
+use crate::casters::Caster;
+use crate::maps::Map;
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// A scan from its ranges (metres; NaN and inf as REP 117 says) and its angles.
+fn scan_of(
+    ranges: &PyReadonlyArray1<'_, f32>,
+    angle_min: f64,
+    angle_increment: f64,
+    range_max: f64,
+    range_min: f64,
+) -> PyResult<RangeScan> {
+    let ranges = arrays::slice1(ranges, "ranges")?.to_vec();
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min,
+        angle_increment,
+        beam_count: ranges.len(),
+        range_min,
+        range_max,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .map_err(value_error)?;
+    RangeScan::new(geometry, ranges).map_err(value_error)
+}
+
+/// The beams to score: all, or the given indices (each checked).
+fn beams_of(beams: Option<Vec<usize>>, count: usize) -> PyResult<Vec<usize>> {
+    match beams {
+        None => Ok((0..count).collect()),
+        Some(b) => match b.iter().find(|&&k| k >= count) {
+            Some(k) => Err(PyValueError::new_err(format!(
+                "beams: index {k} is not a beam of a {count}-beam scan"
+            ))),
+            None => Ok(b),
+        },
+    }
+}
+
+fn score_with(
+    py: Python<'_>,
+    model: &dyn ScanModel,
+    scan: &RangeScan,
+    beams: &[usize],
+    poses: &[Pose2],
+) -> Vec<f64> {
+    let mut out = vec![0.0; poses.len()];
+    py.detach(|| model.scan_log_likelihoods(scan, beams, poses, &mut out));
+    out
+}
+
+/// The beam model of Table 6.1: `BeamModel(z_hit, z_short, z_max, z_rand, sigma_hit,
+/// lambda_short, max_range)` (weights summing to 1).
+#[pyclass(module = "sensor_models", frozen)]
+pub struct BeamModel {
+    model: RustBeamModel,
+}
+
+#[pymethods]
+impl BeamModel {
+    #[new]
+    #[pyo3(signature = (z_hit, z_short, z_max, z_rand, sigma_hit, lambda_short, max_range))]
+    fn new(
+        z_hit: f64,
+        z_short: f64,
+        z_max: f64,
+        z_rand: f64,
+        sigma_hit: f64,
+        lambda_short: f64,
+        max_range: f64,
+    ) -> PyResult<Self> {
+        let params = BeamParams {
+            z_hit,
+            z_short,
+            z_max,
+            z_rand,
+            sigma_hit,
+            lambda_short,
+            max_range,
+        };
+        Ok(Self {
+            model: RustBeamModel::new(params).map_err(value_error)?,
+        })
+    }
+
+    /// p(z | z*) for each pair: `z` and `z_star` (K,) float64 -> (K,) float64 (a reading at
+    /// max range is the max-range event's probability mass).
+    fn density<'py>(
+        &self,
+        py: Python<'py>,
+        z: PyReadonlyArray1<'py, f64>,
+        z_star: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (z, s) = (arrays::slice1(&z, "z")?, arrays::slice1(&z_star, "z_star")?);
+        if z.len() != s.len() {
+            return Err(PyValueError::new_err(format!(
+                "z has {} entries, z_star {}",
+                z.len(),
+                s.len()
+            )));
+        }
+        let out: Vec<f64> = z
+            .iter()
+            .zip(s)
+            .map(|(&z, &s)| self.model.density(z, s))
+            .collect();
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// ln p(scan | pose, map) at each pose: the scan's `ranges` (B,) float32 at angles
+    /// `angle_min + k * angle_increment` (sensor at the robot's origin), `poses` (N, 3)
+    /// float64, the expected ranges cast by `caster` -> (N,) float64. `beams`: indices to score
+    /// (default all).
+    #[pyo3(signature = (caster, ranges, angle_min, angle_increment, poses, beams = None))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
+    fn score<'py>(
+        &self,
+        py: Python<'py>,
+        caster: &Caster,
+        ranges: PyReadonlyArray1<'py, f32>,
+        angle_min: f64,
+        angle_increment: f64,
+        poses: PyReadonlyArray2<'py, f64>,
+        beams: Option<Vec<usize>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let max_range = self.model.params().max_range;
+        let scan = scan_of(&ranges, angle_min, angle_increment, max_range, 0.0)?;
+        let beams = beams_of(beams, scan.geometry().beam_count())?;
+        let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
+        let model = BeamScanModel::new(
+            BeamScorer::new(self.model, Evaluation::Direct),
+            caster.inner(),
+        );
+        Ok(PyArray1::from_vec(
+            py,
+            score_with(py, &model, &scan, &beams, &poses),
+        ))
+    }
+}
+
+/// The likelihood field of Table 6.3 over a map: `LikelihoodField(map, z_hit, z_rand,
+/// sigma_hit, max_range, distance_cap=None, unknown="book")` (`unknown="free"`: nav2's rule,
+/// unknown cells are free space).
+#[pyclass(module = "sensor_models", frozen)]
+pub struct LikelihoodField {
+    field: RustField,
+    max_range: f64,
+}
+
+#[pymethods]
+impl LikelihoodField {
+    #[new]
+    #[pyo3(signature = (map, z_hit, z_rand, sigma_hit, max_range, distance_cap = None, unknown = "book"))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
+    fn new(
+        py: Python<'_>,
+        map: &Map,
+        z_hit: f64,
+        z_rand: f64,
+        sigma_hit: f64,
+        max_range: f64,
+        distance_cap: Option<f64>,
+        unknown: &str,
+    ) -> PyResult<Self> {
+        let unknown = match unknown {
+            "book" => UnknownSpace::Book,
+            "free" => UnknownSpace::Amcl,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "unknown must be \"book\" or \"free\", got {other:?}"
+                )));
+            }
+        };
+        let params = LikelihoodFieldParams {
+            z_hit,
+            z_rand,
+            sigma_hit,
+            max_range,
+            distance_cap,
+        };
+        let field = py
+            .detach(|| {
+                RustField::new(
+                    &map.grid,
+                    params,
+                    FieldOptions::default().with_unknown(unknown),
+                )
+            })
+            .map_err(value_error)?;
+        Ok(Self { field, max_range })
+    }
+
+    /// ln p(scan | pose, map) at each pose (see `BeamModel.score`; no caster needed).
+    #[pyo3(signature = (ranges, angle_min, angle_increment, poses, beams = None))]
+    fn score<'py>(
+        &self,
+        py: Python<'py>,
+        ranges: PyReadonlyArray1<'py, f32>,
+        angle_min: f64,
+        angle_increment: f64,
+        poses: PyReadonlyArray2<'py, f64>,
+        beams: Option<Vec<usize>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let scan = scan_of(&ranges, angle_min, angle_increment, self.max_range, 0.0)?;
+        let beams = beams_of(beams, scan.geometry().beam_count())?;
+        let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
+        Ok(PyArray1::from_vec(
+            py,
+            score_with(py, &self.field, &scan, &beams, &poses),
+        ))
+    }
+}
