@@ -52,12 +52,18 @@ pub fn ranges_at_angles(
     if b == 0 || poses.is_empty() {
         return;
     }
-    let step = if b > 1 { angles[1] - angles[0] } else { 1.0 };
+    // Evenly spaced to within a few f32 ulps (range_libc's angles are float32): the scan
+    // geometry's path hoists the rotations out of the particle loop.
+    let step = if b > 1 {
+        (angles[b - 1] - angles[0]) / (b - 1) as f64
+    } else {
+        1.0
+    };
     let even = step != 0.0
         && angles
             .iter()
             .enumerate()
-            .all(|(k, a)| (a - (angles[0] + step * k as f64)).abs() <= 1e-9 * (1.0 + a.abs()));
+            .all(|(k, a)| (a - (angles[0] + step * k as f64)).abs() <= 1e-6 * (1.0 + a.abs()));
     let geometry = even
         .then(|| {
             ScanGeometry::new(ScanLayout {
