@@ -222,3 +222,19 @@ def test_the_likelihood_field_scores_each_endpoint_by_its_distance():
         assert g_ == pytest.approx(np.log(q).sum(), abs=19 * 1e-4)
     with pytest.raises(ValueError, match="beams"):
         field.score(ranges, -np.pi / 2, np.pi / 18, poses, beams=[0, 19])
+
+
+def test_the_heat_map_example_finds_the_true_pose(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "examples/python/heatmap.py"), "--out", str(tmp_path / "h.png")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    words = out.split()
+    truth = [float(w.strip("(),;")) for w in words[2:4]]
+    best = [float(w.strip("(),;")) for w in words[8:10]]
+    assert abs(truth[0] - best[0]) <= 0.1 and abs(truth[1] - best[1]) <= 0.1, out
