@@ -33,16 +33,18 @@ pub fn slice1_mut<'a, T: numpy::Element>(
     Ok(data)
 }
 
-/// The rows of an (N, 3) C-contiguous array as poses (x, y, theta), converted by `f`.
-pub fn poses<T: numpy::Element + Copy>(
+/// The rows of an (N, K) C-contiguous array, each converted by `f`; `what` names the columns
+/// for the error ("x, y, theta").
+pub fn rows<T: numpy::Element + Copy, const K: usize, R>(
     array: &PyReadonlyArray2<'_, T>,
     name: &str,
-    f: impl Fn([T; 3]) -> Pose2,
-) -> PyResult<Vec<Pose2>> {
+    what: &str,
+    f: impl Fn([T; K]) -> R,
+) -> PyResult<Vec<R>> {
     let shape = array.shape();
-    if shape[1] != 3 {
+    if shape[1] != K {
         return Err(PyValueError::new_err(format!(
-            "{name} must have shape (N, 3) (x, y, theta per row), got ({}, {})",
+            "{name} must have shape (N, {K}) ({what} per row), got ({}, {})",
             shape[0], shape[1]
         )));
     }
@@ -50,7 +52,16 @@ pub fn poses<T: numpy::Element + Copy>(
         .as_slice()
         .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;
     Ok(data
-        .chunks_exact(3)
-        .map(|r| f([r[0], r[1], r[2]]))
+        .chunks_exact(K)
+        .map(|r| f(std::array::from_fn(|k| r[k])))
         .collect())
+}
+
+/// The rows of an (N, 3) C-contiguous array as poses (x, y, theta), converted by `f`.
+pub fn poses<T: numpy::Element + Copy>(
+    array: &PyReadonlyArray2<'_, T>,
+    name: &str,
+    f: impl Fn([T; 3]) -> Pose2,
+) -> PyResult<Vec<Pose2>> {
+    rows(array, name, "x, y, theta", f)
 }

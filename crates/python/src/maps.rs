@@ -118,19 +118,11 @@ impl Map {
         py: Python<'py>,
         points: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-        let shape = points.shape();
-        if shape[1] != 2 {
-            return Err(PyValueError::new_err(format!(
-                "points must have shape (N, 2), got ({}, {})",
-                shape[0], shape[1]
-            )));
-        }
-        let data = points
-            .as_slice()
-            .map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
+        let points = crate::arrays::rows(&points, "points", "x, y", |p: [f64; 2]| p)?;
         let out = py.detach(|| {
             let field = DistanceField::new(&self.grid);
-            data.chunks_exact(2)
+            points
+                .iter()
                 .map(|p| {
                     field
                         .at_world(p[0], p[1])

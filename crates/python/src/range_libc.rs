@@ -220,6 +220,14 @@ impl Compat {
         })
     }
 
+    /// range_libc's float32 angles, into the grid's frame.
+    fn angles(&self, angles: &PyReadonlyArray1<'_, f32>) -> PyResult<Vec<f64>> {
+        Ok(arrays::slice1(angles, "angles")?
+            .iter()
+            .map(|&a| self.frame.angle(f64::from(a)))
+            .collect())
+    }
+
     fn calc_range(&self, x: f64, y: f64, theta: f64) -> f32 {
         self.caster.inner().cast(&self.frame.pose(x, y, theta))
     }
@@ -244,10 +252,7 @@ impl Compat {
         mut out: PyReadwriteArray1<'_, f32>,
     ) -> PyResult<()> {
         let poses = self.queries(&queries)?;
-        let angles: Vec<f64> = arrays::slice1(&angles, "angles")?
-            .iter()
-            .map(|&a| self.frame.angle(f64::from(a)))
-            .collect();
+        let angles = self.angles(&angles)?;
         let out = arrays::slice1_mut(&mut out, "out", poses.len() * angles.len())?;
         py.detach(|| ranges_at_angles(self.caster.inner(), &poses, &angles, out));
         Ok(())
@@ -279,14 +284,28 @@ impl Compat {
         };
         let scale = 1.0 / self.frame.world_scale() as f32;
         let top = (*size - 1) as f32;
+        // NaN clamps to NaN and casts to 0, range_libc's (int) of a NaN aside.
         let index = |v: f32| (v * scale).clamp(0.0, top) as usize;
         let rows: Vec<usize> = obs.iter().map(|&o| index(o) * size).collect();
-        for (w, expected) in out.iter_mut().zip(ranges.chunks_exact(obs.len().max(1))) {
+        let rays = obs.len().max(1);
+        let weigh_one = |(w, expected): (&mut f64, &[f32])| {
             *w = rows
                 .iter()
                 .zip(expected)
                 .map(|(&row, &d)| table[row + index(d)])
                 .product();
+        };
+        // In parallel from 64k lookups (a W2 update is 244k), in whole particles.
+        if ranges.len() >= 1 << 16 {
+            use rayon::prelude::*;
+            out.par_iter_mut()
+                .zip(ranges.par_chunks_exact(rays))
+                .with_min_len(256)
+                .for_each(weigh_one);
+        } else {
+            out.iter_mut()
+                .zip(ranges.chunks_exact(rays))
+                .for_each(weigh_one);
         }
         Ok(())
     }
@@ -329,10 +348,7 @@ impl Compat {
         mut weights: PyReadwriteArray1<'_, f64>,
     ) -> PyResult<()> {
         let poses = self.queries(&particles)?;
-        let angles: Vec<f64> = arrays::slice1(&angles, "angles")?
-            .iter()
-            .map(|&a| self.frame.angle(f64::from(a)))
-            .collect();
+        let angles = self.angles(&angles)?;
         let obs = arrays::slice1(&obs, "obs")?;
         if obs.len() != angles.len() {
             return Err(PyValueError::new_err(format!(

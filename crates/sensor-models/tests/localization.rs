@@ -320,14 +320,9 @@ fn the_filter_tracks_a_simulated_run_with_every_model() {
     }
 }
 
-#[test]
-fn annealing_keeps_the_target_sample_size_then_ends() {
-    // A global start in the office: 3000 particles uniform over the free cells. Resampling only
-    // when the ESS falls under 1%, so the weights after each annealed update can be read. (That
-    // annealing finds the robot is the CLI's test, on a longer drive: this one is a corridor.)
-    let run = simulated_run(4);
-    let map = office();
-    let field = LikelihoodField::new(
+/// The book's likelihood field on the office (z_hit 0.9, sigma 0.1 m, 10 m).
+fn office_field(map: &sensor_models::maps::OfficeMap) -> LikelihoodField {
+    LikelihoodField::new(
         &map.grid,
         LikelihoodFieldParams {
             z_hit: 0.9,
@@ -338,7 +333,17 @@ fn annealing_keeps_the_target_sample_size_then_ends() {
         },
         FieldOptions::default(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn annealing_keeps_the_target_sample_size_then_ends() {
+    // A global start in the office: 3000 particles uniform over the free cells. Resampling only
+    // when the ESS falls under 1%, so the weights after each annealed update can be read. (That
+    // annealing finds the robot is the CLI's test, on a longer drive: this one is a corridor.)
+    let run = simulated_run(4);
+    let map = office();
+    let field = office_field(&map);
     let config = FilterConfig::default()
         .with_particles(3000)
         .with_resample(ResamplePolicy::EffectiveSampleSize(0.01))
@@ -396,19 +401,7 @@ fn annealing_keeps_the_target_sample_size_then_ends() {
 #[test]
 fn the_filter_is_deterministic_for_a_seed() {
     let run = simulated_run(6);
-    let map = office();
-    let field = LikelihoodField::new(
-        &map.grid,
-        LikelihoodFieldParams {
-            z_hit: 0.9,
-            z_rand: 0.1,
-            sigma_hit: 0.1,
-            max_range: 10.0,
-            distance_cap: None,
-        },
-        FieldOptions::default(),
-    )
-    .unwrap();
+    let field = office_field(&office());
     let a = track(&run, &field, 9);
     let b = track(&run, &field, 9);
     assert_eq!(a, b);
