@@ -12,6 +12,7 @@
 
 mod arrays;
 mod casters;
+mod localization;
 mod maps;
 mod models;
 mod range_libc;
@@ -27,6 +28,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(maps::office, m)?)?;
     m.add_class::<models::BeamModel>()?;
     m.add_class::<models::LikelihoodField>()?;
+    m.add_class::<localization::ParticleFilter>()?;
     let compat = PyModule::new(m.py(), "range_libc")?;
     range_libc::register(&compat)?;
     m.add_submodule(&compat)?;

@@ -20,7 +20,7 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
 }
 
 /// A scan from its ranges (metres; NaN and inf as REP 117 says) and its angles.
-fn scan_of(
+pub(crate) fn scan_of(
     ranges: &PyReadonlyArray1<'_, f32>,
     angle_min: f64,
     angle_increment: f64,
@@ -41,7 +41,7 @@ fn scan_of(
 }
 
 /// The beams to score: all, or the given indices (each checked).
-fn beams_of(beams: Option<Vec<usize>>, count: usize) -> PyResult<Vec<usize>> {
+pub(crate) fn beams_of(beams: Option<Vec<usize>>, count: usize) -> PyResult<Vec<usize>> {
     match beams {
         None => Ok((0..count).collect()),
         Some(b) => match b.iter().find(|&&k| k >= count) {
@@ -70,6 +70,13 @@ fn score_with(
 #[pyclass(module = "sensor_models", frozen)]
 pub struct BeamModel {
     model: RustBeamModel,
+}
+
+impl BeamModel {
+    /// The Rust model.
+    pub(crate) fn inner(&self) -> &RustBeamModel {
+        &self.model
+    }
 }
 
 #[pymethods]
@@ -161,6 +168,18 @@ impl BeamModel {
 pub struct LikelihoodField {
     field: RustField,
     max_range: f64,
+}
+
+impl LikelihoodField {
+    /// The Rust field.
+    pub(crate) fn inner(&self) -> &RustField {
+        &self.field
+    }
+
+    /// Its maximum range.
+    pub(crate) fn max_range(&self) -> f64 {
+        self.max_range
+    }
 }
 
 #[pymethods]

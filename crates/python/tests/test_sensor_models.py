@@ -238,3 +238,72 @@ def test_the_heat_map_example_finds_the_true_pose(tmp_path):
     truth = [float(w.strip("(),;")) for w in words[2:4]]
     best = [float(w.strip("(),;")) for w in words[8:10]]
     assert abs(truth[0] - best[0]) <= 0.1 and abs(truth[1] - best[1]) <= 0.1, out
+
+
+def test_the_beam_density_equals_the_cli_fixture():
+    params = json.loads((ROOT / "fixtures/beam_params.json").read_text())
+    want = json.loads((ROOT / "fixtures/beam_density.json").read_text())["density"]
+    model = sm.BeamModel(**params)
+    z = np.linspace(0.0, 10.0, 21)  # `--z 0:10:21`
+    got = model.density(z, np.full(21, 6.0))  # `--z-star 6`
+    assert np.allclose(got, want, rtol=1e-12, atol=0.0)
+
+
+def corridor_drive():
+    """East along the office corridor at y = 7 (0.15 m steps), then south into the south-east room."""
+    path = [(1.5 + 0.15 * i, 7.0, 0.0) for i in range(107)]
+    x, y, _ = path[-1]
+    path += [(x, y, -(i / 10) * np.pi / 2) for i in range(1, 11)]
+    path += [(x, y - 0.15 * i, -np.pi / 2) for i in range(1, 26)]
+    return np.array(path)
+
+
+def simulated_scans(m, path, seed=5):
+    exact = sm.Caster(m, "dda", 30.0)
+    angles = np.linspace(-np.pi / 2, np.pi / 2, 180, endpoint=False)
+    scans = exact.expected_scans(path, angles)
+    rng = np.random.default_rng(seed)
+    hit = scans < 30.0
+    scans[hit] += rng.normal(0, 0.01, hit.sum()).astype(np.float32)
+    return scans
+
+
+@pytest.mark.parametrize("kind", ["field", "beam"])
+def test_the_particle_filter_tracks_the_office_drive(kind):
+    m = sm.office()
+    path = corridor_drive()
+    scans = simulated_scans(m, path)
+    if kind == "field":
+        model, caster = sm.LikelihoodField(m, 0.5, 0.5, 0.2, 30.0, unknown="free"), None
+    else:
+        model, caster = sm.BeamModel(0.8, 0.05, 0.05, 0.1, 0.2, 0.1, 30.0), sm.Caster(m, "pcddt", 30.0)
+    pf = sm.ParticleFilter.gaussian(tuple(path[0]), np.diag([0.01, 0.01, 0.003]), seed=2, particles=500)
+    beams = list(range(0, 180, 3))
+    errors = []
+    for pose, ranges in zip(path, scans):
+        r = pf.update(tuple(pose), ranges, -np.pi / 2, np.pi / 180, model, caster=caster, beams=beams)
+        if r["updated"]:
+            (x, y, _), _cov = pf.estimate()
+            errors.append(np.hypot(x - pose[0], y - pose[1]))
+    assert len(errors) >= 40 and len(pf) == 500
+    assert np.sqrt(np.mean(np.square(errors))) < 0.15, errors
+    assert pf.poses().shape == (500, 3) and pf.log_weights().shape == (500,)
+
+
+def test_global_localization_from_python_finds_the_robot():
+    m = sm.office()
+    path = corridor_drive()
+    scans = simulated_scans(m, path)
+    field = sm.LikelihoodField(m, 0.5, 0.5, 0.2, 30.0, unknown="free")
+    pf = sm.ParticleFilter.uniform(m, seed=0, particles=5000)
+    annealed = 0
+    for pose, ranges in zip(path, scans):
+        r = pf.update(tuple(pose), ranges, -np.pi / 2, np.pi / 180, field, beams=list(range(0, 180, 3)))
+        annealed += r["updated"] and r["exponent"] < 1.0
+    (x, y, _), _ = pf.estimate()
+    assert np.hypot(x - path[-1][0], y - path[-1][1]) < 0.3
+    assert annealed >= 1
+    with pytest.raises(TypeError, match="caster"):
+        pf.update(tuple(path[0]), scans[0], -np.pi / 2, np.pi / 180, sm.BeamModel(0.8, 0.05, 0.05, 0.1, 0.2, 0.1, 30.0))
+    with pytest.raises(TypeError, match="model"):
+        pf.update(tuple(path[0]), scans[0], -np.pi / 2, np.pi / 180, "field")

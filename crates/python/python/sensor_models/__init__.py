@@ -11,7 +11,7 @@ chapter 6) in Rust, with numpy arrays in and out.
 `sensor_models.range_libc` is range_libc's Python API over these casters.
 """
 
-from ._native import BeamModel, Caster, LikelihoodField, Map, __version__, office
+from ._native import BeamModel, Caster, LikelihoodField, Map, ParticleFilter, __version__, office
 from . import range_libc
 
-__all__ = ["BeamModel", "Caster", "LikelihoodField", "Map", "office", "range_libc", "__version__"]
+__all__ = ["BeamModel", "Caster", "LikelihoodField", "Map", "ParticleFilter", "office", "range_libc", "__version__"]

@@ -97,3 +97,48 @@ class LikelihoodField:
         poses: npt.NDArray[np.float64],
         beams: Optional[Sequence[int]] = ...,
     ) -> npt.NDArray[np.float64]: ...
+
+class ParticleFilter:
+    @staticmethod
+    def gaussian(
+        mean: Tuple[float, float, float],
+        covariance: npt.NDArray[np.float64],
+        seed: int = ...,
+        particles: Optional[int] = ...,
+        min_particles: int = ...,
+        max_particles: int = ...,
+        alphas: Tuple[float, float, float, float] = ...,
+        update_min_d: float = ...,
+        update_min_a: float = ...,
+        recovery_alphas: Tuple[float, float] = ...,
+        anneal_ess: Optional[float] = ...,
+    ) -> "ParticleFilter": ...
+    @staticmethod
+    def uniform(
+        map: Map,
+        seed: int = ...,
+        particles: Optional[int] = ...,
+        min_particles: int = ...,
+        max_particles: int = ...,
+        alphas: Tuple[float, float, float, float] = ...,
+        update_min_d: float = ...,
+        update_min_a: float = ...,
+        recovery_alphas: Tuple[float, float] = ...,
+        anneal_ess: Optional[float] = ...,
+    ) -> "ParticleFilter": ...
+    def update(
+        self,
+        odometry: Tuple[float, float, float],
+        ranges: npt.NDArray[np.float32],
+        angle_min: float,
+        angle_increment: float,
+        model: Union[LikelihoodField, BeamModel],
+        caster: Optional[Caster] = ...,
+        beams: Optional[Sequence[int]] = ...,
+    ) -> dict: ...
+    def poses(self) -> npt.NDArray[np.float64]: ...
+    def log_weights(self) -> npt.NDArray[np.float64]: ...
+    def estimate(
+        self,
+    ) -> Tuple[Tuple[float, float, float], Sequence[Sequence[float]]]: ...
+    def __len__(self) -> int: ...

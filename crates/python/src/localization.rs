@@ -1,0 +1,225 @@
+//! `sensor_models.ParticleFilter`: the umbrella crate's Monte Carlo localization (Table 5.6
+//! odometry, KLD-sampling, augmented MCL, nav2's estimate, adaptive annealing) on arrays, one
+//! `update` per odometry reading and scan, scored by a `LikelihoodField` or a `BeamModel` over a
+//! `Caster`.
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sm::beam::{BeamScanModel, BeamScorer, Evaluation};
+use sm::core::{Pose2, ScanModel};
+use sm::localization::{FilterConfig, FreeSpace, OdometryMotionModel, ParticleFilter as Filter};
+
+use crate::casters::Caster;
+use crate::maps::Map;
+use crate::models::{BeamModel, LikelihoodField, beams_of, scan_of};
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The filter's settings from keyword arguments, nav2's names and defaults.
+#[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
+fn config(
+    particles: Option<usize>,
+    min_particles: usize,
+    max_particles: usize,
+    alphas: (f64, f64, f64, f64),
+    update_min_d: f64,
+    update_min_a: f64,
+    recovery_alphas: (f64, f64),
+    anneal_ess: Option<f64>,
+) -> PyResult<FilterConfig> {
+    let motion = OdometryMotionModel {
+        alpha1: alphas.0,
+        alpha2: alphas.1,
+        alpha3: alphas.2,
+        alpha4: alphas.3,
+        ..OdometryMotionModel::default()
+    };
+    let mut c = FilterConfig::default()
+        .with_min_particles(min_particles)
+        .with_max_particles(max_particles)
+        .with_motion(motion)
+        .with_update_min_d(update_min_d)
+        .with_update_min_a(update_min_a)
+        .with_recovery_alpha_slow(recovery_alphas.0)
+        .with_recovery_alpha_fast(recovery_alphas.1)
+        .with_anneal_ess(anneal_ess);
+    if let Some(n) = particles {
+        c = c.with_particles(n);
+    }
+    c.validate().map_err(value_error)?;
+    Ok(c)
+}
+
+/// Monte Carlo localization. Build it with `ParticleFilter.gaussian(mean, covariance, ...)` or
+/// `ParticleFilter.uniform(map, ...)` (global localization, annealed by default), then call
+/// `update(odometry, ranges, angle_min, angle_increment, model)` for every scan with the
+/// odometry pose it was taken at; the filter moves and weighs the particles only after the
+/// odometry has moved `update_min_d` or turned `update_min_a` (nav2's rule).
+#[pyclass(module = "sensor_models")]
+pub struct ParticleFilter {
+    filter: Filter,
+}
+
+#[pymethods]
+impl ParticleFilter {
+    /// Particles from a Gaussian around `mean` (x, y, theta) with `covariance` (3, 3).
+    #[staticmethod]
+    #[pyo3(signature = (mean, covariance, seed = 0, particles = None, min_particles = 500,
+        max_particles = 2000, alphas = (0.2, 0.2, 0.2, 0.2), update_min_d = 0.25,
+        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = None))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
+    fn gaussian(
+        mean: (f64, f64, f64),
+        covariance: PyReadonlyArray2<'_, f64>,
+        seed: u64,
+        particles: Option<usize>,
+        min_particles: usize,
+        max_particles: usize,
+        alphas: (f64, f64, f64, f64),
+        update_min_d: f64,
+        update_min_a: f64,
+        recovery_alphas: (f64, f64),
+        anneal_ess: Option<f64>,
+    ) -> PyResult<Self> {
+        let cov = covariance.as_array();
+        if cov.shape() != [3, 3] {
+            return Err(PyValueError::new_err(format!(
+                "covariance must have shape (3, 3), got {:?}",
+                cov.shape()
+            )));
+        }
+        let c: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| cov[[i, j]]));
+        let config = config(
+            particles,
+            min_particles,
+            max_particles,
+            alphas,
+            update_min_d,
+            update_min_a,
+            recovery_alphas,
+            anneal_ess,
+        )?;
+        let filter = Filter::gaussian(config, Pose2::new(mean.0, mean.1, mean.2), c, seed)
+            .map_err(value_error)?;
+        Ok(Self { filter })
+    }
+
+    /// Particles uniform over the map's free cells and all headings (global localization;
+    /// `anneal_ess` 0.05 by default, as `sensor-models localize --init global`).
+    #[staticmethod]
+    #[pyo3(signature = (map, seed = 0, particles = None, min_particles = 500,
+        max_particles = 2000, alphas = (0.2, 0.2, 0.2, 0.2), update_min_d = 0.25,
+        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = Some(0.05)))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
+    fn uniform(
+        py: Python<'_>,
+        map: &Map,
+        seed: u64,
+        particles: Option<usize>,
+        min_particles: usize,
+        max_particles: usize,
+        alphas: (f64, f64, f64, f64),
+        update_min_d: f64,
+        update_min_a: f64,
+        recovery_alphas: (f64, f64),
+        anneal_ess: Option<f64>,
+    ) -> PyResult<Self> {
+        let config = config(
+            particles,
+            min_particles,
+            max_particles,
+            alphas,
+            update_min_d,
+            update_min_a,
+            recovery_alphas,
+            anneal_ess,
+        )?;
+        let filter = py
+            .detach(|| Filter::uniform(config, FreeSpace::new(&map.grid), seed))
+            .map_err(value_error)?;
+        Ok(Self { filter })
+    }
+
+    /// One step: the odometry pose (x, y, theta) and the scan taken there (`ranges` (B,)
+    /// float32 at `angle_min + k * angle_increment`), scored by `model` (a `LikelihoodField`,
+    /// or a `BeamModel` with its `caster`) on `beams` (default all). Returns a dict: `updated`,
+    /// `resampled`, `particles`, `injected`, `exponent`.
+    #[pyo3(signature = (odometry, ranges, angle_min, angle_increment, model, caster = None, beams = None))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        odometry: (f64, f64, f64),
+        ranges: PyReadonlyArray1<'py, f32>,
+        angle_min: f64,
+        angle_increment: f64,
+        model: &Bound<'py, PyAny>,
+        caster: Option<PyRef<'py, Caster>>,
+        beams: Option<Vec<usize>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let odom = Pose2::new(odometry.0, odometry.1, odometry.2);
+        let report = if let Ok(field) = model.extract::<PyRef<'py, LikelihoodField>>() {
+            let scan = scan_of(&ranges, angle_min, angle_increment, field.max_range(), 0.0)?;
+            let beams = beams_of(beams, scan.geometry().beam_count())?;
+            let scorer: &dyn ScanModel = field.inner();
+            let filter = &mut self.filter;
+            py.detach(|| filter.update(&odom, &scan, &beams, scorer))
+        } else if let Ok(beam) = model.extract::<PyRef<'py, BeamModel>>() {
+            let caster = caster.ok_or_else(|| {
+                PyTypeError::new_err("a BeamModel needs its caster: update(..., model, caster=...)")
+            })?;
+            let params = *beam.inner().params();
+            let scan = scan_of(&ranges, angle_min, angle_increment, params.max_range, 0.0)?;
+            let beams = beams_of(beams, scan.geometry().beam_count())?;
+            let scorer = BeamScanModel::new(
+                BeamScorer::new(*beam.inner(), Evaluation::Direct),
+                caster.inner(),
+            );
+            let filter = &mut self.filter;
+            py.detach(|| filter.update(&odom, &scan, &beams, &scorer))
+        } else {
+            return Err(PyTypeError::new_err(
+                "model must be a sensor_models.LikelihoodField or a sensor_models.BeamModel",
+            ));
+        };
+        let d = PyDict::new(py);
+        d.set_item("updated", report.updated)?;
+        d.set_item("resampled", report.resampled)?;
+        d.set_item("particles", report.particles)?;
+        d.set_item("injected", report.injected)?;
+        d.set_item("exponent", report.exponent)?;
+        Ok(d)
+    }
+
+    /// The particles, (N, 3) float64 (x, y, theta).
+    fn poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let flat: Vec<f64> = self
+            .filter
+            .poses()
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.theta])
+            .collect();
+        let n = self.filter.poses().len();
+        PyArray1::from_vec(py, flat).reshape([n, 3])
+    }
+
+    /// ln of the normalised weights, (N,) float64.
+    fn log_weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.filter.log_weights())
+    }
+
+    /// The estimate: ((x, y, theta), covariance (3, 3) as nested lists), the mean of the
+    /// heaviest cluster (nav2's).
+    fn estimate(&self) -> ((f64, f64, f64), [[f64; 3]; 3]) {
+        let e = self.filter.estimate();
+        ((e.pose.x, e.pose.y, e.pose.theta), e.covariance)
+    }
+
+    fn __len__(&self) -> usize {
+        self.filter.poses().len()
+    }
+}
