@@ -120,13 +120,23 @@ impl PyOMap {
             let width: usize = info.getattr("width")?.extract()?;
             let height: usize = info.getattr("height")?.extract()?;
             let resolution: f64 = info.getattr("resolution")?.extract()?;
-            let position = info.getattr("origin")?.getattr("position")?;
+            let origin = info.getattr("origin")?;
+            let position = origin.getattr("position")?;
+            // The origin's yaw from its quaternion (0 when the message has none).
+            let yaw = match origin.getattr("orientation") {
+                Ok(q) => {
+                    let f = |k: &str| -> PyResult<f64> { q.getattr(k)?.extract() };
+                    let (x, y, z, w) = (f("x")?, f("y")?, f("z")?, f("w")?);
+                    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+                }
+                Err(_) => 0.0,
+            };
             let (ox, oy): (f64, f64) = (
                 position.getattr("x")?.extract()?,
                 position.getattr("y")?.extract()?,
             );
             let cells: Vec<i8> = data.extract()?;
-            let geometry = GridGeometry::new(width, height, resolution, Pose2::new(ox, oy, 0.0))
+            let geometry = GridGeometry::new(width, height, resolution, Pose2::new(ox, oy, yaw))
                 .map_err(|e| PyValueError::new_err(e.to_string()))?;
             let grid = OccupancyGrid::new(geometry, cells).map_err(crate::maps::map_error)?;
             return Ok(Self {

@@ -307,3 +307,27 @@ def test_global_localization_from_python_finds_the_robot():
         pf.update(tuple(path[0]), scans[0], -np.pi / 2, np.pi / 180, sm.BeamModel(0.8, 0.05, 0.05, 0.1, 0.2, 0.1, 30.0))
     with pytest.raises(TypeError, match="model"):
         pf.update(tuple(path[0]), scans[0], -np.pi / 2, np.pi / 180, "field")
+
+
+def test_range_libc_from_a_map_message_works_in_metres():
+    from types import SimpleNamespace as NS
+
+    g, res = boxes_map()
+    msg = NS(
+        info=NS(
+            width=120,
+            height=120,
+            resolution=res,
+            origin=NS(position=NS(x=-1.0, y=2.0, z=0.0), orientation=NS(x=0.0, y=0.0, z=0.0, w=1.0)),
+        ),
+        data=g.ravel().tolist(),
+    )
+    omap = range_libc.PyOMap(msg)
+    # max range in cells (the racecar filter's MAX_RANGE_PX), ranges back in metres.
+    rl = range_libc.PyRayMarching(omap, 100)
+    exact = sm.Caster(sm.Map.from_array(g, res, (-1.0, 2.0, 0.0)), "dda", 5.0)
+    rng = np.random.default_rng(3)
+    q = np.column_stack([rng.uniform(-0.8, 4.8, 500), rng.uniform(2.2, 7.8, 500), rng.uniform(-np.pi, np.pi, 500)])
+    out = np.zeros(500, np.float32)
+    rl.calc_range_many(q.astype(np.float32), out)
+    assert np.median(np.abs(out - exact.cast(q))) < 0.05
