@@ -5,11 +5,31 @@
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rand::SeedableRng;
 use sm::beam::{BeamModel as RustBeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
 use sm::core::{Pose2, RangeScan, ScanGeometry, ScanLayout, ScanModel};
 use sm::likelihood_field::{
     FieldOptions, LikelihoodField as RustField, LikelihoodFieldParams, UnknownSpace,
 };
+
+/// The learned parameters and EM's report as a dict.
+fn learned_dict<'py>(
+    py: Python<'py>,
+    params: &[(&str, f64)],
+    iterations: usize,
+    trace: &[f64],
+    count: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in params {
+        d.set_item(*k, *v)?;
+    }
+    d.set_item("iterations", iterations)?;
+    d.set_item("log_likelihood", trace.last().copied().unwrap_or(f64::NAN))?;
+    d.set_item("count", count)?;
+    Ok(d)
+}
 
 use crate::arrays;
 use crate::casters::Caster;
@@ -130,6 +150,84 @@ impl BeamModel {
         Ok(PyArray1::from_vec(py, out))
     }
 
+    /// Readings drawn from p(z | z*) for each `z_star` (K,) float64 -> (K,) float64 (exact:
+    /// the mixture's component, then the component; seeded).
+    #[pyo3(signature = (z_star, seed = 0))]
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        z_star: PyReadonlyArray1<'py, f64>,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let s = arrays::slice1(&z_star, "z_star")?;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let out: Vec<f64> = s.iter().map(|&z| self.model.sample(z, &mut rng)).collect();
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// EM (Table 6.2, from the documented starts, the best kept) on (z, z*) pairs: `z` and
+    /// `z_star` (K,) float64 -> (BeamModel, dict with `iterations`, `log_likelihood` per pair,
+    /// `count`).
+    #[staticmethod]
+    fn learn<'py>(
+        py: Python<'py>,
+        z: PyReadonlyArray1<'py, f64>,
+        z_star: PyReadonlyArray1<'py, f64>,
+        max_range: f64,
+    ) -> PyResult<(Self, Bound<'py, PyDict>)> {
+        let (z, s) = (arrays::slice1(&z, "z")?, arrays::slice1(&z_star, "z_star")?);
+        if z.len() != s.len() {
+            return Err(PyValueError::new_err(format!(
+                "z has {} entries, z_star {}",
+                z.len(),
+                s.len()
+            )));
+        }
+        let pairs: Vec<[f64; 2]> = z.iter().zip(s).map(|(&z, &s)| [z, s]).collect();
+        let learned = py
+            .detach(|| sm::beam::learn_from_pairs(&pairs, max_range, Default::default()))
+            .map_err(value_error)?;
+        let p = learned.params;
+        let report = learned_dict(
+            py,
+            &[
+                ("z_hit", p.z_hit),
+                ("z_short", p.z_short),
+                ("z_max", p.z_max),
+                ("z_rand", p.z_rand),
+                ("sigma_hit", p.sigma_hit),
+                ("lambda_short", p.lambda_short),
+            ],
+            learned.iterations,
+            &learned.log_likelihood_trace,
+            learned.pairs,
+        )?;
+        Ok((
+            Self {
+                model: RustBeamModel::new(p).map_err(value_error)?,
+            },
+            report,
+        ))
+    }
+
+    /// The parameters as a dict.
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = self.model.params();
+        let d = PyDict::new(py);
+        for (k, v) in [
+            ("z_hit", p.z_hit),
+            ("z_short", p.z_short),
+            ("z_max", p.z_max),
+            ("z_rand", p.z_rand),
+            ("sigma_hit", p.sigma_hit),
+            ("lambda_short", p.lambda_short),
+            ("max_range", p.max_range),
+        ] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
     /// ln p(scan | pose, map) at each pose: the scan's `ranges` (B,) float32 at angles
     /// `angle_min + k * angle_increment` (sensor at the robot's origin), `poses` (N, 3)
     /// float64, the expected ranges cast by `caster` -> (N,) float64. `beams`: indices to score
@@ -223,6 +321,38 @@ impl LikelihoodField {
             })
             .map_err(value_error)?;
         Ok(Self { field, max_range })
+    }
+
+    /// EM for z_hit, z_rand, sigma_hit from endpoint distances (metres to the nearest
+    /// obstacle, (K,) float64): a half-normal for hits plus a uniform on [0, d_max] (`d_max`
+    /// default: the largest distance) -> dict with `z_hit`, `z_rand`, `sigma_hit`,
+    /// `iterations`, `log_likelihood` per reading, `count`.
+    #[staticmethod]
+    #[pyo3(signature = (distances, max_range, d_max = None))]
+    fn learn<'py>(
+        py: Python<'py>,
+        distances: PyReadonlyArray1<'py, f64>,
+        max_range: f64,
+        d_max: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let d = arrays::slice1(&distances, "distances")?;
+        let learned = py
+            .detach(|| {
+                sm::likelihood_field::learn_from_distances(d, d_max, max_range, Default::default())
+            })
+            .map_err(value_error)?;
+        let p = learned.params;
+        learned_dict(
+            py,
+            &[
+                ("z_hit", p.z_hit),
+                ("z_rand", p.z_rand),
+                ("sigma_hit", p.sigma_hit),
+            ],
+            learned.iterations,
+            &learned.log_likelihood_trace,
+            learned.readings,
+        )
     }
 
     /// ln p(scan | pose, map) at each pose (see `BeamModel.score`; no caster needed).

@@ -331,3 +331,28 @@ def test_range_libc_from_a_map_message_works_in_metres():
     out = np.zeros(500, np.float32)
     rl.calc_range_many(q.astype(np.float32), out)
     assert np.median(np.abs(out - exact.cast(q))) < 0.05
+
+
+def test_beam_em_recovers_the_parameters_that_generated_the_readings():
+    truth = dict(z_hit=0.7, z_short=0.1, z_max=0.05, z_rand=0.15, sigma_hit=0.15, lambda_short=0.8)
+    model = sm.BeamModel(**truth, max_range=10.0)
+    rng = np.random.default_rng(9)
+    z_star = rng.uniform(1.0, 9.0, 40_000)
+    z = model.sample(z_star, seed=3)
+    assert z.shape == z_star.shape and (z >= 0).all() and (z <= 10.0).all()
+    learned, report = sm.BeamModel.learn(z, z_star, 10.0)
+    got = learned.params()
+    for k, v in truth.items():
+        assert got[k] == pytest.approx(v, rel=0.08, abs=0.01), (k, got, report)
+    assert report["count"] == 40_000 and report["iterations"] >= 1
+
+
+def test_likelihood_field_em_recovers_sigma_and_the_mixture():
+    rng = np.random.default_rng(4)
+    hits = np.abs(rng.normal(0, 0.05, 18_000))
+    rand = rng.uniform(0, 2.0, 2_000)
+    report = sm.LikelihoodField.learn(np.concatenate([hits, rand]), 10.0, d_max=2.0)
+    assert report["sigma_hit"] == pytest.approx(0.05, rel=0.03)
+    assert report["z_hit"] == pytest.approx(0.9, abs=0.02)
+    with pytest.raises(ValueError):
+        sm.LikelihoodField.learn(np.array([0.1, 0.2]), 10.0)

@@ -68,6 +68,12 @@ class BeamModel:
     def density(
         self, z: npt.NDArray[np.float64], z_star: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64]: ...
+    def sample(self, z_star: npt.NDArray[np.float64], seed: int = ...) -> npt.NDArray[np.float64]: ...
+    @staticmethod
+    def learn(
+        z: npt.NDArray[np.float64], z_star: npt.NDArray[np.float64], max_range: float
+    ) -> Tuple["BeamModel", dict]: ...
+    def params(self) -> dict: ...
     def score(
         self,
         caster: Caster,
@@ -89,6 +95,10 @@ class LikelihoodField:
         distance_cap: Optional[float] = ...,
         unknown: str = ...,
     ) -> None: ...
+    @staticmethod
+    def learn(
+        distances: npt.NDArray[np.float64], max_range: float, d_max: Optional[float] = ...
+    ) -> dict: ...
     def score(
         self,
         ranges: npt.NDArray[np.float32],
