@@ -6,12 +6,10 @@ use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use sensor_models::beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
-use sensor_models::maps::Pose2;
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, RangeScan, ScanGeometry, ScanLayout, UnknownCells,
-    build_caster,
+    BeamSelection, CasterKind, CasterOptions, RangeScan, UnknownCells, build_caster,
 };
-use sensor_models_benches::{basement, w2_particles, w2_scan, w3_cloud, w3_map};
+use sensor_models_benches::{basement, w2_particles, w2_scan, w3_cloud, w3_map, w3_scan};
 
 fn params(max_range: f64) -> BeamParams {
     BeamParams {
@@ -38,16 +36,7 @@ fn w3(c: &mut Criterion) {
         return;
     };
     let n = ranges.len();
-    let geometry = ScanGeometry::new(ScanLayout {
-        angle_min: angles[0],
-        angle_increment: angles[1] - angles[0],
-        beam_count: n,
-        range_min: 0.0,
-        range_max: 30.0,
-        sensor_pose: Pose2::IDENTITY,
-    })
-    .expect("W3 geometry");
-    let scan = RangeScan::new(geometry, ranges).expect("W3 scan");
+    let scan = w3_scan(&angles, ranges);
     let beams = BeamSelection::All.indices(n);
     let model = BeamModel::new(params(30.0)).expect("valid");
     let mut group = c.benchmark_group("w3_beam");

@@ -5,9 +5,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
-use sensor_models::maps::Pose2;
-use sensor_models::raycast::{BeamSelection, RangeScan, ScanGeometry, ScanLayout};
-use sensor_models_benches::{w3_cloud, w3_map};
+use sensor_models::raycast::BeamSelection;
+use sensor_models_benches::{w3_cloud, w3_map, w3_scan};
 
 fn bench(c: &mut Criterion) {
     let (Some(grid), Some((particles, angles, ranges))) = (w3_map(), w3_cloud()) else {
@@ -15,17 +14,7 @@ fn bench(c: &mut Criterion) {
         return;
     };
     let n = ranges.len();
-    let increment = if n > 1 { angles[1] - angles[0] } else { 0.0 };
-    let geometry = ScanGeometry::new(ScanLayout {
-        angle_min: angles[0],
-        angle_increment: increment,
-        beam_count: n,
-        range_min: 0.0,
-        range_max: 30.0,
-        sensor_pose: Pose2::IDENTITY,
-    })
-    .expect("W3's scan geometry");
-    let scan = RangeScan::new(geometry, ranges).expect("one reading per beam");
+    let scan = w3_scan(&angles, ranges);
     let beams = BeamSelection::All.indices(n);
     let params = LikelihoodFieldParams {
         z_hit: 0.5,

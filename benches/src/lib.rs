@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use sensor_models::maps::{GridGeometry, OccupancyGrid, Pose2};
-use sensor_models::raycast::{ScanGeometry, ScanLayout};
+use sensor_models::raycast::{RangeScan, ScanGeometry, ScanLayout};
 
 fn shared() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared"))
@@ -142,6 +142,26 @@ pub fn w3_cloud() -> Option<(Vec<Pose2>, Vec<f64>, Vec<f32>)> {
     let angles = scan.iter().map(|v| v[0]).collect();
     let ranges = scan.iter().map(|v| v[1] as f32).collect();
     Some((particles, angles, ranges))
+}
+
+/// W3's scan as a [`RangeScan`] from [`w3_cloud`]'s angles and ranges: evenly spaced from the
+/// first angle, 30 m range (misses are max-range readings), the sensor at the robot's origin.
+pub fn w3_scan(angles: &[f64], ranges: Vec<f32>) -> RangeScan {
+    let increment = if angles.len() > 1 {
+        angles[1] - angles[0]
+    } else {
+        0.0
+    };
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: angles[0],
+        angle_increment: increment,
+        beam_count: ranges.len(),
+        range_min: 0.0,
+        range_max: 30.0,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .expect("W3's scan geometry");
+    RangeScan::new(geometry, ranges).expect("one reading per beam")
 }
 
 /// Accuracy of `ranges` against `exact` on the rays whose exact range is below `max_range`:

@@ -7,12 +7,10 @@
 use std::time::Instant;
 
 use sensor_models::beam::{BeamModel, BeamParams, BeamScorer, Evaluation};
-use sensor_models::maps::Pose2;
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, RangeScan, ScanGeometry, ScanLayout, UnknownCells,
-    build_caster,
+    BeamSelection, CasterKind, CasterOptions, UnknownCells, build_caster,
 };
-use sensor_models_benches::{w3_cloud, w3_map};
+use sensor_models_benches::{w3_cloud, w3_map, w3_scan};
 
 fn main() {
     let (Some(grid), Some((particles, angles, ranges))) = (w3_map(), w3_cloud()) else {
@@ -20,16 +18,7 @@ fn main() {
         std::process::exit(2);
     };
     let n = ranges.len();
-    let geometry = ScanGeometry::new(ScanLayout {
-        angle_min: angles[0],
-        angle_increment: angles[1] - angles[0],
-        beam_count: n,
-        range_min: 0.0,
-        range_max: 30.0,
-        sensor_pose: Pose2::IDENTITY,
-    })
-    .expect("W3 geometry");
-    let scan = RangeScan::new(geometry, ranges).expect("W3 scan");
+    let scan = w3_scan(&angles, ranges);
     let beams = BeamSelection::All.indices(n);
     let model = BeamModel::new(BeamParams {
         z_hit: 0.8,

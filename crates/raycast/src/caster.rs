@@ -279,6 +279,45 @@ pub(crate) fn batch_in_chunks(
     serial(poses, out);
 }
 
+/// Runs a batched expected-scan `serial` over `robots` (`beams` ranges each, pose after pose, in
+/// `out`), in parallel chunks of `poses_per_chunk` poses with the `parallel` feature once the
+/// work reaches `min_beams` beams: casters whose beams cost a few ns need thousands before the
+/// threads' hand-off pays.
+///
+/// # Panics
+/// If `out.len() != robots.len() * beams`.
+#[inline]
+pub(crate) fn scans_in_chunks(
+    robots: &[Pose2],
+    beams: usize,
+    out: &mut [f32],
+    min_beams: usize,
+    poses_per_chunk: usize,
+    serial: impl Fn(&[Pose2], &mut [f32]) + Sync,
+) {
+    assert_eq!(
+        out.len(),
+        robots.len() * beams,
+        "beams.len() outputs per pose"
+    );
+    if beams == 0 {
+        return;
+    }
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        if robots.len() * beams >= min_beams {
+            out.par_chunks_mut(beams * poses_per_chunk)
+                .zip(robots.par_chunks(poses_per_chunk))
+                .for_each(|(o, r)| serial(r, o));
+            return;
+        }
+    }
+    #[cfg(not(feature = "parallel"))]
+    let _ = (min_beams, poses_per_chunk);
+    serial(robots, out);
+}
+
 /// A range caster: given a world pose, the distance along its heading to the first obstacle.
 ///
 /// The semantics are those of docs/architecture.md: from the pose's position along its heading, the distance in
@@ -418,27 +457,12 @@ pub trait RangeCaster: Send + Sync {
         out: &mut [f32],
     ) {
         let n = beams.len();
-        assert_eq!(out.len(), robots.len() * n, "beams.len() outputs per pose");
-        if n == 0 {
-            return;
-        }
-        #[cfg(feature = "parallel")]
-        {
-            use rayon::prelude::*;
-            if robots.len() >= 64 {
-                out.par_chunks_mut(n * 32)
-                    .zip(robots.par_chunks(32))
-                    .for_each(|(o, r)| {
-                        for (o, r) in o.chunks_mut(n).zip(r) {
-                            self.expected_scan(r, scan, beams, o);
-                        }
-                    });
-                return;
+        // In parallel from 64 poses, 32 to a chunk.
+        scans_in_chunks(robots, n, out, 64 * n, 32, |r, o| {
+            for (o, r) in o.chunks_mut(n).zip(r) {
+                self.expected_scan(r, scan, beams, o);
             }
-        }
-        for (o, r) in out.chunks_mut(n).zip(robots) {
-            self.expected_scan(r, scan, beams, o);
-        }
+        });
     }
 }
 

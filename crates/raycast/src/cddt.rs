@@ -23,7 +23,9 @@ use std::f64::consts::TAU;
 use sensor_models_maps::{OccupancyGrid, Pose2};
 
 use crate::batch::{HeadingBins, ScanFrame};
-use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, batch_in_chunks};
+use crate::caster::{
+    CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, batch_in_chunks, scans_in_chunks,
+};
 use crate::error::{RaycastError, invalid};
 use crate::method::CasterOptions;
 use crate::prefetch::prefetch;
@@ -521,24 +523,11 @@ impl RangeCaster for CddtCaster {
         beams: &[usize],
         out: &mut [f32],
     ) {
-        let n = beams.len();
-        assert_eq!(out.len(), robots.len() * n, "beams.len() outputs per pose");
-        if n == 0 {
-            return;
-        }
-        #[cfg(feature = "parallel")]
-        {
-            use rayon::prelude::*;
-            // Beams of work, not poses: below ~16,000 beams (10-20 ns each) the threads'
-            // hand-off costs about what it saves (measured at 100 particles x 61 beams).
-            if robots.len() * n >= 16_384 {
-                out.par_chunks_mut(n * 32)
-                    .zip(robots.par_chunks(32))
-                    .for_each(|(o, r)| self.scans_serial(r, scan, beams, o));
-                return;
-            }
-        }
-        self.scans_serial(robots, scan, beams, out);
+        // Beams of work, not poses: below ~16,000 beams (10-20 ns each) the threads' hand-off
+        // costs about what it saves (measured at 100 particles x 61 beams).
+        scans_in_chunks(robots, beams.len(), out, 16_384, 32, |r, o| {
+            self.scans_serial(r, scan, beams, o)
+        });
     }
 
     fn name(&self) -> &'static str {

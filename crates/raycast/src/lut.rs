@@ -6,7 +6,7 @@ use sensor_models_core::ScanGeometry;
 use sensor_models_maps::{OccupancyGrid, Pose2};
 
 use crate::batch::{HeadingBins, ScanFrame};
-use crate::caster::{CastGrid, GridRay, RangeCaster, batch_in_chunks};
+use crate::caster::{CastGrid, GridRay, RangeCaster, batch_in_chunks, scans_in_chunks};
 use crate::error::{RaycastError, invalid};
 use crate::marching::MarchingCaster;
 use crate::method::CasterOptions;
@@ -234,25 +234,12 @@ impl RangeCaster for LookupTableCaster {
         beams: &[usize],
         out: &mut [f32],
     ) {
-        let n = beams.len();
-        assert_eq!(out.len(), robots.len() * n, "beams.len() outputs per pose");
-        if n == 0 {
-            return;
-        }
-        #[cfg(feature = "parallel")]
-        {
-            use rayon::prelude::*;
-            // Beams of work, not poses: a LUT beam is a few ns, and below ~30,000 of them the
-            // threads' hand-off costs more than it saves (measured: 100 particles x 61 beams
-            // took twice as long on two threads).
-            if robots.len() * n >= 32_768 {
-                out.par_chunks_mut(n * 64)
-                    .zip(robots.par_chunks(64))
-                    .for_each(|(o, r)| self.scans_serial(r, scan, beams, o));
-                return;
-            }
-        }
-        self.scans_serial(robots, scan, beams, out);
+        // Beams of work, not poses: a LUT beam is a few ns, and below ~30,000 of them the threads'
+        // hand-off costs more than it saves (measured: 100 particles x 61 beams took twice as long
+        // on two threads).
+        scans_in_chunks(robots, beams.len(), out, 32_768, 64, |r, o| {
+            self.scans_serial(r, scan, beams, o)
+        });
     }
 
     fn name(&self) -> &'static str {
