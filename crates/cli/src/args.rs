@@ -129,3 +129,26 @@ pub fn positive(text: &str) -> Result<f64, String> {
         }
     })
 }
+
+/// The value parser of `--pose-noise sigma_xy,sigma_theta`: two finite numbers, neither
+/// negative.
+pub fn pose_noise(text: &str) -> Result<PoseNoise, String> {
+    let v = finite_numbers(text, Some(2)).map_err(|e| format!("{e} (sigma_xy,sigma_theta)"))?;
+    if v[0] < 0.0 || v[1] < 0.0 {
+        return Err(format!("`{text}`: a standard deviation cannot be negative"));
+    }
+    Ok(PoseNoise {
+        sigma_xy: v[0],
+        sigma_theta: v[1],
+    })
+}
+
+/// Gaussian pose noise: a standard deviation per position axis (metres) and for the heading
+/// (radians).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseNoise {
+    /// Per axis, metres.
+    pub sigma_xy: f64,
+    /// Radians.
+    pub sigma_theta: f64,
+}

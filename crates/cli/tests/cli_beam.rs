@@ -197,3 +197,42 @@ fn score_sample_and_learn_agree_with_the_library() {
         "sum to 1.1",
     );
 }
+
+#[test]
+fn learning_from_a_log_explains_readings_from_perturbed_poses_when_asked() {
+    let dir = tmp("beam-learn-log");
+    let map = office();
+    let map_path = dir.join("office.yaml");
+    sensor_models::maps::save_map(&map.grid, &map_path).unwrap();
+    let log = dir.join("sim.log");
+    std::fs::write(&log, common::simulated_log()).unwrap();
+    let learn = |extra: &[&str]| {
+        let mut args = vec![
+            "beam",
+            "learn",
+            "--map",
+            map_path.to_str().unwrap(),
+            "--carmen",
+            log.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        json_of(&run(&args))
+    };
+    // The log's ranges carry 1 cm of noise: at the logged poses EM finds about that.
+    let plain = learn(&[]);
+    let sigma = plain["sigma_hit"].as_f64().unwrap();
+    assert!(sigma < 0.03, "{plain}");
+    // From poses 0.1 m off per axis a reading's error is the offset along the wall's normal
+    // (a Gaussian of 0.1 m) divided by the cosine of the beam's incidence: EM's sigma_hit
+    // widens to 0.1 m or more (80 draws: a wide band).
+    let smoothed = learn(&["--pose-noise", "0.1,0", "--pose-seed", "2"]);
+    let wide = smoothed["sigma_hit"].as_f64().unwrap();
+    assert!((0.07..0.3).contains(&wide), "{smoothed}");
+    // Rays that stop at unknown cells give the same answer in a map with none on the paths.
+    let occupied = learn(&["--unknown", "occupied"]);
+    assert!(
+        (occupied["sigma_hit"].as_f64().unwrap() - sigma).abs() < 0.01,
+        "{occupied}"
+    );
+}

@@ -141,6 +141,21 @@ fn score_equals_the_library_and_learn_reads_a_log() {
         learned.z_hit > 0.95 && learned.sigma_hit < 0.05,
         "{learned:?}"
     );
+    // Learned from poses off by 0.1 m per axis (Pfaff et al.'s smoothed model): an endpoint's
+    // distance to its wall is then the pose's offset along the wall's normal, a Gaussian of
+    // 0.1 m, so sigma_hit comes out near 0.1 (20 draws of the offset: a wide band).
+    let out = learn(
+        &log_path,
+        &["--max-range", "30", "--pose-noise", "0.1,0", "--json"],
+    );
+    let smoothed =
+        LikelihoodFieldParams::from_json_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
+    assert!(
+        (0.06..0.14).contains(&smoothed.sigma_hit),
+        "{smoothed:?} (without pose noise {learned:?})"
+    );
+    let out = learn(&log_path, &["--pose-noise", "-0.1,0"]);
+    assert_bad_input(&out, "--pose-noise");
     // A bad log line: exit 2 with the line number.
     let bad_log = dir.join("bad.log");
     std::fs::write(&bad_log, "ODOM 0 0 0\nFLASER 3 1 2\n").unwrap();

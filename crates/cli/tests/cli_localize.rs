@@ -64,13 +64,14 @@ fn every_model_tracks_the_simulated_run() {
     let (dir, log, map) = setup("localize");
     for model in [
         "beam",
+        "beam --ray-unknown occupied",
         "likelihood-field",
         "amcl-prob",
         "amcl-prob --beam-skip",
     ] {
         let trajectory = dir.join(format!("{}.csv", model.replace(' ', "_")));
         let mut words = model.split(' ');
-        let (model, skip) = (words.next().unwrap(), words.next());
+        let model = words.next().unwrap();
         let mut extra = vec![
             "--model",
             model,
@@ -82,7 +83,7 @@ fn every_model_tracks_the_simulated_run() {
             trajectory.to_str().unwrap(),
             "--json",
         ];
-        extra.extend(skip);
+        extra.extend(words);
         let v = json_of(&localize(&map, &log, &extra));
         for key in [
             "model",

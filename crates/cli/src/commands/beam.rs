@@ -11,11 +11,11 @@ use sensor_models::beam::{
 };
 use sensor_models::maps::{LoadOptions, Pose2, load_map};
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, RangeScan, Reading, build_caster,
+    BeamSelection, CasterKind, CasterOptions, RangeScan, Reading, UnknownCells, build_caster,
 };
 
 use crate::args::{self, JsonOutput};
-use crate::commands::shared::{ScanSubset, log_scans, print_log_likelihoods};
+use crate::commands::shared::{LearnPoses, ScanSubset, log_scans, print_log_likelihoods};
 use crate::error::CliError;
 use crate::input::{read_json, read_poses};
 use crate::render::plot_beam_density;
@@ -126,6 +126,13 @@ pub struct LearnArgs {
     /// Mode 2: which scans of the log.
     #[arg(long, value_enum, default_value = "all")]
     scans: ScanSubset,
+    /// Mode 2: the poses the readings are explained from.
+    #[command(flatten)]
+    poses: LearnPoses,
+    /// Mode 2: how unknown cells treat the rays that cast z*: free (pass through) or occupied
+    /// (stop, as nav2's ray casting does); learn with the rule the filter will use.
+    #[arg(long, value_enum, default_value = "free")]
+    unknown: args::UnknownArg,
     /// Draw the learned density over a histogram of the readings near --plot-z-star (SVG).
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -143,6 +150,8 @@ fn learn_cmd(a: &LearnArgs) -> Result<(), CliError> {
             map: m,
             carmen: c,
             scans: a.scans,
+            poses: &a.poses,
+            unknown: a.unknown.into(),
         },
         _ => {
             return Err(CliError::Argument {
@@ -332,6 +341,10 @@ pub enum LearnSource<'a> {
         carmen: &'a Path,
         /// Which scans.
         scans: ScanSubset,
+        /// The poses the readings are explained from.
+        poses: &'a LearnPoses,
+        /// How unknown cells stop the rays that cast z*.
+        unknown: UnknownCells,
     },
 }
 
@@ -363,11 +376,23 @@ pub fn learn_params(
             })?;
             (pairs, max_range)
         }
-        LearnSource::Log { map, carmen, scans } => {
+        LearnSource::Log {
+            map,
+            carmen,
+            scans,
+            poses,
+            unknown,
+        } => {
             let grid = load_map(map, LoadOptions::default())?;
             let (scans, range) = log_scans(carmen, max_range, scans)?;
+            let scans = poses.apply(scans);
             let r = range;
-            let caster = build_caster(CasterKind::Dda, &grid, range, CasterOptions::default())?;
+            let caster = build_caster(
+                CasterKind::Dda,
+                &grid,
+                range,
+                CasterOptions::default().with_unknown(unknown),
+            )?;
             (pairs_from_scans(caster.as_ref(), &scans, r), r)
         }
     };

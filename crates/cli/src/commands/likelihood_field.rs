@@ -11,7 +11,7 @@ use sensor_models::maps::{LoadOptions, Pose2, load_map};
 use sensor_models::raycast::{BeamSelection, RangeScan, Reading};
 
 use crate::args::{self, JsonOutput};
-use crate::commands::shared::{ScanSubset, log_scans, print_log_likelihoods};
+use crate::commands::shared::{LearnPoses, ScanSubset, log_scans, print_log_likelihoods};
 use crate::error::CliError;
 use crate::input::read_poses;
 
@@ -29,9 +29,14 @@ impl LikelihoodFieldCommand {
     pub fn run(self) -> Result<(), CliError> {
         match self {
             LikelihoodFieldCommand::Score(a) => score(&a),
-            LikelihoodFieldCommand::Learn(a) => {
-                learn(&a.map, &a.carmen, a.max_range, a.scans, a.output.json)
-            }
+            LikelihoodFieldCommand::Learn(a) => learn(
+                &a.map,
+                &a.carmen,
+                a.max_range,
+                a.scans,
+                &a.poses,
+                a.output.json,
+            ),
         }
     }
 }
@@ -68,6 +73,8 @@ pub struct LearnArgs {
     /// Which scans to learn from.
     #[arg(long, value_enum, default_value = "all")]
     scans: ScanSubset,
+    #[command(flatten)]
+    poses: LearnPoses,
     #[command(flatten)]
     output: JsonOutput,
 }
@@ -158,10 +165,12 @@ pub fn learn(
     carmen: &Path,
     max_range: Option<f64>,
     scans: ScanSubset,
+    poses: &LearnPoses,
     json: bool,
 ) -> Result<(), CliError> {
     let grid = load_map(map, LoadOptions::default())?;
     let (logged, range_max) = log_scans(carmen, max_range, scans)?;
+    let logged = poses.apply(logged);
     let learned =
         learn_from_scans(&grid, &logged, range_max, LearnOptions::default()).map_err(|e| {
             CliError::Argument {

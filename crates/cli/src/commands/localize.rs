@@ -106,6 +106,10 @@ pub struct LocalizeArgs {
     /// from scans (thin walls, unknown behind them) pulls the estimate back along corridors.
     #[arg(long, value_enum, default_value = "free")]
     unknown: UnknownRule,
+    /// The beam model's rays at unknown cells: `free` (default: they pass through) or
+    /// `occupied` (they stop there, as nav2's `map_calc_range` does).
+    #[arg(long, value_enum, default_value = "free")]
+    ray_unknown: args::UnknownArg,
     /// The exponent on each scan's likelihood, in (0, 1]: 1 is the Bayes filter as written;
     /// smaller tempers a likelihood made too sure by scoring correlated beams as independent.
     #[arg(long, default_value_t = 1.0, value_parser = args::positive)]
@@ -271,7 +275,12 @@ fn build_model<'g>(
                 // nav2's defaults, whose weights sum to 1.1, renormalised.
                 (None, None) => BeamParams::nav2_defaults(max_range).renormalized(),
             };
-            let caster = build_caster(args.method, grid, max_range, CasterOptions::default())?;
+            let caster = build_caster(
+                args.method,
+                grid,
+                max_range,
+                CasterOptions::default().with_unknown(args.ray_unknown.into()),
+            )?;
             Box::new(BeamScanModel::new(
                 BeamScorer::new(BeamModel::new(params)?, Evaluation::Direct),
                 caster,

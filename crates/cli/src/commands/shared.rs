@@ -141,3 +141,49 @@ pub fn print_log_likelihoods(poses: &[Pose2], values: &[f64], header: &str, json
         }
     }
 }
+
+/// The options of learning from a log that choose the poses the readings are explained from.
+#[derive(clap::Args, Debug, Clone)]
+pub struct LearnPoses {
+    /// Learn from poses perturbed by Gaussian noise `sigma_xy,sigma_theta` (metres, radians):
+    /// the parameters then explain the readings as seen from a particle near, not at, the
+    /// truth (Pfaff, Burgard & Fox 2006), which is what a particle filter needs; see
+    /// docs/models.md. Default: the logged poses as they are.
+    #[arg(long, value_parser = crate::args::pose_noise, allow_hyphen_values = true)]
+    pub pose_noise: Option<crate::args::PoseNoise>,
+    /// The seed of --pose-noise.
+    #[arg(long, default_value_t = 0, requires = "pose_noise")]
+    pub pose_seed: u64,
+}
+
+impl LearnPoses {
+    /// The scans with their poses perturbed as asked (one draw per scan, from a seeded
+    /// generator), or as they are.
+    pub fn apply(&self, scans: Vec<(Pose2, RangeScan)>) -> Vec<(Pose2, RangeScan)> {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let Some(noise) = self.pose_noise else {
+            return scans;
+        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(self.pose_seed);
+        let unit = Normal::new(0.0, 1.0).expect("unit normal");
+        scans
+            .into_iter()
+            .map(|(p, s)| {
+                let (dx, dy, dt) = (
+                    unit.sample(&mut rng) * noise.sigma_xy,
+                    unit.sample(&mut rng) * noise.sigma_xy,
+                    unit.sample(&mut rng) * noise.sigma_theta,
+                );
+                (
+                    Pose2::new(
+                        p.x + dx,
+                        p.y + dy,
+                        sensor_models::core::wrap_angle(p.theta + dt),
+                    ),
+                    s,
+                )
+            })
+            .collect()
+    }
+}
