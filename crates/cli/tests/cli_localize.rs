@@ -64,7 +64,7 @@ fn every_model_tracks_the_simulated_run() {
     let (dir, log, map) = setup("localize");
     for model in [
         "beam",
-        "beam --ray-unknown occupied",
+        "beam --ray-unknown free",
         "likelihood-field",
         "amcl-prob",
         "amcl-prob --beam-skip",

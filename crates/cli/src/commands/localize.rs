@@ -106,9 +106,9 @@ pub struct LocalizeArgs {
     /// from scans (thin walls, unknown behind them) pulls the estimate back along corridors.
     #[arg(long, value_enum, default_value = "free")]
     unknown: UnknownRule,
-    /// The beam model's rays at unknown cells: `free` (default: they pass through) or
-    /// `occupied` (they stop there, as nav2's `map_calc_range` does).
-    #[arg(long, value_enum, default_value = "free")]
+    /// The beam model's rays at unknown cells: `occupied` (default: they stop there, as nav2's
+    /// `map_calc_range` does) or `free` (they pass through).
+    #[arg(long, value_enum, default_value = "occupied")]
     ray_unknown: args::UnknownArg,
     /// The exponent on each scan's likelihood, in (0, 1]: 1 is the Bayes filter as written;
     /// smaller tempers a likelihood made too sure by scoring correlated beams as independent.
