@@ -5,6 +5,21 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use sm::core::Pose2;
 
+/// A `ValueError` naming `name` unless the array is C-contiguous (row-major). numpy's
+/// `as_slice` also hands out Fortran-ordered data, which read as rows would be transposed.
+pub fn require_c_contiguous<'py>(
+    array: &impl PyUntypedArrayMethods<'py>,
+    name: &str,
+) -> PyResult<()> {
+    if array.is_c_contiguous() {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{name} must be C-contiguous (row-major): use numpy.ascontiguousarray"
+        )))
+    }
+}
+
 /// A C-contiguous 1-D array's data, or a `ValueError` naming `name`.
 pub fn slice1<'a, T: numpy::Element>(
     array: &'a PyReadonlyArray1<'_, T>,
@@ -48,6 +63,7 @@ pub fn rows<T: numpy::Element + Copy, const K: usize, R>(
             shape[0], shape[1]
         )));
     }
+    require_c_contiguous(&**array, name)?;
     let data = array
         .as_slice()
         .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;

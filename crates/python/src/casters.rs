@@ -1,6 +1,8 @@
 //! `sensor_models.Caster`: every ray-casting method of the raycast crate, by name, on arrays.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use sm::core::{Pose2, ScanGeometry, ScanLayout};
@@ -159,18 +161,48 @@ impl Caster {
     }
 
     /// The range at every angle of `angles` (B,) float64 (radians, robot frame) from every pose
-    /// of `poses` (N, 3) float64 -> (N, B) float32.
+    /// of `poses` (N, 3) float64 -> (N, B) float32; written into `out` ((N, B) float32,
+    /// C-contiguous) and returned when given, so that a filter loop allocates nothing.
+    #[pyo3(signature = (poses, angles, out = None))]
     fn expected_scans<'py>(
         &self,
         py: Python<'py>,
         poses: PyReadonlyArray2<'py, f64>,
         angles: PyReadonlyArray1<'py, f64>,
+        out: Option<Bound<'py, PyArray2<f32>>>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
         let angles = arrays::slice1(&angles, "angles")?.to_vec();
-        let mut out = vec![0.0f32; poses.len() * angles.len()];
-        py.detach(|| ranges_at_angles(self.caster.as_ref(), &poses, &angles, &mut out));
-        PyArray1::from_vec(py, out).reshape([poses.len(), angles.len()])
+        let shape = [poses.len(), angles.len()];
+        let caster = self.caster.as_ref();
+        match out {
+            Some(array) => {
+                {
+                    let mut rw = array.try_readwrite().map_err(|_| {
+                        PyValueError::new_err("out is not writable (or is borrowed elsewhere)")
+                    })?;
+                    if rw.shape() != shape {
+                        return Err(PyValueError::new_err(format!(
+                            "out must have shape ({}, {}), got {:?}",
+                            shape[0],
+                            shape[1],
+                            rw.shape()
+                        )));
+                    }
+                    arrays::require_c_contiguous(&array, "out")?;
+                    let data = rw
+                        .as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+                    py.detach(|| ranges_at_angles(caster, &poses, &angles, data));
+                }
+                Ok(array)
+            }
+            None => {
+                let mut data = vec![0.0f32; shape[0] * shape[1]];
+                py.detach(|| ranges_at_angles(caster, &poses, &angles, &mut data));
+                PyArray1::from_vec(py, data).reshape(shape)
+            }
+        }
     }
 
     fn __repr__(&self) -> String {

@@ -11,6 +11,10 @@ use sm::beam::{BeamScanModel, BeamScorer, Evaluation};
 use sm::core::{Pose2, ScanModel};
 use sm::localization::{FilterConfig, FreeSpace, OdometryMotionModel, ParticleFilter as Filter};
 
+use sm::likelihood_field::{AmclAggregation, BeamSkip};
+use sm::localization::cloud_converged;
+
+use crate::amcl::AmclLikelihoodField;
 use crate::casters::Caster;
 use crate::maps::Map;
 use crate::models::{BeamModel, LikelihoodField, beams_of, scan_of};
@@ -146,9 +150,11 @@ impl ParticleFilter {
 
     /// One step: the odometry pose (x, y, theta) and the scan taken there (`ranges` (B,)
     /// float32 at `angle_min + k * angle_increment`), scored by `model` (a `LikelihoodField`,
-    /// or a `BeamModel` with its `caster`) on `beams` (default all). Returns a dict: `updated`,
-    /// `resampled`, `particles`, `injected`, `exponent`.
-    #[pyo3(signature = (odometry, ranges, angle_min, angle_increment, model, caster = None, beams = None))]
+    /// an `AmclLikelihoodField`, or a `BeamModel` with its `caster`) on `beams` (default all).
+    /// `beam_skip`: nav2's beam skipping, for an `AmclLikelihoodField` with
+    /// `aggregation="product"` (nav2's thresholds). Returns a dict: `updated`, `resampled`,
+    /// `particles`, `injected`, `exponent`.
+    #[pyo3(signature = (odometry, ranges, angle_min, angle_increment, model, caster = None, beams = None, beam_skip = false))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn update<'py>(
         &mut self,
@@ -160,14 +166,46 @@ impl ParticleFilter {
         model: &Bound<'py, PyAny>,
         caster: Option<PyRef<'py, Caster>>,
         beams: Option<Vec<usize>>,
+        beam_skip: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let odom = Pose2::new(odometry.0, odometry.1, odometry.2);
+        if beam_skip && model.extract::<PyRef<'py, AmclLikelihoodField>>().is_err() {
+            return Err(PyValueError::new_err(
+                "beam_skip is nav2's likelihood_field_prob's: pass an AmclLikelihoodField",
+            ));
+        }
         let report = if let Ok(field) = model.extract::<PyRef<'py, LikelihoodField>>() {
             let scan = scan_of(&ranges, angle_min, angle_increment, field.max_range(), 0.0)?;
             let beams = beams_of(beams, scan.geometry().beam_count())?;
             let scorer: &dyn ScanModel = field.inner();
             let filter = &mut self.filter;
             py.detach(|| filter.update(&odom, &scan, &beams, scorer))
+        } else if let Ok(field) = model.extract::<PyRef<'py, AmclLikelihoodField>>() {
+            let scan = scan_of(&ranges, angle_min, angle_increment, field.max_range(), 0.0)?;
+            let beams = beams_of(beams, scan.geometry().beam_count())?;
+            let filter = &mut self.filter;
+            let amcl = field.inner();
+            match beam_skip {
+                false => py.detach(|| filter.update(&odom, &scan, &beams, amcl)),
+                true if amcl.aggregation() == AmclAggregation::Product => py.detach(|| {
+                    filter.update_cloud(&odom, &mut |poses, out| {
+                        let converged = cloud_converged(poses, 0.5);
+                        let w = amcl.prob_log_weights(
+                            &scan,
+                            &beams,
+                            poses,
+                            Some(BeamSkip::default()),
+                            converged,
+                        );
+                        out.copy_from_slice(&w);
+                    })
+                }),
+                true => {
+                    return Err(PyValueError::new_err(
+                        "beam_skip is nav2's likelihood_field_prob's: use aggregation=\"product\"",
+                    ));
+                }
+            }
         } else if let Ok(beam) = model.extract::<PyRef<'py, BeamModel>>() {
             let caster = caster.ok_or_else(|| {
                 PyTypeError::new_err("a BeamModel needs its caster: update(..., model, caster=...)")
@@ -183,7 +221,7 @@ impl ParticleFilter {
             py.detach(|| filter.update(&odom, &scan, &beams, &scorer))
         } else {
             return Err(PyTypeError::new_err(
-                "model must be a sensor_models.LikelihoodField or a sensor_models.BeamModel",
+                "model must be a sensor_models.LikelihoodField, AmclLikelihoodField or BeamModel",
             ));
         };
         let d = PyDict::new(py);

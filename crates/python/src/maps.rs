@@ -48,6 +48,7 @@ impl Map {
     ) -> PyResult<Self> {
         let shape = data.shape();
         let (height, width) = (shape[0], shape[1]);
+        crate::arrays::require_c_contiguous(&*data, "data")?;
         let cells = data
             .as_slice()
             .map_err(|_| PyValueError::new_err("data must be C-contiguous"))?

@@ -150,6 +150,36 @@ impl BeamModel {
         Ok(PyArray1::from_vec(py, out))
     }
 
+    /// The four weighted components at each pair: `z`, `z_star` (K,) float64 -> dict of (K,)
+    /// float64 arrays `hit`, `short`, `max` (the max-range probability mass, at z >= max
+    /// range), `rand`; their sum is `density`.
+    fn components<'py>(
+        &self,
+        py: Python<'py>,
+        z: PyReadonlyArray1<'py, f64>,
+        z_star: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (z, s) = (arrays::slice1(&z, "z")?, arrays::slice1(&z_star, "z_star")?);
+        if z.len() != s.len() {
+            return Err(PyValueError::new_err(format!(
+                "z has {} entries, z_star {}",
+                z.len(),
+                s.len()
+            )));
+        }
+        let c: Vec<_> = z
+            .iter()
+            .zip(s)
+            .map(|(&z, &s)| self.model.components(z, s))
+            .collect();
+        let d = PyDict::new(py);
+        d.set_item("hit", PyArray1::from_iter(py, c.iter().map(|c| c.hit)))?;
+        d.set_item("short", PyArray1::from_iter(py, c.iter().map(|c| c.short)))?;
+        d.set_item("max", PyArray1::from_iter(py, c.iter().map(|c| c.max)))?;
+        d.set_item("rand", PyArray1::from_iter(py, c.iter().map(|c| c.rand)))?;
+        Ok(d)
+    }
+
     /// Readings drawn from p(z | z*) for each `z_star` (K,) float64 -> (K,) float64 (exact:
     /// the mixture's component, then the component; seeded).
     #[pyo3(signature = (z_star, seed = 0))]

@@ -276,6 +276,7 @@ impl Compat {
                 shape[0], shape[1]
             )));
         }
+        arrays::require_c_contiguous(&*table, "table")?;
         let data = table
             .as_slice()
             .map_err(|_| PyValueError::new_err("table must be C-contiguous"))?

@@ -11,7 +11,42 @@ chapter 6) in Rust, with numpy arrays in and out.
 `sensor_models.range_libc` is range_libc's Python API over these casters.
 """
 
-from ._native import BeamModel, Caster, LikelihoodField, Map, ParticleFilter, __version__, office
+from ._native import (
+    AmclLikelihoodField,
+    BeamModel,
+    Caster,
+    FeatureModel,
+    LandmarkMap,
+    LikelihoodField,
+    Map,
+    ParticleFilter,
+    __version__,
+    associate,
+    cloud_converged,
+    effective_sample_size,
+    log_sum_exp,
+    low_variance_resample,
+    normalize_log_weights,
+    office,
+)
 from . import range_libc
 
-__all__ = ["BeamModel", "Caster", "LikelihoodField", "Map", "ParticleFilter", "office", "range_libc", "__version__"]
+__all__ = [
+    "AmclLikelihoodField",
+    "BeamModel",
+    "Caster",
+    "FeatureModel",
+    "LandmarkMap",
+    "LikelihoodField",
+    "Map",
+    "ParticleFilter",
+    "associate",
+    "cloud_converged",
+    "effective_sample_size",
+    "log_sum_exp",
+    "low_variance_resample",
+    "normalize_log_weights",
+    "office",
+    "range_libc",
+    "__version__",
+]

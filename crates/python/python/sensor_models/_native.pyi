@@ -1,7 +1,7 @@
 """Typed stubs of the extension module (crates/python/src)."""
 
 from os import PathLike
-from typing import Optional, Sequence, Tuple, Union
+from typing import Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -51,7 +51,10 @@ class Caster:
     def memory_bytes(self) -> int: ...
     def cast(self, poses: npt.NDArray[np.float64]) -> npt.NDArray[np.float32]: ...
     def expected_scans(
-        self, poses: npt.NDArray[np.float64], angles: npt.NDArray[np.float64]
+        self,
+        poses: npt.NDArray[np.float64],
+        angles: npt.NDArray[np.float64],
+        out: Optional[npt.NDArray[np.float32]] = ...,
     ) -> npt.NDArray[np.float32]: ...
 
 class BeamModel:
@@ -68,6 +71,9 @@ class BeamModel:
     def density(
         self, z: npt.NDArray[np.float64], z_star: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64]: ...
+    def components(
+        self, z: npt.NDArray[np.float64], z_star: npt.NDArray[np.float64]
+    ) -> Dict[str, npt.NDArray[np.float64]]: ...
     def sample(self, z_star: npt.NDArray[np.float64], seed: int = ...) -> npt.NDArray[np.float64]: ...
     @staticmethod
     def learn(
@@ -108,6 +114,106 @@ class LikelihoodField:
         beams: Optional[Sequence[int]] = ...,
     ) -> npt.NDArray[np.float64]: ...
 
+class AmclLikelihoodField:
+    def __init__(
+        self,
+        map: Map,
+        max_range: float,
+        z_hit: float = ...,
+        z_rand: float = ...,
+        sigma_hit: float = ...,
+        max_dist: float = ...,
+        aggregation: str = ...,
+    ) -> None: ...
+    @property
+    def aggregation(self) -> str: ...
+    def score(
+        self,
+        ranges: npt.NDArray[np.float32],
+        angle_min: float,
+        angle_increment: float,
+        poses: npt.NDArray[np.float64],
+        beams: Optional[Sequence[int]] = ...,
+    ) -> npt.NDArray[np.float64]: ...
+    def score_beam_skip(
+        self,
+        ranges: npt.NDArray[np.float32],
+        angle_min: float,
+        angle_increment: float,
+        poses: npt.NDArray[np.float64],
+        converged: bool,
+        beams: Optional[Sequence[int]] = ...,
+        skip_distance: float = ...,
+        skip_threshold: float = ...,
+        error_threshold: float = ...,
+    ) -> npt.NDArray[np.float64]: ...
+
+def cloud_converged(poses: npt.NDArray[np.float64], distance: float = ...) -> bool: ...
+
+class LandmarkMap:
+    def __init__(
+        self, landmarks: npt.NDArray[np.float64], ids: Optional[Sequence[int]] = ...
+    ) -> None: ...
+    @staticmethod
+    def load(path: _Path) -> "LandmarkMap": ...
+    @staticmethod
+    def office() -> "LandmarkMap": ...
+    def save(self, path: _Path) -> None: ...
+    def array(self) -> npt.NDArray[np.float64]: ...
+    def ids(self) -> npt.NDArray[np.uint32]: ...
+    def __len__(self) -> int: ...
+
+class FeatureModel:
+    def __init__(
+        self,
+        sigma_range: float,
+        sigma_bearing: float,
+        sigma_signature: float,
+        sensor_pose: Tuple[float, float, float] = ...,
+    ) -> None: ...
+    def expected(
+        self, map: LandmarkMap, pose: Tuple[float, float, float]
+    ) -> npt.NDArray[np.float64]: ...
+    def log_likelihood(
+        self,
+        map: LandmarkMap,
+        measurements: npt.NDArray[np.float64],
+        correspondences: npt.NDArray[np.int64],
+        poses: npt.NDArray[np.float64],
+    ) -> npt.NDArray[np.float64]: ...
+    def sample_measurements(
+        self,
+        map: LandmarkMap,
+        pose: Tuple[float, float, float],
+        field_of_view: float,
+        max_range: float,
+        seed: int = ...,
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]: ...
+    def sample_pose(
+        self,
+        map: LandmarkMap,
+        measurement: Tuple[float, float, float],
+        landmark_id: int,
+        count: int = ...,
+        seed: int = ...,
+    ) -> npt.NDArray[np.float64]: ...
+
+def associate(
+    model: FeatureModel,
+    map: LandmarkMap,
+    pose: Tuple[float, float, float],
+    measurements: npt.NDArray[np.float64],
+    method: str = ...,
+    pose_covariance: Optional[npt.NDArray[np.float64]] = ...,
+    gate_probability: float = ...,
+) -> npt.NDArray[np.int64]: ...
+def log_sum_exp(log_weights: npt.NDArray[np.float64]) -> float: ...
+def normalize_log_weights(log_weights: npt.NDArray[np.float64]) -> float: ...
+def effective_sample_size(log_weights: npt.NDArray[np.float64]) -> float: ...
+def low_variance_resample(
+    log_weights: npt.NDArray[np.float64], count: Optional[int] = ..., seed: int = ...
+) -> npt.NDArray[np.uint64]: ...
+
 class ParticleFilter:
     @staticmethod
     def gaussian(
@@ -142,9 +248,10 @@ class ParticleFilter:
         ranges: npt.NDArray[np.float32],
         angle_min: float,
         angle_increment: float,
-        model: Union[LikelihoodField, BeamModel],
+        model: Union[LikelihoodField, AmclLikelihoodField, BeamModel],
         caster: Optional[Caster] = ...,
         beams: Optional[Sequence[int]] = ...,
+        beam_skip: bool = ...,
     ) -> dict: ...
     def poses(self) -> npt.NDArray[np.float64]: ...
     def log_weights(self) -> npt.NDArray[np.float64]: ...
