@@ -7,7 +7,8 @@
 //! many poses), [`amcl::AmclLikelihoodField`] (nav2's cube sum and product, beam skipping),
 //! [`features`] (landmark maps, Table 6.4's model and 6.5's pose sampler, association by ml,
 //! nn, gnn, jcbb), [`weights`] (log-space weights, low-variance resampling),
-//! [`localization::ParticleFilter`] and [`range_libc`], range_libc's Python API (`PyOMap`, `PyBresenhamsLine`, `PyRayMarching`,
+//! [`motion::OdometryMotionModel`] (Tables 5.5, 5.6), [`localization::ParticleFilter`] and
+//! [`range_libc`], range_libc's Python API (`PyOMap`, `PyBresenhamsLine`, `PyRayMarching`,
 //! `PyCDDTCast`, `PyGiantLUTCast`) over this project's casters, so that a user of the MIT
 //! racecar particle filter changes one import. Every heavy call releases the GIL. Arrays of the
 //! wrong dtype raise `TypeError`, of the wrong shape or not C-contiguous `ValueError`, naming
@@ -20,6 +21,7 @@ mod features;
 mod localization;
 mod maps;
 mod models;
+mod motion;
 mod range_libc;
 mod weights;
 
@@ -43,6 +45,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(weights::normalize_log_weights, m)?)?;
     m.add_function(wrap_pyfunction!(weights::effective_sample_size, m)?)?;
     m.add_function(wrap_pyfunction!(weights::low_variance_resample, m)?)?;
+    m.add_class::<motion::OdometryMotionModel>()?;
     m.add_class::<localization::ParticleFilter>()?;
     let compat = PyModule::new(m.py(), "range_libc")?;
     range_libc::register(&compat)?;

@@ -240,3 +240,32 @@ def test_fortran_ordered_arrays_are_refused_not_read_transposed():
     rl = range_libc.PyBresenhamsLine(range_libc.PyOMap(np.zeros((10, 10), np.uint8)), 20)
     with pytest.raises(ValueError, match="table must be C-contiguous"):
         rl.set_sensor_model(np.asfortranarray(np.ones((21, 21))))
+
+
+def test_the_motion_sampler_has_table_5_6s_variances_and_its_density_peaks_at_the_motion():
+    # Translation noise small enough that no draw turns round (trans < 0 would flip rot1 by pi).
+    a = (0.05, 0.02, 0.05, 0.03)
+    model = sm.OdometryMotionModel(*a)
+    u_from, u_to = (0.0, 0.0, 0.0), (1.0, 0.5, 0.8)
+    rot1 = np.arctan2(0.5, 1.0)
+    trans = np.hypot(1.0, 0.5)
+    rot2 = 0.8 - rot1
+    n = 100_000
+    start = np.zeros((n, 3))
+    moved = model.sample(start, u_from, u_to, seed=7)
+    # Recover (rot1, trans, rot2) of each draw from its pose, independently of the sampler.
+    r1 = np.arctan2(moved[:, 1], moved[:, 0])
+    t = np.hypot(moved[:, 0], moved[:, 1])
+    r2 = (moved[:, 2] - r1 + np.pi) % (2 * np.pi) - np.pi
+    var = [a[0] * rot1**2 + a[1] * trans**2, a[2] * trans**2 + a[3] * (rot1**2 + rot2**2), a[0] * rot2**2 + a[1] * trans**2]
+    for got, mean, v in [(r1, rot1, var[0]), (t, trans, var[1]), (r2, rot2, var[2])]:
+        assert got.mean() == pytest.approx(mean, abs=4 * np.sqrt(v / n))
+        assert got.var() == pytest.approx(v, rel=0.02)
+    exact = np.array([[1.0, 0.5, 0.8]])
+    off = np.array([[1.2, 0.4, 0.9]])
+    d = model.density(np.vstack([exact, off]), np.zeros((2, 3)), u_from, u_to)
+    assert d[0] > d[1] > 0
+    with pytest.raises(ValueError, match="kind"):
+        sm.OdometryMotionModel(kind="hovercraft")
+    with pytest.raises(ValueError, match="density"):
+        sm.OdometryMotionModel(kind="omni").density(exact, np.zeros((1, 3)), u_from, u_to)

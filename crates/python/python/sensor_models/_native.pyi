@@ -214,6 +214,31 @@ def low_variance_resample(
     log_weights: npt.NDArray[np.float64], count: Optional[int] = ..., seed: int = ...
 ) -> npt.NDArray[np.uint64]: ...
 
+class OdometryMotionModel:
+    def __init__(
+        self,
+        alpha1: float = ...,
+        alpha2: float = ...,
+        alpha3: float = ...,
+        alpha4: float = ...,
+        alpha5: float = ...,
+        kind: str = ...,
+    ) -> None: ...
+    def sample(
+        self,
+        poses: npt.NDArray[np.float64],
+        odometry_from: Tuple[float, float, float],
+        odometry_to: Tuple[float, float, float],
+        seed: int = ...,
+    ) -> npt.NDArray[np.float64]: ...
+    def density(
+        self,
+        poses_to: npt.NDArray[np.float64],
+        poses_from: npt.NDArray[np.float64],
+        odometry_from: Tuple[float, float, float],
+        odometry_to: Tuple[float, float, float],
+    ) -> npt.NDArray[np.float64]: ...
+
 class ParticleFilter:
     @staticmethod
     def gaussian(
