@@ -51,6 +51,8 @@ enum Command {
     Localize(Box<commands::localize::LocalizeArgs>),
     /// The main job on the built-in office map: writes pictures and prints a summary.
     Demo(commands::demo::DemoArgs),
+    /// The interactive simulation: a local web page over every model (Ctrl-C stops).
+    Serve(commands::serve::ServeArgs),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -63,6 +65,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Evaluate(a) => commands::evaluate::evaluate(&a),
         Command::Localize(a) => commands::localize::localize(&a),
         Command::Demo(a) => commands::demo::run(&a),
+        Command::Serve(a) => commands::serve::run(&a),
     }
 }
 

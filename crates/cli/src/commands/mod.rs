@@ -10,4 +10,5 @@ pub mod localize;
 pub mod map;
 mod nav2_params;
 pub mod raycast;
+pub mod serve;
 pub mod shared;

@@ -1,0 +1,382 @@
+//! `POST /api/field` and `POST /api/heatmap`: values over a grid of the map.
+
+use std::sync::Arc;
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::State;
+use serde::Deserialize;
+use serde_json::{Value, json};
+
+use sensor_models::beam::{BeamParams, BeamScanModel, BeamScorer, Evaluation};
+use sensor_models::core::{Pose2, RangeScan, ScanGeometry, ScanLayout, ScanModel};
+use sensor_models::features::{FeatureModel, LandmarkParams, Measurement};
+use sensor_models::likelihood_field::{
+    AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
+    UnknownSpace,
+};
+use sensor_models::maps::CellState;
+use sensor_models::raycast::BeamSelection;
+
+use crate::App;
+use crate::api::{beam_model, blocking, caster_kind, default_method, parse};
+use crate::error::{ApiError, check_count, check_range};
+use crate::limits;
+
+/// A grid of values over the map: cell centres from `(x0, y0)` in steps of `cell` metres,
+/// row-major from the bottom row; `null` where there is no value.
+struct Grid {
+    cols: usize,
+    rows: usize,
+    x0: f64,
+    y0: f64,
+    cell: f64,
+}
+
+impl Grid {
+    /// Cells of `cell` metres over the map, refused above `max_cells`.
+    fn over(app: &App, cell: f64, max_cells: usize) -> Result<Self, ApiError> {
+        let g = app.grid.geometry();
+        let (w, h) = (
+            g.width() as f64 * g.resolution(),
+            g.height() as f64 * g.resolution(),
+        );
+        let cell = check_range("cell", cell, g.resolution(), w.max(h))?;
+        let cols = (w / cell).floor().max(1.0) as usize;
+        let rows = (h / cell).floor().max(1.0) as usize;
+        check_count("cells", cols * rows, 1, max_cells)?;
+        Ok(Self {
+            cols,
+            rows,
+            x0: g.origin().x + cell / 2.0,
+            y0: g.origin().y + cell / 2.0,
+            cell,
+        })
+    }
+
+    /// The same cells shifted (by less than one) so that one centre lies on `(x, y)`.
+    fn anchored(mut self, x: f64, y: f64) -> Self {
+        let shift = |v0: f64, v: f64| {
+            let k = ((v - v0) / self.cell).floor();
+            v - k * self.cell
+        };
+        self.x0 = shift(self.x0 - self.cell / 2.0, x);
+        self.y0 = shift(self.y0 - self.cell / 2.0, y);
+        // A last column or row shifted past the map scores nothing: off-map centres are not
+        // free space.
+        self
+    }
+
+    fn centre(&self, i: usize) -> (f64, f64) {
+        let (c, r) = (i % self.cols, i / self.cols);
+        (
+            self.x0 + c as f64 * self.cell,
+            self.y0 + r as f64 * self.cell,
+        )
+    }
+
+    fn json(&self, values: &[Option<f64>]) -> Value {
+        json!({
+            "cols": self.cols, "rows": self.rows, "x0": self.x0, "y0": self.y0,
+            "cell": self.cell, "values": values,
+        })
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FieldRequest {
+    params: LikelihoodFieldParams,
+    /// `book` (Table 6.3's ln q) or `amcl` (nav2's pz).
+    #[serde(default = "default_field_model")]
+    model: String,
+    /// The book's field: `book` (unknown cells score 1 / max_range) or `free`.
+    #[serde(default = "default_unknown")]
+    unknown: String,
+    cell: Option<f64>,
+}
+
+fn default_field_model() -> String {
+    "book".into()
+}
+
+fn default_unknown() -> String {
+    "free".into()
+}
+
+fn unknown_space(name: &str) -> Result<UnknownSpace, ApiError> {
+    match name {
+        "book" => Ok(UnknownSpace::Book),
+        "free" => Ok(UnknownSpace::Amcl),
+        other => Err(ApiError::bad(format!(
+            "unknown = {other:?}: expected \"book\" or \"free\""
+        ))),
+    }
+}
+
+/// `POST /api/field`: `{params, model: book|amcl, unknown, cell}` -> the field at each cell
+/// centre: `ln q` (Table 6.3: `z_hit N(d; 0, sigma) + z_rand / max_range`) or nav2's `pz`
+/// (unnormalised Gaussian), on the map's cells or on coarser ones of `cell` metres.
+pub async fn field(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Value>, ApiError> {
+    let r: FieldRequest = parse(&body)?;
+    blocking(move || {
+        let g = app.grid.geometry();
+        let cell = r.cell.unwrap_or(g.resolution());
+        let grid = Grid::over(&app, cell, limits::GRID_CELLS)?;
+        check_range(
+            "params.max_range",
+            r.params.max_range,
+            0.1,
+            limits::MAX_RANGE,
+        )?;
+        let n = grid.cols * grid.rows;
+        let values: Vec<Option<f64>> = match r.model.as_str() {
+            "book" => {
+                let field = LikelihoodField::new(
+                    &app.grid,
+                    r.params,
+                    FieldOptions::default().with_unknown(unknown_space(&r.unknown)?),
+                )
+                .map_err(|e| ApiError::bad(format!("params: {e}")))?;
+                (0..n)
+                    .map(|i| {
+                        let (x, y) = grid.centre(i);
+                        Some(field.log_q_at(x, y))
+                    })
+                    .collect()
+            }
+            "amcl" => {
+                let field = AmclLikelihoodField::new(&app.grid, r.params)
+                    .map_err(|e| ApiError::bad(format!("params: {e}")))?;
+                (0..n)
+                    .map(|i| {
+                        let (x, y) = grid.centre(i);
+                        Some(field.pz(x, y).0)
+                    })
+                    .collect()
+            }
+            other => {
+                return Err(ApiError::bad(format!(
+                    "model = {other:?}: expected \"book\" or \"amcl\""
+                )));
+            }
+        };
+        Ok(Json(grid.json(&values)))
+    })
+    .await
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScanReadings {
+    angle_min: f64,
+    angle_increment: f64,
+    ranges: Vec<f32>,
+    max_range: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LandmarkReading {
+    range: f64,
+    bearing: f64,
+    signature: f64,
+    id: u32,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HeatmapRequest {
+    model: String,
+    #[serde(default)]
+    scan: Option<ScanReadings>,
+    #[serde(default = "one")]
+    beam_step: usize,
+    #[serde(default = "default_method")]
+    method: String,
+    beam_params: Option<BeamParams>,
+    field_params: Option<LikelihoodFieldParams>,
+    landmark_params: Option<LandmarkParams>,
+    #[serde(default)]
+    measurements: Vec<LandmarkReading>,
+    #[serde(default = "default_cell")]
+    cell: f64,
+    #[serde(default = "default_headings")]
+    headings: usize,
+    /// A pose the grid passes through: one cell centre at its position, one heading its
+    /// heading (so that the pose the scan came from is among those scored).
+    #[serde(default)]
+    anchor: Option<[f64; 3]>,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn default_cell() -> f64 {
+    0.25
+}
+
+fn default_headings() -> usize {
+    24
+}
+
+fn scan_of(s: &ScanReadings) -> Result<RangeScan, ApiError> {
+    check_count("scan.ranges", s.ranges.len(), 1, limits::SCAN_BEAMS)?;
+    check_range("scan.max_range", s.max_range, 0.1, limits::MAX_RANGE)?;
+    let geometry = ScanGeometry::new(ScanLayout {
+        angle_min: s.angle_min,
+        angle_increment: s.angle_increment,
+        beam_count: s.ranges.len(),
+        range_min: 0.0,
+        range_max: s.max_range,
+        sensor_pose: Pose2::IDENTITY,
+    })
+    .map_err(|e| ApiError::bad(format!("scan: {e}")))?;
+    RangeScan::new(geometry, s.ranges.clone()).map_err(|e| ApiError::bad(format!("scan: {e}")))
+}
+
+fn required<T>(v: Option<T>, field: &str, model: &str) -> Result<T, ApiError> {
+    v.ok_or_else(|| ApiError::bad(format!("{field} is required with model {model:?}")))
+}
+
+/// `POST /api/heatmap`: the log-likelihood of one scan (or of landmark measurements with
+/// their ids) at every free position of a grid of `cell` metres, the best of `headings`
+/// evenly spaced headings: `model` beam (over `method`), likelihood-field (the book's,
+/// unknown free), amcl-cube, amcl-prob, or landmarks (Table 6.4). Answers the grid (`null`
+/// off free space), the best heading per position, and the best pose.
+pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Value>, ApiError> {
+    let r: HeatmapRequest = parse(&body)?;
+    blocking(move || {
+        let mut grid = Grid::over(&app, r.cell, limits::GRID_CELLS)?;
+        let mut heading0 = 0.0;
+        if let Some(a) = r.anchor {
+            let p = crate::api::pose_on_map(&app, "anchor", a)?;
+            grid = grid.anchored(p.x, p.y);
+            heading0 = p.theta;
+        }
+        let headings = check_count("headings", r.headings, 1, limits::HEADINGS)?;
+        let step = check_count("beam_step", r.beam_step, 1, limits::SCAN_BEAMS)?;
+        let free: Vec<usize> = (0..grid.cols * grid.rows)
+            .filter(|&i| {
+                let (x, y) = grid.centre(i);
+                app.grid.state_at_world(x, y) == Some(CellState::Free)
+            })
+            .collect();
+        let poses: Vec<Pose2> = free
+            .iter()
+            .flat_map(|&i| {
+                let (x, y) = grid.centre(i);
+                (0..headings).map(move |h| {
+                    Pose2::new(
+                        x,
+                        y,
+                        sensor_models::core::wrap_angle(
+                            heading0 + h as f64 * std::f64::consts::TAU / headings as f64,
+                        ),
+                    )
+                })
+            })
+            .collect();
+        let mut scores = vec![f64::NEG_INFINITY; poses.len()];
+        if r.model == "landmarks" {
+            let params = required(r.landmark_params, "landmark_params", &r.model)?;
+            check_count("measurements", r.measurements.len(), 0, limits::MEASUREMENTS)?;
+            let model = FeatureModel::new(params, Pose2::IDENTITY)
+                .map_err(|e| ApiError::bad(format!("landmark_params: {e}")))?;
+            let mut seen = Vec::new();
+            for (i, m) in r.measurements.iter().enumerate() {
+                let l = app.landmarks.get(m.id).ok_or_else(|| {
+                    ApiError::bad(format!("measurements[{i}].id = {}: no such landmark", m.id))
+                })?;
+                let z = Measurement {
+                    range: check_range(&format!("measurements[{i}].range"), m.range, 0.0, 1e6)?,
+                    bearing: check_range(&format!("measurements[{i}].bearing"), m.bearing, -10.0, 10.0)?,
+                    signature: check_range(&format!("measurements[{i}].signature"), m.signature, -1e6, 1e6)?,
+                };
+                seen.push((z, *l));
+            }
+            for (s, p) in scores.iter_mut().zip(&poses) {
+                *s = seen.iter().map(|(z, l)| model.log_likelihood(z, p, l)).sum();
+            }
+        } else {
+            let scan = scan_of(required(r.scan.as_ref(), "scan", &r.model)?)?;
+            let beams = BeamSelection::Every(step).indices(scan.geometry().beam_count());
+            check_count(
+                "positions x headings x beams",
+                poses.len() * beams.len(),
+                0,
+                limits::HEATMAP_BEAM_EVALUATIONS,
+            )?;
+            let field_params = || -> Result<LikelihoodFieldParams, ApiError> {
+                let p = required(r.field_params, "field_params", &r.model)?;
+                check_range("field_params.max_range", p.max_range, 0.1, limits::MAX_RANGE)?;
+                Ok(p)
+            };
+            let model: Box<dyn ScanModel> = match r.model.as_str() {
+                "beam" => {
+                    let params = required(r.beam_params, "beam_params", &r.model)?;
+                    let model = beam_model(params)?;
+                    let caster = app.caster(caster_kind(&r.method)?, params.max_range)?;
+                    Box::new(BeamScanModel::new(
+                        BeamScorer::new(model, Evaluation::Direct),
+                        caster,
+                    ))
+                }
+                "likelihood-field" => Box::new(
+                    LikelihoodField::new(
+                        &app.grid,
+                        field_params()?,
+                        FieldOptions::default().with_unknown(UnknownSpace::Amcl),
+                    )
+                    .map_err(|e| ApiError::bad(format!("field_params: {e}")))?,
+                ),
+                "amcl-cube" | "amcl-prob" => {
+                    let aggregation = if r.model == "amcl-cube" {
+                        AmclAggregation::CubeSum
+                    } else {
+                        AmclAggregation::Product
+                    };
+                    Box::new(
+                        AmclLikelihoodField::new(&app.grid, field_params()?)
+                            .map_err(|e| ApiError::bad(format!("field_params: {e}")))?
+                            .with_aggregation(aggregation),
+                    )
+                }
+                other => {
+                    return Err(ApiError::bad(format!(
+                        "model = {other:?}: expected beam, likelihood-field, amcl-cube, amcl-prob or landmarks"
+                    )));
+                }
+            };
+            model.scan_log_likelihoods(&scan, &beams, &poses, &mut scores);
+        }
+        let mut values = vec![None; grid.cols * grid.rows];
+        let mut best_heading = vec![None; grid.cols * grid.rows];
+        let mut best: Option<(f64, Pose2)> = None;
+        for (k, &i) in free.iter().enumerate() {
+            let row = &scores[k * headings..(k + 1) * headings];
+            let (h, s) = row
+                .iter()
+                .enumerate()
+                .fold((0, f64::NEG_INFINITY), |b, (h, &s)| if s > b.1 { (h, s) } else { b });
+            if s.is_finite() {
+                values[i] = Some(s);
+                let pose = poses[k * headings + h];
+                best_heading[i] = Some(pose.theta);
+                if best.is_none_or(|(b, _)| s > b) {
+                    best = Some((s, pose));
+                }
+            }
+        }
+        let mut out = grid.json(&values);
+        out["best_heading"] = json!(best_heading);
+        out["best"] = match best {
+            Some((s, p)) => json!({"pose": [p.x, p.y, p.theta], "log_likelihood": s}),
+            None => Value::Null,
+        };
+        out["model"] = json!(r.model);
+        Ok(Json(out))
+    })
+    .await
+}
