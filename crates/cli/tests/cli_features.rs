@@ -50,7 +50,10 @@ fn likelihood_associate_and_sample_pose() {
         .map(|(id, z)| model.log_likelihood(z, &truth, pillars.get(*id).unwrap()))
         .sum();
     assert!((v["log_likelihood"].as_f64().unwrap() - want).abs() < 1e-9 * want.abs().max(1.0));
-    for method in ["ml", "nn", "gnn", "jcbb"] {
+    for method in ["ml", "nn", "gnn", "jcbb", "jcbb --joint-test linear"] {
+        let mut words = method.split(' ');
+        let method = words.next().unwrap();
+        let extra: Vec<&str> = words.collect();
         let v = json_of(&run(&[
             "features",
             "associate",
@@ -67,7 +70,11 @@ fn likelihood_associate_and_sample_pose() {
             "--pose-cov",
             "0.01,0,0,0,0.01,0,0,0,0.001",
             "--json",
-        ]));
+        ]
+        .iter()
+        .copied()
+        .chain(extra.iter().copied())
+        .collect::<Vec<_>>()));
         let got: Vec<Option<u32>> = serde_json::from_value(v["correspondences"].clone()).unwrap();
         let truth_ids: Vec<Option<u32>> = seen.iter().map(|(id, _)| Some(*id)).collect();
         assert_eq!(got, truth_ids, "{method}");

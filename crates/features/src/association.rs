@@ -4,7 +4,9 @@ use nalgebra::{Matrix3, Vector3};
 use sensor_models_maps::{LandmarkMap, Pose2};
 
 use crate::chi2::{JointGates, chi_square_quantile};
+use crate::jcbb::{Jcbb, Joint, JointProblem};
 use crate::model::{FeatureModel, Measurement, mahalanobis_squared};
+use crate::relinearize::Relinearized;
 
 /// The association methods.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,6 +55,26 @@ pub struct AssociationOptions {
     pub pose_covariance: Matrix3<f64>,
     /// JCBB's node budget before it falls back to the global nearest neighbour.
     pub node_budget: usize,
+    /// JCBB's joint test at each hypothesis' own pose estimate (Gauss-Newton on the pairings
+    /// and the pose prior, [`JointTest::Relinearized`], the default) or linearised once at the
+    /// believed pose ([`JointTest::Linear`], Neira & Tardos' original).
+    pub joint_test: JointTest,
+}
+
+/// How JCBB evaluates the joint compatibility of a hypothesis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum JointTest {
+    /// `nu^T S^-1 nu` with every measurement function linearised at the believed pose: one
+    /// 3 x 3 solve per node whatever the hypothesis' size. Exact when the pose is known; off
+    /// by the linearisation error otherwise, which dominates when the sensor is much sharper
+    /// than the pose prior (true hypotheses then fail the gate and are left out).
+    Linear,
+    /// The minimum over the pose of `(x - x0)^T P^-1 (x - x0) + sum nu_i(x)^T Q^-1 nu_i(x)`,
+    /// by Gauss-Newton warm-started from the parent hypothesis' estimate: the same statistic
+    /// with the linearisation error removed. Costs O(k) per Gauss-Newton step for k pairings.
+    #[default]
+    Relinearized,
 }
 
 impl Default for AssociationOptions {
@@ -62,6 +84,7 @@ impl Default for AssociationOptions {
             gate_probability: 0.95,
             pose_covariance: Matrix3::zeros(),
             node_budget: 100_000,
+            joint_test: JointTest::default(),
         }
     }
 }
@@ -79,15 +102,15 @@ pub struct Association {
 
 /// One measurement's pairing with one landmark inside the individual gate.
 #[derive(Clone, Copy, Debug)]
-struct Candidate {
+pub(crate) struct Candidate {
     /// Index of the landmark in the map.
-    landmark: usize,
+    pub(crate) landmark: usize,
     /// `z - z_hat`, bearing wrapped.
-    innovation: Vector3<f64>,
+    pub(crate) innovation: Vector3<f64>,
     /// The pose Jacobian of the expected measurement.
-    h: Matrix3<f64>,
+    pub(crate) h: Matrix3<f64>,
     /// The squared Mahalanobis distance under `S = H P H^T + Q`.
-    d2: f64,
+    pub(crate) d2: f64,
 }
 
 /// Associates each measurement, taken from robot pose `pose` (covariance in `options`), with a
@@ -172,19 +195,26 @@ pub fn associate(
             let mut out = vec![None; measurements.len()];
             let mut fell_back = false;
             let gates = JointGates::new(options.gate_probability);
+            let relinearized = match options.joint_test {
+                JointTest::Relinearized => {
+                    Relinearized::new(model, measurements, landmarks, *pose, p, noise_inverse)
+                }
+                JointTest::Linear => None,
+            };
+            let relin = relinearized.as_ref();
             let groups = clusters(&candidates, landmarks.len());
             // First the exact search over every measurement at once (cluster after cluster, so
             // that the shared pose couples all pairings), within the budget.
             let everyone: Vec<usize> = groups.concat();
-            let mut whole = Jcbb::new(
-                &candidates,
-                &everyone,
-                p,
-                &noise_inverse,
-                &gates,
-                options.node_budget,
-            );
-            whole.run(Joint::EMPTY, 0);
+            let problem = JointProblem {
+                pose_cov: p,
+                noise_inverse: &noise_inverse,
+                gates: &gates,
+                relinearized: relin,
+                prior: *pose,
+            };
+            let mut whole = Jcbb::new(&candidates, &everyone, &problem, options.node_budget);
+            whole.run(Joint::EMPTY, &[]);
             let mut nodes = whole.nodes;
             if nodes <= options.node_budget {
                 for (&i, j) in everyone.iter().zip(&whole.best) {
@@ -201,12 +231,11 @@ pub fn associate(
             // all the others; a cluster past its own budget, or any once 8 budgets are spent,
             // takes GNN.
             let total_budget = options.node_budget.saturating_mul(8);
-            let (mut decided, mut decided_pairs) = (Joint::EMPTY, 0usize);
+            let (mut decided, mut decided_pairs) = (Joint::EMPTY, Vec::<(usize, usize)>::new());
             for cluster in groups {
                 let budget = options.node_budget.min(total_budget.saturating_sub(nodes));
-                let mut search =
-                    Jcbb::new(&candidates, &cluster, p, &noise_inverse, &gates, budget);
-                search.run(decided, decided_pairs);
+                let mut search = Jcbb::new(&candidates, &cluster, &problem, budget);
+                search.run(decided, &decided_pairs);
                 nodes += search.nodes;
                 let chosen: Vec<(usize, Option<usize>)> = if search.nodes > budget {
                     fell_back = true;
@@ -223,7 +252,7 @@ pub fn associate(
                     if let Some(c) = j.and_then(|j| candidates[i].iter().find(|c| c.landmark == j))
                     {
                         decided = decided.with(c, &noise_inverse);
-                        decided_pairs += 1;
+                        decided_pairs.push((i, c.landmark));
                     }
                 }
             }
@@ -420,158 +449,12 @@ fn hungarian(rows: usize, cols: usize, cost: impl Fn(usize, usize) -> f64) -> Ve
     out
 }
 
-/// The sufficient statistics of a hypothesis for the joint test: with `D = blockdiag(Q)` and
-/// the stacked pose Jacobian `H`, `S = H P H^T + D` and, by the Woodbury identity,
-/// `nu^T S^-1 nu = a - b^T (I + P C)^-1 P b` with `a = sum nu_i^T Q^-1 nu_i`,
-/// `b = sum H_i^T Q^-1 nu_i`, `C = sum H_i^T Q^-1 H_i`. Adding a pairing adds to each: the joint
-/// test of a hypothesis of any size is one 3 x 3 solve.
-#[derive(Clone, Copy, Debug)]
-struct Joint {
-    a: f64,
-    b: Vector3<f64>,
-    c: Matrix3<f64>,
-}
-
-impl Joint {
-    const EMPTY: Joint = Joint {
-        a: 0.0,
-        b: Vector3::new(0.0, 0.0, 0.0),
-        c: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    };
-
-    fn with(&self, candidate: &Candidate, q_inv: &Matrix3<f64>) -> Joint {
-        let qv = q_inv * candidate.innovation;
-        let ht = candidate.h.transpose();
-        Joint {
-            a: self.a + candidate.innovation.dot(&qv),
-            b: self.b + ht * qv,
-            c: self.c + ht * q_inv * candidate.h,
-        }
-    }
-
-    /// The joint squared Mahalanobis distance, or `None` if the system is singular.
-    fn d2(&self, p: &Matrix3<f64>) -> Option<f64> {
-        let m = Matrix3::identity() + p * self.c;
-        let pb = p * self.b;
-        let x = m.lu().solve(&pb)?;
-        Some(self.a - self.b.dot(&x))
-    }
-}
-
-/// Joint Compatibility Branch and Bound over one cluster.
-struct Jcbb<'a> {
-    candidates: &'a [Vec<Candidate>],
-    cluster: &'a [usize],
-    pose_cov: &'a Matrix3<f64>,
-    noise_inverse: &'a Matrix3<f64>,
-    /// The joint chi-square gates by number of pairings.
-    gates: &'a JointGates,
-    /// How many measurements from position i on in the cluster can still be paired.
-    pairable_after: Vec<usize>,
-    budget: usize,
-    nodes: usize,
-    used: Vec<bool>,
-    current: Vec<Option<usize>>,
-    best: Vec<Option<usize>>,
-    best_pairs: usize,
-    best_d2: f64,
-    /// Pairings already made in earlier clusters (they count toward the joint gate).
-    base_pairs: usize,
-}
-
-impl<'a> Jcbb<'a> {
-    fn new(
-        candidates: &'a [Vec<Candidate>],
-        cluster: &'a [usize],
-        pose_cov: &'a Matrix3<f64>,
-        noise_inverse: &'a Matrix3<f64>,
-        gates: &'a JointGates,
-        budget: usize,
-    ) -> Self {
-        let n = cluster.len();
-        let mut pairable_after = vec![0usize; n + 1];
-        for i in (0..n).rev() {
-            pairable_after[i] =
-                pairable_after[i + 1] + usize::from(!candidates[cluster[i]].is_empty());
-        }
-        let landmark_count = candidates
-            .iter()
-            .flat_map(|row| row.iter().map(|c| c.landmark + 1))
-            .max()
-            .unwrap_or(0);
-        Self {
-            candidates,
-            cluster,
-            pose_cov,
-            noise_inverse,
-            gates,
-            pairable_after,
-            budget,
-            nodes: 0,
-            used: vec![false; landmark_count],
-            current: vec![None; n],
-            best: vec![None; n],
-            best_pairs: 0,
-            best_d2: f64::INFINITY,
-            base_pairs: 0,
-        }
-    }
-
-    /// Searches the cluster, starting from the hypothesis `base` of `base_pairs` pairings made
-    /// in earlier clusters.
-    fn run(&mut self, base: Joint, base_pairs: usize) {
-        self.base_pairs = base_pairs;
-        let d2 = base.d2(self.pose_cov).unwrap_or(0.0);
-        self.visit(0, 0, base, d2);
-    }
-
-    fn visit(&mut self, i: usize, pairs: usize, joint: Joint, d2: f64) {
-        self.nodes += 1;
-        if self.nodes > self.budget {
-            return;
-        }
-        // Even pairing every measurement left cannot reach the best: prune.
-        if pairs + self.pairable_after[i] < self.best_pairs {
-            return;
-        }
-        if i == self.cluster.len() {
-            if pairs > self.best_pairs || (pairs == self.best_pairs && d2 < self.best_d2) {
-                self.best_pairs = pairs;
-                self.best_d2 = d2;
-                self.best.clone_from(&self.current);
-            }
-            return;
-        }
-        let row = &self.candidates[self.cluster[i]];
-        for c in row {
-            if self.used[c.landmark] {
-                continue;
-            }
-            let next = joint.with(c, self.noise_inverse);
-            let Some(next_d2) = next.d2(self.pose_cov) else {
-                continue;
-            };
-            if next_d2 <= self.gates.gate(self.base_pairs + pairs + 1) {
-                self.used[c.landmark] = true;
-                self.current[i] = Some(c.landmark);
-                self.visit(i + 1, pairs + 1, next, next_d2);
-                self.current[i] = None;
-                self.used[c.landmark] = false;
-                if self.nodes > self.budget {
-                    return;
-                }
-            }
-        }
-        // Leave measurement i unpaired.
-        self.visit(i + 1, pairs, joint, d2);
-    }
-}
-
 sensor_models_core::option_setters!(AssociationOptions {
     with_method => method: AssociationMethod,
     with_gate_probability => gate_probability: f64,
     with_pose_covariance => pose_covariance: Matrix3<f64>,
     with_node_budget => node_budget: usize,
+    with_joint_test => joint_test: JointTest,
 });
 
 #[cfg(test)]

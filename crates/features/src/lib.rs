@@ -41,10 +41,12 @@ mod association;
 mod chi2;
 mod error;
 mod extract;
+mod jcbb;
 mod model;
+mod relinearize;
 mod sample;
 
-pub use association::{Association, AssociationMethod, AssociationOptions, associate};
+pub use association::{Association, AssociationMethod, AssociationOptions, JointTest, associate};
 pub use chi2::{chi_square_cdf, chi_square_quantile};
 pub use error::FeatureError;
 pub use extract::{

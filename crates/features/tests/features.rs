@@ -10,8 +10,8 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use sensor_models_features::{
-    AssociationMethod, AssociationOptions, FeatureModel, LandmarkParams, Measurement, associate,
-    chi_square_quantile, mahalanobis_squared,
+    AssociationMethod, AssociationOptions, FeatureModel, JointTest, LandmarkParams, Measurement,
+    associate, chi_square_quantile, mahalanobis_squared,
 };
 use sensor_models_maps::{Landmark, LandmarkMap, Pose2, wrap_angle};
 
@@ -537,4 +537,91 @@ fn large_associations_stay_within_their_node_bound_and_pair_everything() {
             .count();
         assert!(right >= 390, "{method:?}: {right} of 400 paired rightly");
     }
+}
+
+/// The sensor much sharper than the pose prior (issue 18): 5 cm and 0.01 rad against 0.7 m and
+/// 0.1 rad, a 4 m lattice seen to 9 m, ten scenes. Linearised at the believed pose the joint
+/// test fails many true hypotheses and JCBB leaves pairings out (114 of 162 right here);
+/// relinearized at each hypothesis' own estimate it keeps as many as gated nearest neighbour
+/// (152 and 151), none wrong. 95% gates leave out about 5% of true pairings by design (nearest
+/// neighbour's individual gate alone), so the share right is asserted at 90%.
+#[test]
+fn relinearized_jcbb_keeps_the_true_pairings_of_a_sharp_sensor() {
+    let model = FeatureModel::new(
+        LandmarkParams {
+            sigma_range: 0.05,
+            sigma_bearing: 0.01,
+            sigma_signature: 1.0,
+        },
+        Pose2::IDENTITY,
+    )
+    .unwrap();
+    let (sxy, st) = (0.7, 0.1);
+    let cov = Matrix3::from_diagonal(&Vector3::new(sxy * sxy, sxy * sxy, st * st));
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    let mut rng = StdRng::seed_from_u64(11);
+    let lattice: Vec<Landmark> = (0..100)
+        .map(|id| Landmark {
+            id,
+            x: (id % 10) as f64 * 4.0,
+            y: (id / 10) as f64 * 4.0,
+            signature: 0.0,
+        })
+        .collect();
+    let map = LandmarkMap::new(lattice).unwrap();
+    // Right pairings per joint test, and wrong ones; and nearest neighbour's right ones.
+    let (mut right, mut wrong, mut nn_right, mut total) = ([0usize; 2], [0usize; 2], 0, 0);
+    for _ in 0..10 {
+        let truth = Pose2::new(
+            rng.random_range(11.0..25.0),
+            rng.random_range(11.0..25.0),
+            rng.random_range(-PI..PI),
+        );
+        let seen = model.sample_measurements(&map, &truth, 2.0 * PI, 9.0, &mut rng);
+        let estimate = Pose2::new(
+            truth.x + sxy * normal.sample(&mut rng),
+            truth.y + sxy * normal.sample(&mut rng),
+            wrap_angle(truth.theta + st * normal.sample(&mut rng)),
+        );
+        let z: Vec<Measurement> = seen.iter().map(|(_, z)| *z).collect();
+        total += z.len();
+        let count = |a: &sensor_models_features::Association| {
+            let r = seen
+                .iter()
+                .zip(&a.correspondences)
+                .filter(|((id, _), got)| **got == Some(*id))
+                .count();
+            let w = seen
+                .iter()
+                .zip(&a.correspondences)
+                .filter(|((id, _), got)| got.is_some_and(|g| g != *id))
+                .count();
+            (r, w)
+        };
+        for (k, test) in [JointTest::Relinearized, JointTest::Linear]
+            .into_iter()
+            .enumerate()
+        {
+            let options = AssociationOptions::default()
+                .with_method(AssociationMethod::Jcbb)
+                .with_pose_covariance(cov)
+                .with_joint_test(test);
+            let (r, w) = count(&associate(&model, &map, &estimate, &z, &options));
+            right[k] += r;
+            wrong[k] += w;
+        }
+        let nn = AssociationOptions::default()
+            .with_method(AssociationMethod::NearestNeighbor)
+            .with_pose_covariance(cov);
+        nn_right += count(&associate(&model, &map, &estimate, &z, &nn)).0;
+    }
+    eprintln!(
+        "of {total}: relinearized {} right {} wrong, linear {} right {} wrong, nn {nn_right} right",
+        right[0], wrong[0], right[1], wrong[1]
+    );
+    assert!(total > 120, "{total} pairings");
+    assert_eq!(wrong[0], 0);
+    assert!(right[0] as f64 >= 0.9 * total as f64);
+    assert!(right[1] + 20 < right[0], "the linear test leaves more out");
+    assert!(right[0] >= nn_right);
 }

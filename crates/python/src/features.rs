@@ -9,7 +9,8 @@ use pyo3::prelude::*;
 use rand::SeedableRng;
 use sm::core::Pose2;
 use sm::features::{
-    AssociationMethod, AssociationOptions, FeatureModel as RustModel, LandmarkParams, Measurement,
+    AssociationMethod, AssociationOptions, FeatureModel as RustModel, JointTest, LandmarkParams,
+    Measurement,
 };
 use sm::maps::{Landmark, LandmarkMap as RustMap};
 
@@ -304,9 +305,10 @@ impl FeatureModel {
 /// ((3, 3), default zero: a known pose): `method` `"ml"` (maximum likelihood, never refuses),
 /// `"nn"` (gated nearest neighbour), `"gnn"` (global nearest neighbour, one-to-one) or
 /// `"jcbb"` (joint compatibility branch and bound), gates at `gate_probability` -> (M,) int64
-/// landmark ids, -1 for none.
+/// landmark ids, -1 for none. `joint_test`: JCBB's joint test at each hypothesis' own pose
+/// estimate (`"relinearized"`) or linearised at `pose` (`"linear"`).
 #[pyfunction]
-#[pyo3(signature = (model, map, pose, measurements, method = "jcbb", pose_covariance = None, gate_probability = 0.95))]
+#[pyo3(signature = (model, map, pose, measurements, method = "jcbb", pose_covariance = None, gate_probability = 0.95, joint_test = "relinearized"))]
 #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
 pub fn associate<'py>(
     py: Python<'py>,
@@ -317,8 +319,18 @@ pub fn associate<'py>(
     method: &str,
     pose_covariance: Option<PyReadonlyArray2<'py, f64>>,
     gate_probability: f64,
+    joint_test: &str,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let method: AssociationMethod = method.parse().map_err(value_error)?;
+    let joint_test = match joint_test {
+        "relinearized" => JointTest::Relinearized,
+        "linear" => JointTest::Linear,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "joint_test must be \"relinearized\" or \"linear\", got {other:?}"
+            )));
+        }
+    };
     if !(gate_probability > 0.0 && gate_probability < 1.0) {
         return Err(PyValueError::new_err(format!(
             "gate_probability must be in (0, 1), got {gate_probability}"
@@ -328,7 +340,8 @@ pub fn associate<'py>(
     let z = measurements_of(&measurements, "measurements")?;
     let mut options = AssociationOptions::default()
         .with_method(method)
-        .with_gate_probability(gate_probability);
+        .with_gate_probability(gate_probability)
+        .with_joint_test(joint_test);
     if let Some(c) = pose_covariance {
         let a = c.as_array();
         if a.shape() != [3, 3] {

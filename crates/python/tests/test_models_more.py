@@ -119,6 +119,10 @@ def test_every_association_method_recovers_the_true_pairings(method):
     cov = np.diag([0.01, 0.01, 0.001])
     found = sm.associate(model, lm, pose, z, method=method, pose_covariance=cov, gate_probability=0.99999)
     assert list(found) == [int(t) for t in truth]
+    found = sm.associate(model, lm, pose, z, method=method, pose_covariance=cov, gate_probability=0.99999, joint_test="linear")
+    assert list(found) == [int(t) for t in truth]
+    with pytest.raises(ValueError, match="joint_test"):
+        sm.associate(model, lm, pose, z, joint_test="psychic")
     with pytest.raises(ValueError, match="method"):
         sm.associate(model, lm, pose, z, method="psychic")
     with pytest.raises(ValueError, match="pose_covariance"):

@@ -7,7 +7,8 @@ use rand::SeedableRng;
 use serde_json::json;
 
 use sensor_models::features::{
-    AssociationMethod, AssociationOptions, FeatureModel, LandmarkParams, Measurement, associate,
+    AssociationMethod, AssociationOptions, FeatureModel, JointTest, LandmarkParams, Measurement,
+    associate,
 };
 use sensor_models::maps::{LandmarkMap, Pose2};
 
@@ -35,9 +36,13 @@ impl FeaturesCommand {
             FeaturesCommand::Likelihood(a) => {
                 likelihood(&a.inputs, &a.correspondences, a.output.json)
             }
-            FeaturesCommand::Associate(a) => {
-                associate_cmd(&a.inputs, a.method, a.pose_cov.as_deref(), a.output.json)
-            }
+            FeaturesCommand::Associate(a) => associate_cmd(
+                &a.inputs,
+                a.method,
+                a.pose_cov.as_deref(),
+                a.joint_test,
+                a.output.json,
+            ),
             FeaturesCommand::Extract(a) => extract_cmd(&a.scan, a.sigma_range, a.output.json),
             FeaturesCommand::SamplePose(a) => sample_pose(
                 &a.landmarks,
@@ -74,8 +79,21 @@ pub struct AssociateArgs {
     /// The pose covariance, nine numbers row-major (default 0: a known pose).
     #[arg(long, allow_hyphen_values = true)]
     pose_cov: Option<String>,
+    /// JCBB's joint test: relinearized (at each hypothesis' own pose estimate) or linear (at
+    /// the given pose, Neira & Tardos' original).
+    #[arg(long, value_enum, default_value = "relinearized")]
+    joint_test: JointTestArg,
     #[command(flatten)]
     output: JsonOutput,
+}
+
+/// `--joint-test`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum JointTestArg {
+    /// At each hypothesis' own pose estimate (Gauss-Newton with the pose prior).
+    Relinearized,
+    /// Linearised once at the given pose.
+    Linear,
 }
 
 /// `features extract --scan S`.
@@ -206,13 +224,19 @@ pub fn associate_cmd(
     inputs: &args::LandmarkInputs,
     method: AssociationMethod,
     pose_cov: Option<&str>,
+    joint_test: JointTestArg,
     json: bool,
 ) -> Result<(), CliError> {
     let pose = inputs.pose;
     let map = LandmarkMap::read(&inputs.landmarks)?;
     let z = measurements_of(&inputs.measurements)?;
     let model = model_of(&inputs.params)?;
-    let mut options = AssociationOptions::default().with_method(method);
+    let mut options = AssociationOptions::default()
+        .with_method(method)
+        .with_joint_test(match joint_test {
+            JointTestArg::Relinearized => JointTest::Relinearized,
+            JointTestArg::Linear => JointTest::Linear,
+        });
     if let Some(text) = pose_cov {
         let v = numbers("--pose-cov", text)?;
         if v.len() != 9 {
