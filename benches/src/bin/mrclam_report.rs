@@ -151,6 +151,14 @@ fn main() {
         "inliers (|dr| < 0.5 m, |db| < 0.3 rad): {} of {known}",
         dr.len()
     );
+    let with = |k: usize| groups.iter().filter(|(_, z)| z.len() == k).count();
+    println!(
+        "measurements per time: one {}, two {}, three or more {} (of {})",
+        with(1),
+        with(2),
+        groups.len() - with(1) - with(2),
+        groups.len()
+    );
     println!(
         "learned: sigma_range {sigma_r:.4} m (bias {bias_r:+.4}), sigma_bearing {sigma_b:.4} rad (bias {bias_b:+.4})"
     );
@@ -183,48 +191,161 @@ fn main() {
         );
     }
     // Association.
-    let normal = Normal::new(0.0, 1.0).expect("valid");
     println!("| pose | ml | nn | gnn | jcbb |");
     println!("|---|---|---|---|---|");
-    for (name, sxy, deg) in [
-        ("ground truth, P = 0", 0.0, 0.0),
-        ("truth + noise, 0.3 m / 5 deg, P known", 0.3, 5.0),
-    ] {
-        let st = f64::to_radians(deg);
-        let cov = Matrix3::from_diagonal(&Vector3::new(sxy * sxy, sxy * sxy, st * st));
-        let mut rng = StdRng::seed_from_u64(5);
-        let mut shares = Vec::new();
-        for method in [
-            AssociationMethod::MaximumLikelihood,
-            AssociationMethod::NearestNeighbor,
-            AssociationMethod::GlobalNearestNeighbor,
-            AssociationMethod::Jcbb,
-        ] {
-            let (mut right, mut total) = (0usize, 0usize);
-            for (pose, zs) in &groups {
-                let estimate = Pose2::new(
-                    pose.x + sxy * normal.sample(&mut rng),
-                    pose.y + sxy * normal.sample(&mut rng),
-                    pose.theta + st * normal.sample(&mut rng),
-                );
-                let z: Vec<Measurement> = zs.iter().map(|(_, z)| *z).collect();
-                let options = AssociationOptions::default()
-                    .with_method(method)
-                    .with_pose_covariance(cov);
-                let a = associate(&model, &map, &estimate, &z, &options);
-                for ((id, _), got) in zs.iter().zip(&a.correspondences) {
-                    total += 1;
-                    // Clutter is right when left out; a landmark when paired with itself.
-                    if *id == *got {
-                        right += 1;
-                    }
-                }
-            }
-            shares.push(100.0 * right as f64 / total as f64);
-        }
+    for (name, sxy, deg) in POSES {
+        let shares = association_shares(&model, &map, &groups, sxy, deg, 0.95);
         println!(
             "| {name} | {:.1}% | {:.1}% | {:.1}% | {:.1}% |",
             shares[0], shares[1], shares[2], shares[3]
         );
+    }
+    split_in_time(&map, &groups, &unit);
+}
+
+/// The two pose settings of the association tables.
+const POSES: [(&str, f64, f64); 2] = [
+    ("ground truth, P = 0", 0.0, 0.0),
+    ("truth + noise, 0.3 m / 5 deg, P known", 0.3, 5.0),
+];
+
+/// The share of measurements each method pairs right (ml, nn, gnn, jcbb; clutter is right when
+/// left out), from the truth perturbed by `sxy` metres and `deg` degrees (seeded), gates at
+/// `gate`.
+fn association_shares(
+    model: &FeatureModel,
+    map: &LandmarkMap,
+    groups: &[Group],
+    sxy: f64,
+    deg: f64,
+    gate: f64,
+) -> Vec<f64> {
+    let normal = Normal::new(0.0, 1.0).expect("valid");
+    let st = f64::to_radians(deg);
+    let cov = Matrix3::from_diagonal(&Vector3::new(sxy * sxy, sxy * sxy, st * st));
+    let mut rng = StdRng::seed_from_u64(5);
+    let mut shares = Vec::new();
+    for method in [
+        AssociationMethod::MaximumLikelihood,
+        AssociationMethod::NearestNeighbor,
+        AssociationMethod::GlobalNearestNeighbor,
+        AssociationMethod::Jcbb,
+    ] {
+        let (mut right, mut total) = (0usize, 0usize);
+        for (pose, zs) in groups {
+            let estimate = Pose2::new(
+                pose.x + sxy * normal.sample(&mut rng),
+                pose.y + sxy * normal.sample(&mut rng),
+                pose.theta + st * normal.sample(&mut rng),
+            );
+            let z: Vec<Measurement> = zs.iter().map(|(_, z)| *z).collect();
+            let options = AssociationOptions::default()
+                .with_method(method)
+                .with_pose_covariance(cov)
+                .with_gate_probability(gate);
+            let a = associate(model, map, &estimate, &z, &options);
+            for ((id, _), got) in zs.iter().zip(&a.correspondences) {
+                total += 1;
+                if *id == *got {
+                    right += 1;
+                }
+            }
+        }
+        shares.push(100.0 * right as f64 / total.max(1) as f64);
+    }
+    shares
+}
+
+/// Learned on the first half of the measurement times, scored on the second: the plain model,
+/// then with the learned bias, then with sigmas scaled so that the training pairings fill the
+/// gate's region as the model says they should (a calibrated gate), at 95% and 99.9% gates.
+fn split_in_time(map: &LandmarkMap, groups: &[Group], unit: &FeatureModel) {
+    let (train, test) = groups.split_at(groups.len() / 2);
+    let residuals = |bias: [f64; 2]| -> Vec<[f64; 2]> {
+        let mut out = Vec::new();
+        for (pose, zs) in train {
+            for (id, z) in zs {
+                if let Some(l) = id.and_then(|i| map.get(i)) {
+                    let v = unit.innovation(z, &unit.expected(pose, l));
+                    out.push([v[0] - bias[0], wrap_angle(v[1] - bias[1])]);
+                }
+            }
+        }
+        out
+    };
+    // Bias and spread from the training inliers (the tails would swamp a mean).
+    let inliers: Vec<[f64; 2]> = residuals([0.0, 0.0])
+        .into_iter()
+        .filter(|v| v[0].abs() < 0.5 && v[1].abs() < 0.3)
+        .collect();
+    let n = inliers.len() as f64;
+    let bias = [
+        inliers.iter().map(|v| v[0]).sum::<f64>() / n,
+        inliers.iter().map(|v| v[1]).sum::<f64>() / n,
+    ];
+    let sigma = [0, 1].map(|k| {
+        (inliers
+            .iter()
+            .map(|v| (v[k] - bias[k]).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    });
+    // The calibration scale for gate probability p: the factor on both sigmas that puts a
+    // share p of every training pairing (tails included) inside the chi-square region of p.
+    let scale_for = |p: f64| -> f64 {
+        let mut d2: Vec<f64> = residuals(bias)
+            .iter()
+            .map(|v| (v[0] / sigma[0]).powi(2) + (v[1] / sigma[1]).powi(2))
+            .collect();
+        d2.sort_by(f64::total_cmp);
+        let q = d2[((p * d2.len() as f64) as usize).min(d2.len() - 1)];
+        (q / chi_square_quantile(p, 2)).sqrt().max(1.0)
+    };
+    println!();
+    println!(
+        "time split: learned on {} measurement times, scored on the {} after them; bias {:+.4} m, {:+.4} rad; sigma {:.4} m, {:.4} rad",
+        train.len(),
+        test.len(),
+        bias[0],
+        bias[1],
+        sigma[0],
+        sigma[1]
+    );
+    println!("| model (learned on the first half) | gate | pose | ml | nn | gnn | jcbb |");
+    println!("|---|---|---|---|---|---|---|");
+    let params = |scale: f64| LandmarkParams {
+        sigma_range: scale * sigma[0],
+        sigma_bearing: scale * sigma[1],
+        sigma_signature: 1.0,
+    };
+    let plain = FeatureModel::new(params(1.0), Pose2::IDENTITY).expect("valid");
+    let biased = plain.with_bias(bias[0], bias[1]).expect("finite");
+    for gate in [0.95, 0.999] {
+        let scale = scale_for(gate);
+        let calibrated = FeatureModel::new(params(scale), Pose2::IDENTITY)
+            .expect("valid")
+            .with_bias(bias[0], bias[1])
+            .expect("finite");
+        for (name, model) in [
+            ("Gaussian".to_string(), &plain),
+            ("+ bias".to_string(), &biased),
+            (
+                format!("+ bias, sigmas x {scale:.2} (calibrated)"),
+                &calibrated,
+            ),
+        ] {
+            for (pose, sxy, deg) in POSES {
+                let s = association_shares(model, map, test, sxy, deg, gate);
+                println!(
+                    "| {name} | {:.1}% | {pose} | {:.1}% | {:.1}% | {:.1}% | {:.1}% |",
+                    100.0 * gate,
+                    s[0],
+                    s[1],
+                    s[2],
+                    s[3]
+                );
+            }
+        }
     }
 }

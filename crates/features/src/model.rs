@@ -89,6 +89,8 @@ impl LandmarkParams {
 pub struct FeatureModel {
     params: LandmarkParams,
     sensor_pose: Pose2,
+    /// A systematic error of the sensor, added to every expected range and bearing.
+    bias: [f64; 2],
 }
 
 /// `ln N(e; 0, sigma^2)`.
@@ -107,7 +109,28 @@ impl FeatureModel {
         Ok(Self {
             params,
             sensor_pose,
+            bias: [0.0, 0.0],
         })
+    }
+
+    /// The same model with a systematic sensor error: `range` metres and `bearing` radians
+    /// added to every expected measurement (Table 6.4's `z_hat` becomes `h(x, m) + b`), as
+    /// learned from residuals against ground truth (a camera's range estimate, say, reading 5.6
+    /// cm short). The Jacobians do not change. Departure from the book, which has no bias.
+    ///
+    /// # Errors
+    /// A bias that is not finite.
+    pub fn with_bias(mut self, range: f64, bearing: f64) -> Result<Self, FeatureError> {
+        for (field, v) in [("bias.range", range), ("bias.bearing", bearing)] {
+            sensor_models_core::InvalidValue::check_range(field, v, -1e6, 1e6)?;
+        }
+        self.bias = [range, bearing];
+        Ok(self)
+    }
+
+    /// The systematic error (range, bearing) added to every expected measurement.
+    pub fn bias(&self) -> [f64; 2] {
+        self.bias
     }
 
     /// The noise parameters.
@@ -125,8 +148,8 @@ impl FeatureModel {
         let s = pose.compose(&self.sensor_pose);
         let (dx, dy) = (landmark.x - s.x, landmark.y - s.y);
         Measurement {
-            range: dx.hypot(dy),
-            bearing: wrap_angle(dy.atan2(dx) - s.theta),
+            range: dx.hypot(dy) + self.bias[0],
+            bearing: wrap_angle(dy.atan2(dx) - s.theta + self.bias[1]),
             signature: landmark.signature,
         }
     }

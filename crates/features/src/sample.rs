@@ -11,9 +11,9 @@ impl FeatureModel {
     /// Table 6.5: a robot pose drawn from those consistent with measurement `z` of the known
     /// `landmark`: a uniform direction gamma from the landmark, a noisy range and bearing, the
     /// sensor at `m + r_hat (cos gamma, sin gamma)` facing `gamma + pi - phi_hat`, then the robot
-    /// pose that carries the sensor there. A noisy range that is not positive is drawn again
-    /// (the book's listing would place the sensor on the wrong side), at most 64 times: for a
-    /// measured range > 0 each draw is kept with probability above one half, so the bound is
+    /// pose that carries the sensor there (a model's bias is taken off the measurement first).
+    /// A noisy range that is not positive is drawn again (the book's listing would place the
+    /// sensor on the wrong side), at most 64 times: for a measured range > 0 each draw is kept with probability above one half, so the bound is
     /// never met in practice; for a measured range <= 0 (no sensor reports one; the CLI refuses
     /// it) the work stays bounded and the sensor lands next to the landmark.
     pub fn sample_pose<R: Rng + ?Sized>(
@@ -30,13 +30,13 @@ impl FeatureModel {
         let gamma: f64 = rng.random_range(0.0..std::f64::consts::TAU);
         let mut r_hat = -1.0;
         for _ in 0..64 {
-            r_hat = z.range + range_noise.sample(rng);
+            r_hat = z.range - self.bias()[0] + range_noise.sample(rng);
             if r_hat > 0.0 {
                 break;
             }
         }
         let r_hat = r_hat.max(f64::MIN_POSITIVE);
-        let phi_hat = z.bearing + bearing_noise.sample(rng);
+        let phi_hat = z.bearing - self.bias()[1] + bearing_noise.sample(rng);
         let sensor = Pose2::new(
             landmark.x + r_hat * gamma.cos(),
             landmark.y + r_hat * gamma.sin(),

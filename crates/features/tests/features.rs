@@ -625,3 +625,52 @@ fn relinearized_jcbb_keeps_the_true_pairings_of_a_sharp_sensor() {
     assert!(right[1] + 20 < right[0], "the linear test leaves more out");
     assert!(right[0] >= nn_right);
 }
+
+/// A bias moves every expected measurement by itself, leaves the Jacobians alone, and the
+/// samplers agree with it: measurements sampled with the bias score best under the biased
+/// model, and Table 6.5's poses drawn from a biased measurement sit at the unbiased range.
+#[test]
+fn a_sensor_bias_shifts_the_expected_measurement_and_the_samplers_follow() {
+    let plain = FeatureModel::new(params(), Pose2::IDENTITY).unwrap();
+    let biased = plain.with_bias(-0.056, 0.01).unwrap();
+    let l = Landmark {
+        id: 1,
+        x: 3.0,
+        y: 4.0,
+        signature: 0.2,
+    };
+    let pose = Pose2::new(0.0, 0.0, 0.3);
+    let (a, b) = (plain.expected(&pose, &l), biased.expected(&pose, &l));
+    assert!((b.range - a.range + 0.056).abs() < 1e-12);
+    assert!((wrap_angle(b.bearing - a.bearing) - 0.01).abs() < 1e-12);
+    assert_eq!(
+        plain.jacobian_pose(&pose, &l),
+        biased.jacobian_pose(&pose, &l)
+    );
+    let map = LandmarkMap::new(vec![l]).unwrap();
+    let mut rng = StdRng::seed_from_u64(8);
+    let (mut sum_r, mut ll_biased, mut ll_plain, n) = (0.0, 0.0, 0.0, 4000);
+    for _ in 0..n {
+        let (_, z) = biased.sample_measurements(&map, &pose, 2.0 * PI, 20.0, &mut rng)[0];
+        sum_r += z.range - a.range;
+        ll_biased += biased.log_likelihood(&z, &pose, &l);
+        ll_plain += plain.log_likelihood(&z, &pose, &l);
+    }
+    assert!(ll_biased > ll_plain, "{ll_biased} vs {ll_plain}");
+    // The mean range error is the bias (standard error 0.1 / sqrt(4000) = 0.0016 m).
+    assert!(
+        (sum_r / n as f64 + 0.056).abs() < 0.007,
+        "{}",
+        sum_r / n as f64
+    );
+    let z = biased.expected(&pose, &l);
+    let d: f64 = (0..2000)
+        .map(|_| {
+            let p = biased.sample_pose(&z, &l, &mut rng);
+            (l.x - p.x).hypot(l.y - p.y)
+        })
+        .sum::<f64>()
+        / 2000.0;
+    assert!((d - 5.0).abs() < 0.01, "{d}");
+    assert!(plain.with_bias(f64::NAN, 0.0).is_err());
+}
