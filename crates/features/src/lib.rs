@@ -14,7 +14,10 @@
 //!   geometric refinement, the diameter as signature) and line segments (split-and-merge), with
 //!   covariances.
 //! - [`associate`]: maximum likelihood, gated nearest neighbour, global nearest neighbour
-//!   (Hungarian), and JCBB with the joint test at every node.
+//!   (Hungarian), and JCBB with the joint test at every node (relinearized by default).
+//! - Partial sensors: [`RangeOnlyModel`] (radio and UWB beacons: a bias and an outlier
+//!   component, learned robustly by [`learn_range_only`]) and [`BearingOnlyModel`] (markers
+//!   seen by a camera), each with its likelihood, pose Jacobian and pose sampler.
 //!
 //! ## Example
 //! ```
@@ -38,18 +41,22 @@
 #![deny(missing_docs)]
 
 mod association;
+mod bearing_only;
 mod chi2;
 mod error;
 mod extract;
 mod jcbb;
 mod model;
+mod range_only;
 mod relinearize;
 mod sample;
 
 pub use association::{Association, AssociationMethod, AssociationOptions, JointTest, associate};
+pub use bearing_only::BearingOnlyModel;
 pub use chi2::{chi_square_cdf, chi_square_quantile};
 pub use error::FeatureError;
 pub use extract::{
     CircleLandmark, ExtractOptions, Extracted, LineSegment, ScanPoints, extract, segments,
 };
 pub use model::{FeatureModel, LandmarkParams, Measurement, mahalanobis_squared};
+pub use range_only::{RangeOnlyFit, RangeOnlyModel, RangeOnlyParams, learn_range_only};

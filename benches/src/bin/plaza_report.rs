@@ -1,0 +1,189 @@
+//! The range-only model on real data: CMU's Plaza 2 (UWB beacons, RTK-GPS ground truth;
+//! `shared/data/landmarks/plaza2/`). Residuals `range - |beacon - pose|` at the interpolated
+//! true pose; the robust fit (`learn_range_only`: a Gaussian with a bias plus uniform outliers)
+//! learned on the first half in time and scored on the second, against a plain Gaussian (mean
+//! and standard deviation) learned on the same half:
+//! `cargo run --release -p sensor-models-benches --bin plaza_report [DIR]`.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use sensor_models::features::{RangeOnlyModel, RangeOnlyParams, learn_range_only};
+use sensor_models::maps::{Landmark, Pose2, wrap_angle};
+
+fn rows(path: &Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
+        eprintln!("{}: {e}", path.display());
+        std::process::exit(2)
+    });
+    text.lines()
+        .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            l.split_whitespace()
+                .filter_map(|v| v.parse().ok())
+                .collect()
+        })
+        .collect()
+}
+
+/// The normal quantile `z` with `P(|N(0, 1)| < z) = p`, by bisection on erf-free series:
+/// the shares below are 0.5, 0.9, 0.95, 0.99 and their quantiles are tabulated.
+const CENTRAL: [(f64, f64); 4] = [
+    (0.5, 0.674_49),
+    (0.9, 1.644_85),
+    (0.95, 1.959_96),
+    (0.99, 2.575_83),
+];
+
+fn main() {
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| sensor_models_benches::data_dir().join("landmarks/plaza2"));
+    let beacons: HashMap<u32, Landmark> = rows(&dir.join("Plaza2_TL.txt"))
+        .into_iter()
+        .map(|r| {
+            let id = r[0] as u32;
+            (
+                id,
+                Landmark {
+                    id,
+                    x: r[1],
+                    y: r[2],
+                    signature: 0.0,
+                },
+            )
+        })
+        .collect();
+    let truth = rows(&dir.join("Plaza2_GT.txt"));
+    let pose_at = |t: f64| -> Option<Pose2> {
+        let i = truth.partition_point(|r| r[0] < t);
+        if i == 0 || i >= truth.len() {
+            return None;
+        }
+        let (a, b) = (&truth[i - 1], &truth[i]);
+        let f = (t - a[0]) / (b[0] - a[0]).max(1e-9);
+        Some(Pose2::new(
+            a[1] + f * (b[1] - a[1]),
+            a[2] + f * (b[2] - a[2]),
+            wrap_angle(a[3] + f * wrap_angle(b[3] - a[3])),
+        ))
+    };
+    let unit = RangeOnlyModel::new(
+        RangeOnlyParams {
+            sigma_range: 1.0,
+            bias: 0.0,
+            outlier: 0.0,
+            max_range: 1e6,
+        },
+        Pose2::IDENTITY,
+    )
+    .expect("valid");
+    // (time, beacon, residual)
+    let mut data: Vec<(f64, u32, f64)> = Vec::new();
+    for r in rows(&dir.join("Plaza2_TD.txt")) {
+        let (t, beacon, range) = (r[0], r[2] as u32, r[3]);
+        let (Some(pose), Some(l)) = (pose_at(t), beacons.get(&beacon)) else {
+            continue;
+        };
+        data.push((t, beacon, range - unit.expected(&pose, l)));
+    }
+    data.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (train, test) = data.split_at(data.len() / 2);
+    println!(
+        "Plaza 2: {} ranges to {} beacons at the interpolated RTK-GPS pose; learned on the first {} (to t = {:.0} s), scored on the {} after",
+        data.len(),
+        beacons.len(),
+        train.len(),
+        train.last().map_or(0.0, |d| d.0),
+        test.len()
+    );
+    let mut ids: Vec<u32> = beacons.keys().copied().collect();
+    ids.sort_unstable();
+    println!(
+        "| beacon | ranges (train / test) | robust fit: bias | sigma | outliers | plain Gaussian: mean | sd | test mean ln p: robust | plain | median residual (test) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let mut all_rows = Vec::new();
+    for who in ids.iter().map(|&i| Some(i)).chain([None]) {
+        let pick = |set: &[(f64, u32, f64)]| -> Vec<f64> {
+            set.iter()
+                .filter(|d| who.is_none_or(|w| d.1 == w))
+                .map(|d| d.2)
+                .collect()
+        };
+        let (tr, te) = (pick(train), pick(test));
+        if tr.len() < 10 || te.is_empty() {
+            continue;
+        }
+        let fit = learn_range_only(&tr).expect("enough residuals");
+        let n = tr.len() as f64;
+        let mean = tr.iter().sum::<f64>() / n;
+        let sd = (tr.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+        let (lo, hi) = tr
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        // The mixture's outlier uniform spans the training residuals' range.
+        let span = hi - lo;
+        let ln_robust = |v: f64| -> f64 {
+            let g = (1.0 - fit.outlier) * (-0.5 * ((v - fit.bias) / fit.sigma_range).powi(2)).exp()
+                / (fit.sigma_range * (2.0 * std::f64::consts::PI).sqrt());
+            let u = if (lo..=hi).contains(&v) {
+                fit.outlier / span
+            } else {
+                0.0
+            };
+            (g + u).max(1e-300).ln()
+        };
+        let ln_plain = |v: f64| -> f64 {
+            -0.5 * ((v - mean) / sd).powi(2) - (sd * (2.0 * std::f64::consts::PI).sqrt()).ln()
+        };
+        let m = te.len() as f64;
+        let mut sorted = te.clone();
+        sorted.sort_by(f64::total_cmp);
+        println!(
+            "| {} | {} / {} | {:+.3} m | {:.3} m | {:.1}% | {:+.3} m | {:.3} m | {:.3} | {:.3} | {:+.3} m |",
+            who.map_or("all".to_string(), |w| w.to_string()),
+            tr.len(),
+            te.len(),
+            fit.bias,
+            fit.sigma_range,
+            100.0 * fit.outlier,
+            mean,
+            sd,
+            te.iter().map(|&v| ln_robust(v)).sum::<f64>() / m,
+            te.iter().map(|&v| ln_plain(v)).sum::<f64>() / m,
+            sorted[sorted.len() / 2]
+        );
+        all_rows.push((who, fit, te, mean, sd, lo, hi));
+    }
+    // Calibration on the test half (all beacons): the share of test residuals inside the
+    // central intervals of each model, against what each model predicts for that interval.
+    if let Some((_, fit, te, mean, sd, lo, hi)) = all_rows.iter().find(|r| r.0.is_none()) {
+        println!();
+        println!(
+            "| interval (all beacons, test half) | robust: observed | robust: predicted | plain: observed | plain: predicted |"
+        );
+        println!("|---|---|---|---|---|");
+        let share = |c: f64, half: f64| {
+            te.iter().filter(|&&v| (v - c).abs() <= half).count() as f64 / te.len() as f64
+        };
+        for (p, z) in CENTRAL {
+            let hw = z * fit.sigma_range;
+            // The mixture's mass inside bias +- hw: the Gaussian's p, and the uniform's overlap.
+            let overlap =
+                ((fit.bias + hw).min(*hi) - (fit.bias - hw).max(*lo)).max(0.0) / (hi - lo);
+            let predicted = (1.0 - fit.outlier) * p + fit.outlier * overlap;
+            println!(
+                "| central {:.0}% of the Gaussian | {:.1}% | {:.1}% | {:.1}% | {:.0}% |",
+                100.0 * p,
+                100.0 * share(fit.bias, hw),
+                100.0 * predicted,
+                100.0 * share(*mean, z * sd),
+                100.0 * p
+            );
+        }
+    }
+}
