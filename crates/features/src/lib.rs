@@ -18,6 +18,8 @@
 //! - Partial sensors: [`RangeOnlyModel`] (radio and UWB beacons: a bias and an outlier
 //!   component, learned robustly by [`learn_range_only`]) and [`BearingOnlyModel`] (markers
 //!   seen by a camera), each with its likelihood, pose Jacobian and pose sampler.
+//! - Lines as landmarks: [`LineModel`] (a wall's expected `(rho, alpha)` from a pose, its
+//!   Jacobian, the likelihood of an extracted segment) and [`associate_lines`].
 //!
 //! ## Example
 //! ```
@@ -46,6 +48,7 @@ mod chi2;
 mod error;
 mod extract;
 mod jcbb;
+mod lines;
 mod model;
 mod range_only;
 mod relinearize;
@@ -58,5 +61,6 @@ pub use error::FeatureError;
 pub use extract::{
     CircleLandmark, ExtractOptions, Extracted, LineSegment, ScanPoints, extract, segments,
 };
+pub use lines::{LineMeasurement, LineModel, associate_lines};
 pub use model::{FeatureModel, LandmarkParams, Measurement, mahalanobis_squared};
 pub use range_only::{RangeOnlyFit, RangeOnlyModel, RangeOnlyParams, learn_range_only};

@@ -1,4 +1,4 @@
-//! Point landmarks with signatures: [`LandmarkMap`].
+//! Point landmarks with signatures, and line landmarks (walls): [`LandmarkMap`].
 
 use std::path::Path;
 
@@ -21,9 +21,41 @@ pub struct Landmark {
     pub signature: f64,
 }
 
-/// A feature map: the landmarks `m` of the book's Table 6.4.
+/// A line landmark (a wall): the world-frame line `x cos alpha + y sin alpha = rho`, `rho >= 0`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LineLandmark {
+    /// The line's id (unique among the map's lines).
+    pub id: u32,
+    /// Distance of the line from the world origin, metres (not negative).
+    pub rho: f64,
+    /// Direction of the line's normal, radians.
+    pub alpha: f64,
+}
+
+impl LineLandmark {
+    /// The line through two points (`None` if they coincide), in the `rho >= 0` form.
+    pub fn through(id: u32, a: [f64; 2], b: [f64; 2]) -> Option<Self> {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len = dx.hypot(dy);
+        if !(len > 0.0 && len.is_finite()) {
+            return None;
+        }
+        let (nx, ny) = (-dy / len, dx / len);
+        let rho = nx * a[0] + ny * a[1];
+        let (rho, alpha) = if rho < 0.0 {
+            (-rho, (-ny).atan2(-nx))
+        } else {
+            (rho, ny.atan2(nx))
+        };
+        Some(Self { id, rho, alpha })
+    }
+}
+
+/// A feature map: the landmarks `m` of the book's Table 6.4, and line landmarks.
 ///
-/// Stored as JSON `{"landmarks": [{"id", "x", "y", "signature"}, ...]}`.
+/// Stored as JSON `{"landmarks": [{"id", "x", "y", "signature"}, ...], "lines": [{"id", "rho",
+/// "alpha"}, ...]}` (`lines` optional).
 ///
 /// ```
 /// use sensor_models_maps::{Landmark, LandmarkMap};
@@ -36,12 +68,16 @@ pub struct Landmark {
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct LandmarkMap {
     landmarks: Vec<Landmark>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    lines: Vec<LineLandmark>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct LandmarkFile {
     landmarks: Vec<Landmark>,
+    #[serde(default)]
+    lines: Vec<LineLandmark>,
 }
 
 impl LandmarkMap {
@@ -75,7 +111,61 @@ impl LandmarkMap {
                 });
             }
         }
-        Ok(Self { landmarks })
+        Ok(Self {
+            landmarks,
+            lines: Vec::new(),
+        })
+    }
+
+    /// The same map with line landmarks; ids must be unique among the lines, `rho` finite and
+    /// not negative, `alpha` finite.
+    ///
+    /// # Errors
+    /// A duplicate id or a bad value, named.
+    pub fn with_lines(self, lines: Vec<LineLandmark>) -> Result<Self, MapError> {
+        self.with_lines_from(lines, &memory_path())
+    }
+
+    fn with_lines_from(mut self, lines: Vec<LineLandmark>, path: &Path) -> Result<Self, MapError> {
+        let mut ids = std::collections::HashSet::new();
+        for (i, l) in lines.iter().enumerate() {
+            let bad = |field: &str, value: String, reason: &str| MapError::InvalidField {
+                path: path.to_path_buf(),
+                field: format!("lines[{i}].{field}"),
+                value,
+                reason: reason.into(),
+            };
+            if !(l.rho.is_finite() && l.rho >= 0.0) {
+                return Err(bad(
+                    "rho",
+                    l.rho.to_string(),
+                    "must be finite and not negative",
+                ));
+            }
+            if !l.alpha.is_finite() {
+                return Err(bad("alpha", l.alpha.to_string(), "must be a finite number"));
+            }
+            if !ids.insert(l.id) {
+                return Err(bad(
+                    "id",
+                    l.id.to_string(),
+                    "ids must be unique among the lines",
+                ));
+            }
+        }
+        self.lines = lines;
+        Ok(self)
+    }
+
+    /// The line landmarks, in file order.
+    #[inline]
+    pub fn lines(&self) -> &[LineLandmark] {
+        &self.lines
+    }
+
+    /// The line with an id.
+    pub fn line(&self, id: u32) -> Option<&LineLandmark> {
+        self.lines.iter().find(|l| l.id == id)
     }
 
     /// The landmarks, in file order.
@@ -120,7 +210,7 @@ impl LandmarkMap {
             format: "JSON",
             message: e.to_string(),
         })?;
-        Self::validated(file.landmarks, path)
+        Self::validated(file.landmarks, path)?.with_lines_from(file.lines, path)
     }
 
     /// Reads a landmarks JSON file.

@@ -56,7 +56,7 @@ pub use fields::LoadOptions;
 pub use grid::{DEFAULT_MAX_CELLS, GeometryError, GridGeometry, MAX_RESOLUTION, MIN_RESOLUTION};
 pub use io::{load_map, save_map};
 pub use json::{map_json_string, parse_map_json};
-pub use landmarks::{Landmark, LandmarkMap};
+pub use landmarks::{Landmark, LandmarkMap, LineLandmark};
 pub use occupancy::{
     CellCounts, CellState, FREE, OCCUPIED, OCCUPIED_THRESHOLD, OccupancyGrid, UNKNOWN,
 };
