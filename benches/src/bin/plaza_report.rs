@@ -79,15 +79,18 @@ fn main() {
         Pose2::IDENTITY,
     )
     .expect("valid");
-    // (time, beacon, residual)
+    // (time, beacon, residual), and (time, beacon, range, pose) for association.
     let mut data: Vec<(f64, u32, f64)> = Vec::new();
+    let mut readings: Vec<(f64, u32, f64, Pose2)> = Vec::new();
     for r in rows(&dir.join("Plaza2_TD.txt")) {
         let (t, beacon, range) = (r[0], r[2] as u32, r[3]);
         let (Some(pose), Some(l)) = (pose_at(t), beacons.get(&beacon)) else {
             continue;
         };
         data.push((t, beacon, range - unit.expected(&pose, l)));
+        readings.push((t, beacon, range, pose));
     }
+    readings.sort_by(|a, b| a.0.total_cmp(&b.0));
     data.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (train, test) = data.split_at(data.len() / 2);
     println!(
@@ -158,6 +161,62 @@ fn main() {
             sorted[sorted.len() / 2]
         );
         all_rows.push((who, fit, te, mean, sd, lo, hi));
+    }
+    // Association on the test half: which beacon answered, from the true pose (P = 0) and
+    // from it perturbed by 1 m (P known), gated nearest neighbour at 99%.
+    if let Some((_, fit, ..)) = all_rows.iter().find(|r| r.0.is_none()) {
+        let landmarks: Vec<Landmark> = ids.iter().map(|i| beacons[i]).collect();
+        let test_readings = &readings[readings.len() / 2..];
+        println!();
+        println!(
+            "| association (test half, gated NN at 99%) | no bias (sigma: the training sd) | robust fit (bias, sigma) |"
+        );
+        println!("|---|---|---|");
+        let n = readings.len() as f64;
+        let train_res: Vec<f64> = data[..data.len() / 2].iter().map(|d| d.2).collect();
+        let mean = train_res.iter().sum::<f64>() / (n / 2.0);
+        let sd = (train_res.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n / 2.0)).sqrt();
+        let model = |bias: f64, sigma: f64| {
+            RangeOnlyModel::new(
+                RangeOnlyParams {
+                    sigma_range: sigma,
+                    bias,
+                    outlier: 0.0,
+                    max_range: 1e6,
+                },
+                Pose2::IDENTITY,
+            )
+            .expect("valid")
+        };
+        let (plain, robust) = (model(0.0, sd), model(fit.bias, fit.sigma_range));
+        for (name, sxy) in [
+            ("true pose, P = 0", 0.0f64),
+            ("1 m position error, P known", 1.0),
+        ] {
+            let cov = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
+                sxy * sxy,
+                sxy * sxy,
+                0.01,
+            ));
+            let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(3);
+            let mut shares = Vec::new();
+            for m in [&plain, &robust] {
+                let mut right = 0;
+                for (_, beacon, range, pose) in test_readings {
+                    let off = if sxy > 0.0 {
+                        use rand::RngExt;
+                        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                        Pose2::new(pose.x + sxy * a.cos(), pose.y + sxy * a.sin(), pose.theta)
+                    } else {
+                        *pose
+                    };
+                    let got = m.associate(&landmarks, &off, &cov, &[*range], 0.99);
+                    right += usize::from(got[0] == Some(*beacon));
+                }
+                shares.push(100.0 * right as f64 / test_readings.len() as f64);
+            }
+            println!("| {name} | {:.1}% | {:.1}% |", shares[0], shares[1]);
+        }
     }
     // Calibration on the test half (all beacons): the share of test residuals inside the
     // central intervals of each model, against what each model predicts for that interval.

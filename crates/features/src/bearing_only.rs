@@ -110,3 +110,36 @@ impl BearingOnlyModel {
         (sensor * self.sensor_pose.inverse()).wrapped()
     }
 }
+
+impl BearingOnlyModel {
+    /// Which landmark each bearing saw from `pose` with covariance `pose_cov`: the landmark of
+    /// smallest wrapped `e^2 / s`, `s = J P J^T + sigma^2`, inside the 1-degree-of-freedom
+    /// chi-square gate of `gate_probability`, or none (gated nearest neighbour).
+    pub fn associate(
+        &self,
+        landmarks: &[Landmark],
+        pose: &Pose2,
+        pose_cov: &nalgebra::Matrix3<f64>,
+        bearings: &[f64],
+        gate_probability: f64,
+    ) -> Vec<Option<u32>> {
+        let gate = crate::chi2::chi_square_quantile(gate_probability, 1);
+        let sigma2 = self.sigma_bearing * self.sigma_bearing;
+        bearings
+            .iter()
+            .map(|&z| {
+                landmarks
+                    .iter()
+                    .filter_map(|l| {
+                        let e = wrap_angle(z - self.expected(pose, l));
+                        let j = nalgebra::Vector3::from(self.jacobian_pose(pose, l));
+                        let s = j.dot(&(pose_cov * j)) + sigma2;
+                        let d2 = e * e / s;
+                        (d2.is_finite() && d2 <= gate).then_some((l.id, d2))
+                    })
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(id, _)| id)
+            })
+            .collect()
+    }
+}

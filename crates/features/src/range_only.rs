@@ -221,3 +221,38 @@ pub fn learn_range_only(residuals: &[f64]) -> Result<RangeOnlyFit, FeatureError>
         iterations,
     })
 }
+
+impl RangeOnlyModel {
+    /// Which beacon each range came from, seen from `pose` with covariance `pose_cov`: the
+    /// beacon of smallest `(z - r - bias)^2 / s` with `s = J P J^T + sigma^2`, inside the
+    /// 1-degree-of-freedom chi-square gate of `gate_probability`, or none (gated nearest
+    /// neighbour; a range says little, so with several beacons at similar distances it can
+    /// only be as good as the pose).
+    pub fn associate(
+        &self,
+        beacons: &[Landmark],
+        pose: &Pose2,
+        pose_cov: &nalgebra::Matrix3<f64>,
+        ranges: &[f64],
+        gate_probability: f64,
+    ) -> Vec<Option<u32>> {
+        let gate = crate::chi2::chi_square_quantile(gate_probability, 1);
+        let sigma2 = self.params.sigma_range * self.params.sigma_range;
+        ranges
+            .iter()
+            .map(|&z| {
+                beacons
+                    .iter()
+                    .filter_map(|b| {
+                        let e = z - self.expected(pose, b) - self.params.bias;
+                        let j = nalgebra::Vector3::from(self.jacobian_pose(pose, b));
+                        let s = j.dot(&(pose_cov * j)) + sigma2;
+                        let d2 = e * e / s;
+                        (d2.is_finite() && d2 <= gate).then_some((b.id, d2))
+                    })
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(id, _)| id)
+            })
+            .collect()
+    }
+}

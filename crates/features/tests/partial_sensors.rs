@@ -155,3 +155,74 @@ fn the_robust_fit_recovers_bias_spread_and_outliers() {
     assert!(learn_range_only(&[1.0; 5]).is_err());
     assert!(learn_range_only(&[1.0; 50]).is_err());
 }
+
+#[test]
+fn range_and_bearing_association_finds_the_beacons_that_answered() {
+    let beacons: Vec<Landmark> = [(0.0, 0.0), (30.0, 0.0), (0.0, 30.0), (30.0, 30.0)]
+        .iter()
+        .enumerate()
+        .map(|(id, &(x, y))| Landmark {
+            id: id as u32,
+            x,
+            y,
+            signature: 0.0,
+        })
+        .collect();
+    let ranges = RangeOnlyModel::new(
+        RangeOnlyParams {
+            sigma_range: 0.3,
+            bias: 1.0,
+            outlier: 0.0,
+            max_range: 100.0,
+        },
+        Pose2::IDENTITY,
+    )
+    .unwrap();
+    let bearings = BearingOnlyModel::new(0.02, Pose2::IDENTITY).unwrap();
+    let mut rng = StdRng::seed_from_u64(9);
+    let rn = Normal::new(0.0, 0.3).unwrap();
+    let bn = Normal::new(0.0, 0.02).unwrap();
+    let cov = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(0.04, 0.04, 0.001));
+    let (mut right_r, mut right_b, mut total) = (0, 0, 0);
+    for _ in 0..200 {
+        let pose = Pose2::new(
+            rng.random_range(5.0..12.0),
+            rng.random_range(5.0..12.0),
+            rng.random_range(-3.0..3.0),
+        );
+        let z_r: Vec<f64> = beacons
+            .iter()
+            .map(|b| ranges.expected(&pose, b) + 1.0 + rn.sample(&mut rng))
+            .collect();
+        let z_b: Vec<f64> = beacons
+            .iter()
+            .map(|b| wrap_angle(bearings.expected(&pose, b) + bn.sample(&mut rng)))
+            .collect();
+        let got_r = ranges.associate(&beacons, &pose, &cov, &z_r, 0.99);
+        let got_b = bearings.associate(&beacons, &pose, &cov, &z_b, 0.99);
+        for (k, b) in beacons.iter().enumerate() {
+            total += 1;
+            right_r += usize::from(got_r[k] == Some(b.id));
+            right_b += usize::from(got_b[k] == Some(b.id));
+        }
+    }
+    // The robot stays nearer the first beacon than the others, and the bearings are tens of
+    // degrees apart: almost every reading finds its own beacon (the 99% gate loses about 1%).
+    assert!(right_r as f64 > 0.9 * total as f64, "{right_r} of {total}");
+    assert!(right_b as f64 > 0.97 * total as f64, "{right_b} of {total}");
+    // Without the bias the ranges fall outside their gate far more often.
+    let unbiased = RangeOnlyModel::new(
+        RangeOnlyParams {
+            bias: 0.0,
+            ..*ranges.params()
+        },
+        Pose2::IDENTITY,
+    )
+    .unwrap();
+    let z: Vec<f64> = beacons
+        .iter()
+        .map(|b| ranges.expected(&Pose2::new(8.0, 8.0, 0.0), b) + 1.0)
+        .collect();
+    let got = unbiased.associate(&beacons, &Pose2::new(8.0, 8.0, 0.0), &cov, &z, 0.99);
+    assert!(got.iter().filter(|g| g.is_none()).count() >= 2, "{got:?}");
+}
