@@ -95,6 +95,7 @@ pub async fn info(State(app): State<Arc<App>>) -> Json<Value> {
         "limits": {
             "density_points": limits::DENSITY_POINTS, "scan_beams": limits::SCAN_BEAMS,
             "grid_cells": limits::GRID_CELLS, "headings": limits::HEADINGS,
+            "heatmap_poses": limits::HEATMAP_POSES,
             "heatmap_beam_evaluations": limits::HEATMAP_BEAM_EVALUATIONS,
             "measurements": limits::MEASUREMENTS, "particles": limits::PARTICLES,
             "max_range": limits::MAX_RANGE,

@@ -263,6 +263,12 @@ pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Va
                 app.grid.state_at_world(x, y) == Some(CellState::Free)
             })
             .collect();
+        check_count(
+            "positions x headings",
+            free.len() * headings,
+            0,
+            limits::HEATMAP_POSES,
+        )?;
         let poses: Vec<Pose2> = free
             .iter()
             .flat_map(|&i| {

@@ -8,6 +8,8 @@ pub const SCAN_BEAMS: usize = 1440;
 pub const GRID_CELLS: usize = 250_000;
 /// Headings tried per heat-map position.
 pub const HEADINGS: usize = 72;
+/// Poses of one heat map (free positions x headings), checked before any is made.
+pub const HEATMAP_POSES: usize = 2_000_000;
 /// Beam evaluations of one heat map (positions x headings x beams scored).
 pub const HEATMAP_BEAM_EVALUATIONS: usize = 40_000_000;
 /// Landmark measurements of one association request.

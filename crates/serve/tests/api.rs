@@ -165,7 +165,17 @@ fn bad_requests_get_a_4xx_and_one_line() {
                 "scan": {"angle_min": -3.0, "angle_increment": 0.004, "ranges": ranges, "max_range": 10.0}}),
         413,
     );
-    one_line(&v, "positions x headings x beams");
+    one_line(&v, "positions x headings");
+    // One beam, but every cell at 72 headings: refused on the poses alone.
+    let v = post_json(
+        s.addr,
+        "/api/heatmap",
+        &json!({"model": "likelihood-field", "cell": 0.05, "headings": 72,
+                "field_params": {"z_hit": 0.9, "z_rand": 0.1, "sigma_hit": 0.2, "max_range": 10.0},
+                "scan": {"angle_min": 0.0, "angle_increment": 0.1, "ranges": [5.0], "max_range": 10.0}}),
+        413,
+    );
+    one_line(&v, "positions x headings");
     let v = post_json(
         s.addr,
         "/api/localize",
