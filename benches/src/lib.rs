@@ -245,3 +245,21 @@ pub fn random_boxes_map(n: usize, seed: u64) -> OccupancyGrid {
     }
     grid
 }
+
+/// The numbers of a whitespace-separated text table (MRCLAM's and Plaza's `.dat` / `.txt`
+/// files), one row per line, `#` comments and blank lines skipped; exits 2 naming the file if
+/// it cannot be read (the report binaries' input).
+pub fn number_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
+        eprintln!("{}: {e}", path.display());
+        std::process::exit(2)
+    });
+    text.lines()
+        .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            l.split_whitespace()
+                .filter_map(|v| v.parse().ok())
+                .collect()
+        })
+        .collect()
+}

@@ -20,19 +20,8 @@ use sensor_models::maps::{Landmark, LandmarkMap, Pose2, wrap_angle};
 /// The measurements taken at one time: the robot's true pose, and (subject or clutter, z).
 type Group = (Pose2, Vec<(Option<u32>, Measurement)>);
 
-fn rows(path: &PathBuf) -> Vec<Vec<f64>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
-        eprintln!("{}: {e}", path.display());
-        std::process::exit(2)
-    });
-    text.lines()
-        .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
-        .map(|l| {
-            l.split_whitespace()
-                .filter_map(|v| v.parse().ok())
-                .collect()
-        })
-        .collect()
+fn rows(path: &std::path::Path) -> Vec<Vec<f64>> {
+    sensor_models_benches::number_rows(path)
 }
 
 fn main() {

@@ -6,24 +6,13 @@
 //! `cargo run --release -p sensor-models-benches --bin plaza_report [DIR]`.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use sensor_models::features::{RangeOnlyModel, RangeOnlyParams, learn_range_only};
 use sensor_models::maps::{Landmark, Pose2, wrap_angle};
 
-fn rows(path: &Path) -> Vec<Vec<f64>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
-        eprintln!("{}: {e}", path.display());
-        std::process::exit(2)
-    });
-    text.lines()
-        .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
-        .map(|l| {
-            l.split_whitespace()
-                .filter_map(|v| v.parse().ok())
-                .collect()
-        })
-        .collect()
+fn rows(path: &std::path::Path) -> Vec<Vec<f64>> {
+    sensor_models_benches::number_rows(path)
 }
 
 /// The normal quantile `z` with `P(|N(0, 1)| < z) = p`, by bisection on erf-free series:

@@ -128,7 +128,17 @@ mod tests {
     use super::*;
     use crate::model::LandmarkParams;
 
-    fn setup() -> (FeatureModel, Vec<Landmark>, Pose2) {
+    /// The model, four landmarks, the true pose, its noiseless measurements, and a prior 0.5 m,
+    /// 0.5 m and 0.1 rad off with a 0.7 m / 0.1 rad covariance.
+    #[allow(clippy::type_complexity)] // a test fixture's parts
+    fn setup() -> (
+        FeatureModel,
+        Vec<Landmark>,
+        Pose2,
+        Vec<Measurement>,
+        Pose2,
+        Matrix3<f64>,
+    ) {
         let model = FeatureModel::new(
             LandmarkParams {
                 sigma_range: 0.05,
@@ -148,7 +158,14 @@ mod tests {
                 signature: 0.0,
             })
             .collect();
-        (model, landmarks, Pose2::new(0.3, -0.2, 0.4))
+        let truth = Pose2::new(0.3, -0.2, 0.4);
+        let z: Vec<Measurement> = landmarks
+            .iter()
+            .map(|l| model.expected(&truth, l))
+            .collect();
+        let prior = Pose2::new(truth.x + 0.5, truth.y - 0.5, truth.theta + 0.1);
+        let p = Matrix3::from_diagonal(&Vector3::new(0.49, 0.49, 0.01));
+        (model, landmarks, truth, z, prior, p)
     }
 
     /// With the noiseless measurements of the true pose and a prior 0.7 m and 0.1 rad off,
@@ -156,13 +173,7 @@ mod tests {
     /// minimum: no pose on a fine grid around it scores lower (brute force).
     #[test]
     fn gauss_newton_finds_the_minimum_that_brute_force_finds() {
-        let (model, landmarks, truth) = setup();
-        let z: Vec<Measurement> = landmarks
-            .iter()
-            .map(|l| model.expected(&truth, l))
-            .collect();
-        let prior = Pose2::new(truth.x + 0.5, truth.y - 0.5, truth.theta + 0.1);
-        let p = Matrix3::from_diagonal(&Vector3::new(0.49, 0.49, 0.01));
+        let (model, landmarks, truth, z, prior, p) = setup();
         let q_inv = model.params().noise().try_inverse().unwrap();
         let r = Relinearized::new(&model, &z, &landmarks, prior, &p, q_inv).unwrap();
         let pairs: Vec<(usize, usize)> = (0..4).map(|i| (i, i)).collect();
@@ -195,13 +206,7 @@ mod tests {
     /// relinearized one (the dense `nu^T S^-1 nu` of the stacked system against `min J`).
     #[test]
     fn the_relinearized_distance_is_far_below_the_linear_one() {
-        let (model, landmarks, truth) = setup();
-        let z: Vec<Measurement> = landmarks
-            .iter()
-            .map(|l| model.expected(&truth, l))
-            .collect();
-        let prior = Pose2::new(truth.x + 0.5, truth.y - 0.5, truth.theta + 0.1);
-        let p = Matrix3::from_diagonal(&Vector3::new(0.49, 0.49, 0.01));
+        let (model, landmarks, _, z, prior, p) = setup();
         let q = model.params().noise();
         let q_inv = q.try_inverse().unwrap();
         // The dense linear test: nu^T S^-1 nu with S = H P H^T + Q stacked.

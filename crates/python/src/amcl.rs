@@ -5,18 +5,14 @@
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use sm::core::{Pose2, ScanModel};
+use sm::core::Pose2;
 use sm::likelihood_field::{
     AmclAggregation, AmclLikelihoodField as RustAmcl, BeamSkip, LikelihoodFieldParams,
 };
 
-use crate::arrays;
+use crate::arrays::{self, value_error};
 use crate::maps::Map;
-use crate::models::{beams_of, scan_of};
-
-fn value_error(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
+use crate::models::{scan_request, score_with};
 
 /// nav2_amcl's likelihood field: `AmclLikelihoodField(map, max_range, z_hit=0.5, z_rand=0.5,
 /// sigma_hit=0.2, max_dist=2.0, aggregation="cube")`, nav2's defaults (`laser_likelihood_max_dist`
@@ -100,13 +96,18 @@ impl AmclLikelihoodField {
         poses: PyReadonlyArray2<'py, f64>,
         beams: Option<Vec<usize>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let scan = scan_of(&ranges, angle_min, angle_increment, self.max_range, 0.0)?;
-        let beams = beams_of(beams, scan.geometry().beam_count())?;
-        let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
-        let mut out = vec![0.0; poses.len()];
-        let field = &self.field;
-        py.detach(|| field.scan_log_likelihoods(&scan, &beams, &poses, &mut out));
-        Ok(PyArray1::from_vec(py, out))
+        let (scan, beams, poses) = scan_request(
+            &ranges,
+            angle_min,
+            angle_increment,
+            self.max_range,
+            &poses,
+            beams,
+        )?;
+        Ok(PyArray1::from_vec(
+            py,
+            score_with(py, &self.field, &scan, &beams, &poses),
+        ))
     }
 
     /// nav2's `likelihood_field_prob` with beam skipping over a whole cloud (`poses` (N, 3)):
@@ -140,9 +141,14 @@ impl AmclLikelihoodField {
                 )));
             }
         }
-        let scan = scan_of(&ranges, angle_min, angle_increment, self.max_range, 0.0)?;
-        let beams = beams_of(beams, scan.geometry().beam_count())?;
-        let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
+        let (scan, beams, poses) = scan_request(
+            &ranges,
+            angle_min,
+            angle_increment,
+            self.max_range,
+            &poses,
+            beams,
+        )?;
         let skip = BeamSkip {
             distance: skip_distance,
             threshold: skip_threshold,

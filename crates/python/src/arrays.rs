@@ -81,3 +81,37 @@ pub fn poses<T: numpy::Element + Copy>(
 ) -> PyResult<Vec<Pose2>> {
     rows(array, name, "x, y, theta", f)
 }
+
+/// A library error as a Python `ValueError`, its one line as the message.
+pub fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// A finite pose `(x, y, theta)`, or a `ValueError` naming `name`.
+pub fn pose_of(p: (f64, f64, f64), name: &str) -> PyResult<Pose2> {
+    if p.0.is_finite() && p.1.is_finite() && p.2.is_finite() {
+        Ok(Pose2::new(p.0, p.1, p.2))
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{name} is not finite: {p:?}"
+        )))
+    }
+}
+
+/// Two 1-D arrays of equal length (`z` and `z_star` of the beam model), or a `ValueError`.
+pub fn paired<'a, T: numpy::Element>(
+    a: &'a PyReadonlyArray1<'_, T>,
+    a_name: &str,
+    b: &'a PyReadonlyArray1<'_, T>,
+    b_name: &str,
+) -> PyResult<(&'a [T], &'a [T])> {
+    let (x, y) = (slice1(a, a_name)?, slice1(b, b_name)?);
+    if x.len() != y.len() {
+        return Err(PyValueError::new_err(format!(
+            "{a_name} has {} entries, {b_name} {}",
+            x.len(),
+            y.len()
+        )));
+    }
+    Ok((x, y))
+}

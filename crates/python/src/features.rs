@@ -14,11 +14,7 @@ use sm::features::{
 };
 use sm::maps::{Landmark, LandmarkMap as RustMap};
 
-use crate::arrays;
-
-fn value_error(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
+use crate::arrays::{self, pose_of, value_error};
 
 /// Rows (range, bearing, signature) as measurements.
 fn measurements_of(array: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<Measurement>> {
@@ -37,17 +33,6 @@ fn measurements_of(array: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Ve
         return Err(PyValueError::new_err(format!("{name}[{i}] is not finite")));
     }
     Ok(z)
-}
-
-fn pose_of(pose: (f64, f64, f64), name: &str) -> PyResult<Pose2> {
-    let p = Pose2::new(pose.0, pose.1, pose.2);
-    if p.x.is_finite() && p.y.is_finite() && p.theta.is_finite() {
-        Ok(p)
-    } else {
-        Err(PyValueError::new_err(format!(
-            "{name} is not finite: {pose:?}"
-        )))
-    }
 }
 
 /// Sampled measurements (K, 3) and their true landmark ids (K,).

@@ -15,13 +15,10 @@ use sm::likelihood_field::{AmclAggregation, BeamSkip};
 use sm::localization::cloud_converged;
 
 use crate::amcl::AmclLikelihoodField;
+use crate::arrays::value_error;
 use crate::casters::Caster;
 use crate::maps::Map;
 use crate::models::{BeamModel, LikelihoodField, beams_of, scan_of};
-
-fn value_error(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
 
 /// The filter's settings from keyword arguments, nav2's names and defaults.
 #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one

@@ -31,13 +31,9 @@ fn learned_dict<'py>(
     Ok(d)
 }
 
-use crate::arrays;
+use crate::arrays::{self, value_error};
 use crate::casters::Caster;
 use crate::maps::Map;
-
-fn value_error(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
 
 /// A scan from its ranges (metres; NaN and inf as REP 117 says) and its angles.
 pub(crate) fn scan_of(
@@ -73,7 +69,24 @@ pub(crate) fn beams_of(beams: Option<Vec<usize>>, count: usize) -> PyResult<Vec<
     }
 }
 
-fn score_with(
+/// A scan request's parts: the scan (ranges at `angle_min + k angle_increment`), the beams to
+/// score (checked), and the poses of an (N, 3) array.
+pub(crate) fn scan_request(
+    ranges: &PyReadonlyArray1<'_, f32>,
+    angle_min: f64,
+    angle_increment: f64,
+    max_range: f64,
+    poses: &PyReadonlyArray2<'_, f64>,
+    beams: Option<Vec<usize>>,
+) -> PyResult<(RangeScan, Vec<usize>, Vec<Pose2>)> {
+    let scan = scan_of(ranges, angle_min, angle_increment, max_range, 0.0)?;
+    let beams = beams_of(beams, scan.geometry().beam_count())?;
+    let poses = arrays::poses(poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
+    Ok((scan, beams, poses))
+}
+
+/// `model`'s log-likelihood of the scan at each pose, the GIL released.
+pub(crate) fn score_with(
     py: Python<'_>,
     model: &dyn ScanModel,
     scan: &RangeScan,
@@ -134,14 +147,7 @@ impl BeamModel {
         z: PyReadonlyArray1<'py, f64>,
         z_star: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (z, s) = (arrays::slice1(&z, "z")?, arrays::slice1(&z_star, "z_star")?);
-        if z.len() != s.len() {
-            return Err(PyValueError::new_err(format!(
-                "z has {} entries, z_star {}",
-                z.len(),
-                s.len()
-            )));
-        }
+        let (z, s) = arrays::paired(&z, "z", &z_star, "z_star")?;
         let out: Vec<f64> = z
             .iter()
             .zip(s)
@@ -159,14 +165,7 @@ impl BeamModel {
         z: PyReadonlyArray1<'py, f64>,
         z_star: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (z, s) = (arrays::slice1(&z, "z")?, arrays::slice1(&z_star, "z_star")?);
-        if z.len() != s.len() {
-            return Err(PyValueError::new_err(format!(
-                "z has {} entries, z_star {}",
-                z.len(),
-                s.len()
-            )));
-        }
+        let (z, s) = arrays::paired(&z, "z", &z_star, "z_star")?;
         let c: Vec<_> = z
             .iter()
             .zip(s)
@@ -205,14 +204,7 @@ impl BeamModel {
         z_star: PyReadonlyArray1<'py, f64>,
         max_range: f64,
     ) -> PyResult<(Self, Bound<'py, PyDict>)> {
-        let (z, s) = (arrays::slice1(&z, "z")?, arrays::slice1(&z_star, "z_star")?);
-        if z.len() != s.len() {
-            return Err(PyValueError::new_err(format!(
-                "z has {} entries, z_star {}",
-                z.len(),
-                s.len()
-            )));
-        }
+        let (z, s) = arrays::paired(&z, "z", &z_star, "z_star")?;
         let pairs: Vec<[f64; 2]> = z.iter().zip(s).map(|(&z, &s)| [z, s]).collect();
         let learned = py
             .detach(|| sm::beam::learn_from_pairs(&pairs, max_range, Default::default()))
@@ -275,9 +267,14 @@ impl BeamModel {
         beams: Option<Vec<usize>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let max_range = self.model.params().max_range;
-        let scan = scan_of(&ranges, angle_min, angle_increment, max_range, 0.0)?;
-        let beams = beams_of(beams, scan.geometry().beam_count())?;
-        let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
+        let (scan, beams, poses) = scan_request(
+            &ranges,
+            angle_min,
+            angle_increment,
+            max_range,
+            &poses,
+            beams,
+        )?;
         let model = BeamScanModel::new(
             BeamScorer::new(self.model, Evaluation::Direct),
             caster.inner(),
@@ -396,9 +393,14 @@ impl LikelihoodField {
         poses: PyReadonlyArray2<'py, f64>,
         beams: Option<Vec<usize>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let scan = scan_of(&ranges, angle_min, angle_increment, self.max_range, 0.0)?;
-        let beams = beams_of(beams, scan.geometry().beam_count())?;
-        let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
+        let (scan, beams, poses) = scan_request(
+            &ranges,
+            angle_min,
+            angle_increment,
+            self.max_range,
+            &poses,
+            beams,
+        )?;
         Ok(PyArray1::from_vec(
             py,
             score_with(py, &self.field, &scan, &beams, &poses),

@@ -9,17 +9,7 @@ use rand::SeedableRng;
 use sm::core::Pose2;
 use sm::localization::{MotionKind, OdometryDelta, OdometryMotionModel as RustModel};
 
-use crate::arrays;
-
-fn pose_of(p: (f64, f64, f64), name: &str) -> PyResult<Pose2> {
-    if p.0.is_finite() && p.1.is_finite() && p.2.is_finite() {
-        Ok(Pose2::new(p.0, p.1, p.2))
-    } else {
-        Err(PyValueError::new_err(format!(
-            "{name} is not finite: {p:?}"
-        )))
-    }
-}
+use crate::arrays::{self, pose_of};
 
 /// The odometry motion model: `OdometryMotionModel(alpha1=0.2, alpha2=0.2, alpha3=0.2,
 /// alpha4=0.2, alpha5=0.2, kind="differential")` (nav2's defaults; `kind="omni"` is nav2's

@@ -6,6 +6,7 @@ use axum::Json;
 use axum::body::Bytes;
 use axum::extract::State;
 use rand::SeedableRng;
+use rand_distr::Distribution;
 use serde::Deserialize;
 use serde_json::{Value, json};
 
@@ -80,13 +81,8 @@ pub async fn associate_landmarks(
             &mut rng,
         );
         seen.truncate(limits::MEASUREMENTS);
-        let normal = |rng: &mut rand::rngs::StdRng| -> f64 {
-            use rand::RngExt;
-            // Box-Muller from two uniforms (rand_distr is not a dependency of this crate).
-            let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
-            let u2: f64 = rng.random_range(0.0..1.0);
-            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-        };
+        let unit = rand_distr::StandardNormal;
+        let normal = |rng: &mut rand::rngs::StdRng| -> f64 { unit.sample(rng) };
         let believed = Pose2::new(
             truth.x + sxy * normal(&mut rng),
             truth.y + sxy * normal(&mut rng),
