@@ -49,6 +49,9 @@ enum Command {
     Evaluate(commands::evaluate::EvaluateArgs),
     /// Monte Carlo localization over a CARMEN log with any model, against its corrected poses.
     Localize(Box<commands::localize::LocalizeArgs>),
+    /// The exponent on a scan's likelihood for `localize`, learned from a log at its corrected
+    /// poses (how far the beams are from independent).
+    LikelihoodExponent(Box<commands::exponent::ExponentArgs>),
     /// The main job on the built-in office map: writes pictures and prints a summary.
     Demo(commands::demo::DemoArgs),
     /// The interactive simulation: a local web page over every model (Ctrl-C stops).
@@ -64,6 +67,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::LikelihoodField(c) => c.run(),
         Command::Evaluate(a) => commands::evaluate::evaluate(&a),
         Command::Localize(a) => commands::localize::localize(&a),
+        Command::LikelihoodExponent(a) => commands::exponent::run(&a),
         Command::Demo(a) => commands::demo::run(&a),
         Command::Serve(a) => commands::serve::run(&a),
     }

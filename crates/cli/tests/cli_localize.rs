@@ -431,3 +431,56 @@ fn the_corrupted_log_is_written_and_runs_the_same() {
     );
     assert!((ra - rb).abs() < 0.05, "{ra} vs {rb}");
 }
+
+#[test]
+fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
+    let (_dir, log, map) = setup("localize_exponent");
+    let learn = |extra: &[&str]| {
+        let mut args = vec![
+            "likelihood-exponent",
+            "--map",
+            map.to_str().unwrap(),
+            "--carmen",
+            log.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let scans = drive().len().div_ceil(2) as u64;
+    let mut exponents = Vec::new();
+    for model in ["beam", "likelihood-field", "amcl-prob"] {
+        let v = json_of(&learn(&["--model", model, "--json"]));
+        assert_eq!(v["model"], model);
+        assert_eq!(v["scans"].as_u64(), Some(scans), "{v}");
+        assert_eq!(v["beams_per_scan"].as_u64(), Some(60), "{v}");
+        let e = v["likelihood_exponent"].as_f64().unwrap();
+        assert!(e > 0.0 && e <= 1.0, "{v}");
+        assert!(v["unclamped"].as_f64().unwrap() >= e, "{v}");
+        let inflation = v["inflation"].as_array().unwrap();
+        assert_eq!(inflation.len(), 3);
+        assert!(
+            inflation.windows(2).all(|w| w[0].as_f64() <= w[1].as_f64()),
+            "{v}"
+        );
+        exponents.push(e);
+        // The exponent goes straight into the filter, which still tracks.
+        let text = format!("{e}");
+        let run = json_of(&localize(
+            &map,
+            &log,
+            &["--model", model, "--likelihood-exponent", &text, "--json"],
+        ));
+        assert!(run["position_rmse_m"].as_f64().unwrap() < 0.15, "{run}");
+    }
+    // Every scan is all odd or all even: the odd half gives its own, similar estimate.
+    let odd = json_of(&learn(&["--model", "beam", "--scans", "odd", "--json"]));
+    assert_eq!(odd["scans"].as_u64(), Some(drive().len() as u64 / 2));
+    let text = String::from_utf8(learn(&["--model", "beam"]).stdout).unwrap();
+    assert!(text.contains("--likelihood-exponent"), "{text}");
+    assert_bad_input(
+        &learn(&["--model", "beam", "--steps", "0,0.01"]),
+        "steps.xy",
+    );
+    assert_bad_input(&learn(&["--model", "beam", "--steps", "0.05"]), "--steps");
+    assert_bad_input(&learn(&[]), "--model");
+}

@@ -10,56 +10,19 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use serde_json::json;
 
-use sensor_models::ScanModel;
-use sensor_models::beam::{BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
 use sensor_models::core::JsonDocument;
-use sensor_models::likelihood_field::{
-    AmclAggregation, AmclLikelihoodField, BeamSkip, FieldOptions, LikelihoodField,
-    LikelihoodFieldParams, UnknownSpace,
-};
+use sensor_models::likelihood_field::{AmclLikelihoodField, BeamSkip, LikelihoodFieldParams};
 use sensor_models::localization::{
     FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter, cloud_converged,
 };
-use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map, wrap_angle};
-use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, LoggedScan, build_caster};
+use sensor_models::maps::{CellState, LoadOptions, Pose2, load_map, wrap_angle};
+use sensor_models::raycast::LoggedScan;
 
 use crate::args::{self, JsonOutput};
+use crate::commands::filter_model::{LocalizeModel, ModelArgs, build_model, filter_beams};
 use crate::commands::nav2_params::Nav2Amcl;
 use crate::commands::shared::{ScanSubset, log_records_noted};
 use crate::error::CliError;
-
-/// The measurement model the filter weighs particles with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum LocalizeModel {
-    /// The beam model (Table 6.1) over `--method`'s caster.
-    Beam,
-    /// The book's likelihood field (Table 6.3, product of per-beam densities, in logs).
-    LikelihoodField,
-    /// nav2's `likelihood_field`: AMCL's cube sum.
-    Amcl,
-    /// nav2's `likelihood_field_prob`: AMCL's product (beam skipping with `--beam-skip`).
-    AmclProb,
-}
-
-impl LocalizeModel {
-    fn name(self) -> &'static str {
-        match self {
-            LocalizeModel::Beam => "beam",
-            LocalizeModel::LikelihoodField => "likelihood-field",
-            LocalizeModel::Amcl => "amcl",
-            LocalizeModel::AmclProb => "amcl-prob",
-        }
-    }
-}
-
-/// What an endpoint in unknown space scores in the book's likelihood field.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum UnknownRule {
-    /// Unknown cells are free space (nav2's rule).
-    Free,
-    /// The book's q = 1 / max_range.
-    Book,
-}
 
 /// `localize --map MAP --carmen LOG --model M`.
 #[derive(clap::Args, Debug)]
@@ -70,25 +33,13 @@ pub struct LocalizeArgs {
     /// The CARMEN log (its corrected poses are the ground truth).
     #[arg(long)]
     carmen: PathBuf,
-    /// The measurement model (default: `--nav2-params`' laser_model_type: beam -> beam,
-    /// likelihood_field -> amcl, likelihood_field_prob -> amcl-prob).
-    #[arg(long, value_enum)]
-    model: Option<LocalizeModel>,
-    /// The caster of the beam model.
-    #[arg(long, default_value = "pcddt", value_parser = args::caster_kind)]
-    method: CasterKind,
-    /// Model parameters JSON (beam: `beam learn`'s; the likelihood fields: `likelihood-field
-    /// learn`'s); default nav2's (the beam weights, which sum to 1.1, renormalised).
-    #[arg(long)]
-    params: Option<PathBuf>,
+    /// The measurement model and its parameters.
+    #[command(flatten)]
+    pub model_args: ModelArgs,
     /// nav2's amcl parameters: the `amcl: ros__parameters:` block of a nav2_params.yaml, read
     /// as is (filter, motion and laser model settings; flags given here override it).
     #[arg(long, conflicts_with = "params")]
     nav2_params: Option<PathBuf>,
-    /// Divide the beam model's four weights by their sum (nav2's defaults sum to 1.1, which is
-    /// refused otherwise).
-    #[arg(long)]
-    renormalize: bool,
     /// A fixed number of particles (default: KLD-sampling between nav2's 500 and 2000).
     #[arg(long)]
     particles: Option<NonZeroUsize>,
@@ -100,16 +51,6 @@ pub struct LocalizeArgs {
     /// initial_cov 0.25 and 0.068), or `global` (uniform over the free cells).
     #[arg(long, allow_hyphen_values = true)]
     init: Option<String>,
-    /// The book's likelihood field: what an endpoint in an unknown cell scores. `free` (default):
-    /// the cell is free space and its distance to the nearest obstacle counts (nav2's rule);
-    /// `book`: q = 1 / max_range, "no information" (Table 6.3's discussion), which on maps built
-    /// from scans (thin walls, unknown behind them) pulls the estimate back along corridors.
-    #[arg(long, value_enum, default_value = "free")]
-    unknown: UnknownRule,
-    /// The beam model's rays at unknown cells: `occupied` (default: they stop there, as nav2's
-    /// `map_calc_range` does) or `free` (they pass through).
-    #[arg(long, value_enum, default_value = "occupied")]
-    ray_unknown: args::UnknownArg,
     /// The exponent on each scan's likelihood, in (0, 1]: 1 is the Bayes filter as written;
     /// smaller tempers a likelihood made too sure by scoring correlated beams as independent.
     #[arg(long, default_value_t = 1.0, value_parser = args::positive)]
@@ -209,102 +150,6 @@ fn odometry_of(
     (out, false)
 }
 
-fn build_model<'g>(
-    args: &LocalizeArgs,
-    model: LocalizeModel,
-    nav2: Option<&Nav2Amcl>,
-    grid: &'g OccupancyGrid,
-    max_range: f64,
-) -> Result<Box<dyn ScanModel + 'g>, CliError> {
-    let (z_hit, z_rand, sigma_hit) = nav2.map_or((0.5, 0.5, 0.2), |n| n.field);
-    let max_dist = nav2.map_or(2.0, |n| n.max_dist);
-    let field_default = LikelihoodFieldParams {
-        z_hit,
-        z_rand,
-        sigma_hit,
-        max_range,
-        distance_cap: None,
-    };
-    let field_params = |cap: Option<f64>| -> Result<LikelihoodFieldParams, CliError> {
-        Ok(match &args.params {
-            Some(p) => LikelihoodFieldParams {
-                max_range,
-                distance_cap: cap,
-                ..LikelihoodFieldParams::read(p)?
-            },
-            None => LikelihoodFieldParams {
-                distance_cap: cap,
-                ..field_default
-            },
-        })
-    };
-    Ok(match model {
-        LocalizeModel::Beam => {
-            let params = match (&args.params, nav2) {
-                (Some(p), _) => BeamParams {
-                    max_range,
-                    ..BeamParams::read(p)?
-                },
-                (None, Some(n)) => {
-                    let p = BeamParams {
-                        max_range,
-                        ..n.beam
-                    };
-                    let p = if args.renormalize {
-                        p.renormalized()
-                    } else {
-                        p
-                    };
-                    p.validate().map_err(|source| CliError::Invalid {
-                        context: format!(
-                            "{}{}",
-                            args.nav2_params
-                                .as_deref()
-                                .unwrap_or(Path::new(""))
-                                .display(),
-                            if args.renormalize {
-                                ""
-                            } else {
-                                " (--renormalize divides the weights by their sum)"
-                            }
-                        ),
-                        source,
-                    })?;
-                    p
-                }
-                // nav2's defaults, whose weights sum to 1.1, renormalised.
-                (None, None) => BeamParams::nav2_defaults(max_range).renormalized(),
-            };
-            let caster = build_caster(
-                args.method,
-                grid,
-                max_range,
-                CasterOptions::default().with_unknown(args.ray_unknown.into()),
-            )?;
-            Box::new(BeamScanModel::new(
-                BeamScorer::new(BeamModel::new(params)?, Evaluation::Direct),
-                caster,
-            ))
-        }
-        LocalizeModel::LikelihoodField => Box::new(LikelihoodField::new(
-            grid,
-            field_params(None)?,
-            FieldOptions::default().with_unknown(match args.unknown {
-                UnknownRule::Free => UnknownSpace::Amcl,
-                UnknownRule::Book => UnknownSpace::Book,
-            }),
-        )?),
-        LocalizeModel::Amcl => Box::new(AmclLikelihoodField::new(
-            grid,
-            field_params(Some(max_dist))?,
-        )?),
-        LocalizeModel::AmclProb => Box::new(
-            AmclLikelihoodField::new(grid, field_params(Some(max_dist))?)?
-                .with_aggregation(AmclAggregation::Product),
-        ),
-    })
-}
-
 /// nav2's beam skipping for `amcl-prob`: `--beam-skip` (nav2's thresholds, or the YAML's), or
 /// `do_beamskip: true` in the nav2 YAML. Refused with any other model when asked by flag.
 fn beam_skip_of(
@@ -402,21 +247,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         .as_deref()
         .map(crate::commands::nav2_params::read_nav2_params)
         .transpose()?;
-    let model = match (
-        args.model,
-        nav2.as_ref().and_then(|n| n.laser_model.as_deref()),
-    ) {
-        (Some(m), _) => m,
-        (None, Some("beam")) => LocalizeModel::Beam,
-        (None, Some("likelihood_field")) => LocalizeModel::Amcl,
-        (None, Some(_)) => LocalizeModel::AmclProb,
-        (None, None) => {
-            return Err(CliError::Argument {
-                flag: "--model".into(),
-                message: "required (beam, likelihood-field, amcl or amcl-prob), unless --nav2-params sets laser_model_type".into(),
-            });
-        }
-    };
+    let model = args.model_args.resolve(nav2.as_ref())?;
     let nav2_motion = nav2.as_ref().map(|n| n.filter.motion);
     let a = match (&args.alphas, nav2_motion) {
         (Some(text), _) => numbers("--alphas", text, 4)?,
@@ -565,7 +396,13 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     if let Some(out) = &args.write_log {
         write_log(out, &records, &odometry)?;
     }
-    let scan_model = build_model(args, model, nav2.as_ref(), &grid, max_range)?;
+    let scan_model = build_model(
+        &args.model_args,
+        model,
+        nav2.as_ref().zip(args.nav2_params.as_deref()),
+        &grid,
+        max_range,
+    )?;
     // nav2's beam skipping scores the cloud as a whole: the product field, unwrapped.
     let beam_skip = beam_skip_of(args, model, nav2.as_ref())?;
     if nav2.as_ref().is_some_and(|n| n.beam_skip.is_some()) && beam_skip.is_none() {
@@ -577,7 +414,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     let skipping = match beam_skip {
         Some(skip) => {
             let cap = nav2.as_ref().map_or(2.0, |n| n.max_dist);
-            let params = match &args.params {
+            let params = match &args.model_args.params {
                 Some(p) => LikelihoodFieldParams {
                     max_range,
                     distance_cap: Some(cap),
@@ -608,8 +445,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         .map(NonZeroUsize::get)
         .or(nav2.as_ref().and_then(|n| n.max_beams))
         .unwrap_or(60);
-    let step = beam_count.div_ceil(max_beams).max(1);
-    let beams = BeamSelection::Every(step).indices(beam_count);
+    let beams = filter_beams(beam_count, max_beams);
     let free = matches!(init, Init::Global).then(|| FreeSpace::new(&grid));
 
     let show_bar = !args.output.json && std::io::IsTerminal::is_terminal(&std::io::stdout());
@@ -819,7 +655,7 @@ fn report(args: &LocalizeArgs, model: LocalizeModel, runs: &[Vec<Step>], global:
     let particles = steps.iter().map(|s| s.particles as f64).sum::<f64>() / n;
     let mut out = json!({
         "model": model.name(),
-        "method": (model == LocalizeModel::Beam).then(|| args.method.name()),
+        "method": (model == LocalizeModel::Beam).then(|| args.model_args.method.name()),
         "updates": steps.len(),
         "position_rmse_m": rmse,
         "position_median_m": median(errors.clone()),

@@ -1,0 +1,115 @@
+//! `likelihood-exponent`: the exponent on a scan's likelihood that a filter should use, learned
+//! from a log's scans at their corrected poses (the composite likelihood's magnitude adjustment,
+//! `sensor_models::localization::estimate_likelihood_exponent`).
+
+use std::num::NonZeroUsize;
+use std::path::PathBuf;
+
+use serde_json::json;
+
+use sensor_models::localization::{ScoreSteps, estimate_likelihood_exponent};
+use sensor_models::maps::{LoadOptions, load_map};
+
+use crate::args::{self, JsonOutput};
+use crate::commands::filter_model::{ModelArgs, build_model, filter_beams};
+use crate::commands::shared::{ScanSubset, log_records};
+use crate::error::CliError;
+
+/// `likelihood-exponent --map MAP --carmen LOG --model M [--scans even]`.
+#[derive(clap::Args, Debug)]
+pub struct ExponentArgs {
+    /// The map the log's corrected poses refer to.
+    #[arg(long)]
+    map: PathBuf,
+    /// A CARMEN log with corrected poses.
+    #[arg(long)]
+    carmen: PathBuf,
+    /// Which scans of the log (default the even ones: learn on them, localize over the whole
+    /// log, as docs/evaluation.md does).
+    #[arg(long, value_enum, default_value = "even")]
+    scans: ScanSubset,
+    /// The measurement model and its parameters, as `localize` takes them.
+    #[command(flatten)]
+    model_args: ModelArgs,
+    /// Beams per scan, evenly spaced: the filter's (nav2's max_beams, default 60).
+    #[arg(long, default_value = "60")]
+    max_beams: NonZeroUsize,
+    /// The finite-difference steps `xy,theta` (metres, radians) of each beam's score.
+    #[arg(long, default_value = "0.05,0.01")]
+    steps: String,
+    #[command(flatten)]
+    output: JsonOutput,
+}
+
+/// `likelihood-exponent`.
+pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
+    let v = args::finite_numbers(&a.steps, Some(2)).map_err(|message| CliError::Argument {
+        flag: "--steps".into(),
+        message,
+    })?;
+    if !(v[0] > 0.0 && v[1] > 0.0) {
+        return Err(CliError::Argument {
+            flag: "--steps".into(),
+            message: format!("`{}`: steps.xy and steps.theta must be > 0", a.steps),
+        });
+    }
+    let steps = ScoreSteps {
+        xy: v[0],
+        theta: v[1],
+    };
+    let model = a.model_args.resolve(None)?;
+    let grid = load_map(&a.map, LoadOptions::default())?;
+    let (records, max_range) = log_records(&a.carmen, None, a.scans)?;
+    let Some(first) = records.first() else {
+        return Err(CliError::Argument {
+            flag: a.carmen.display().to_string(),
+            message: "no scans in the subset asked for".into(),
+        });
+    };
+    let scan_model = build_model(&a.model_args, model, None, &grid, max_range)?;
+    let beams = filter_beams(first.scan.geometry().beam_count(), a.max_beams.get());
+    let estimate = estimate_likelihood_exponent(
+        scan_model.as_ref(),
+        records.iter().map(|r| (&r.scan, r.pose)),
+        &beams,
+        steps,
+    )
+    .map_err(|source| CliError::Invalid {
+        context: format!("{}: likelihood exponent", a.carmen.display()),
+        source,
+    })?;
+    if a.output.json {
+        outln!(
+            "{}",
+            json!({
+                "model": model.name(),
+                "likelihood_exponent": estimate.exponent,
+                "unclamped": estimate.unclamped,
+                "inflation": estimate.inflation,
+                "scans": estimate.scans,
+                "beams": estimate.beams,
+                "beams_per_scan": beams.len(),
+            })
+        );
+    } else {
+        outln!(
+            "likelihood exponent {:.3} for {} with {} beams a scan ({} scans, {} beams scored)",
+            estimate.exponent,
+            model.name(),
+            beams.len(),
+            estimate.scans,
+            estimate.beams
+        );
+        outln!(
+            "the scan's score varies {:.2}, {:.2} and {:.2} times as much as independent beams allow",
+            estimate.inflation[0],
+            estimate.inflation[1],
+            estimate.inflation[2]
+        );
+        outln!(
+            "use it: localize ... --likelihood-exponent {:.3}",
+            estimate.exponent
+        );
+    }
+    Ok(())
+}
