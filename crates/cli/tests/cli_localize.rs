@@ -434,7 +434,7 @@ fn the_corrupted_log_is_written_and_runs_the_same() {
 
 #[test]
 fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
-    let (_dir, log, map) = setup("localize_exponent");
+    let (dir, log, map) = setup("localize_exponent");
     let learn = |extra: &[&str]| {
         let mut args = vec![
             "likelihood-exponent",
@@ -472,6 +472,47 @@ fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
         ));
         assert!(run["position_rmse_m"].as_f64().unwrap() < 0.15, "{run}");
     }
+    // The JSON itself feeds localize, which reports the exponent it used.
+    let written = dir.join("exponent.json");
+    std::fs::write(&written, learn(&["--model", "beam", "--json"]).stdout).unwrap();
+    let from_file = json_of(&localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "beam",
+            "--likelihood-exponent",
+            written.to_str().unwrap(),
+            "--json",
+        ],
+    ));
+    assert_eq!(
+        from_file["likelihood_exponent"].as_f64(),
+        Some(exponents[0])
+    );
+    let not_json = dir.join("not.json");
+    std::fs::write(&not_json, "{\"exponent\": 0.5}").unwrap();
+    assert_bad_input(
+        &localize(
+            &map,
+            &log,
+            &[
+                "--model",
+                "beam",
+                "--likelihood-exponent",
+                not_json.to_str().unwrap(),
+            ],
+        ),
+        "likelihood_exponent",
+    );
+    assert_bad_input(
+        &localize(
+            &map,
+            &log,
+            &["--model", "beam", "--likelihood-exponent", "0"],
+        ),
+        "likelihood_exponent",
+    );
     // Every scan is all odd or all even: the odd half gives its own, similar estimate.
     let odd = json_of(&learn(&["--model", "beam", "--scans", "odd", "--json"]));
     assert_eq!(odd["scans"].as_u64(), Some(drive().len() as u64 / 2));

@@ -53,8 +53,9 @@ pub struct LocalizeArgs {
     init: Option<String>,
     /// The exponent on each scan's likelihood, in (0, 1]: 1 is the Bayes filter as written;
     /// smaller tempers a likelihood made too sure by scoring correlated beams as independent.
-    #[arg(long, default_value_t = 1.0, value_parser = args::positive)]
-    likelihood_exponent: f64,
+    /// A number, or the JSON `likelihood-exponent --json` wrote (its `likelihood_exponent`).
+    #[arg(long, default_value = "1")]
+    likelihood_exponent: String,
     /// Adaptive annealing: each update's likelihood tempered to keep this share of the
     /// particles effective, until an update keeps it untempered (docs/cli.md). `auto` (default):
     /// 0.05 for `--init global`, off for a start from a pose; a share in (0, 1); or `off`.
@@ -240,6 +241,29 @@ fn parse_init(text: &str) -> Result<Init, CliError> {
     }
 }
 
+/// `--likelihood-exponent`: a number, or a file with `{"likelihood_exponent": E, ...}` (what
+/// `likelihood-exponent --json` prints). Its range is the filter's to check.
+fn likelihood_exponent_of(text: &str) -> Result<f64, CliError> {
+    if let Ok(v) = args::finite(text) {
+        return Ok(v);
+    }
+    let path = Path::new(text);
+    let body = std::fs::read_to_string(path).map_err(|source| CliError::Io {
+        path: path.into(),
+        source,
+    })?;
+    let value: serde_json::Value = serde_json::from_str(&body).map_err(|e| CliError::Json {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
+    value["likelihood_exponent"]
+        .as_f64()
+        .ok_or_else(|| CliError::Json {
+            path: path.into(),
+            message: "no number `likelihood_exponent` (write it with `sensor-models likelihood-exponent --json`)".into(),
+        })
+}
+
 /// `localize`.
 pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     let nav2 = args
@@ -308,11 +332,12 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             ),
         });
     }
+    let exponent = likelihood_exponent_of(&args.likelihood_exponent)?;
     let mut config = nav2
         .as_ref()
         .map_or_else(FilterConfig::default, |n| n.filter)
         .with_motion(alphas)
-        .with_likelihood_exponent(args.likelihood_exponent)
+        .with_likelihood_exponent(exponent)
         .with_anneal_ess(parse_anneal(&args.anneal, matches!(init, Init::Global))?);
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
@@ -545,7 +570,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         let estimate: Vec<Pose2> = runs[0].iter().map(|s| s.estimate).collect();
         crate::render::plot_localization(&grid, &truth, &estimate, &clouds, path)?;
     }
-    report(args, model, &runs, matches!(init, Init::Global));
+    report(args, model, exponent, &runs, matches!(init, Init::Global));
     Ok(())
 }
 
@@ -639,7 +664,13 @@ fn converged_at(steps: &[Step]) -> Option<usize> {
     }
 }
 
-fn report(args: &LocalizeArgs, model: LocalizeModel, runs: &[Vec<Step>], global: bool) {
+fn report(
+    args: &LocalizeArgs,
+    model: LocalizeModel,
+    exponent: f64,
+    runs: &[Vec<Step>],
+    global: bool,
+) {
     let steps = &runs[0];
     let n = steps.len().max(1) as f64;
     let errors: Vec<f64> = steps.iter().map(|s| s.error).collect();
@@ -665,7 +696,8 @@ fn report(args: &LocalizeArgs, model: LocalizeModel, runs: &[Vec<Step>], global:
         "ms_per_update": ms,
         "ms_per_update_parts": {"motion": parts[0], "sensor": parts[1], "resampling": parts[2]},
         "particles_mean": particles,
-        "annealed_updates": steps.iter().filter(|s| s.exponent < args.likelihood_exponent).count(),
+        "annealed_updates": steps.iter().filter(|s| s.exponent < exponent).count(),
+        "likelihood_exponent": exponent,
     });
     if global {
         let ok: Vec<(usize, f64)> = runs
