@@ -7,7 +7,8 @@
 //! many poses), [`amcl::AmclLikelihoodField`] (nav2's cube sum and product, beam skipping),
 //! [`features`] (landmark maps, Table 6.4's model and 6.5's pose sampler, association by ml,
 //! nn, gnn, jcbb), [`weights`] (log-space weights, low-variance resampling),
-//! [`motion::OdometryMotionModel`] (Tables 5.5, 5.6), [`localization::ParticleFilter`] and
+//! [`motion::OdometryMotionModel`] (Tables 5.5, 5.6), [`localization::ParticleFilter`],
+//! [`exponent::likelihood_exponent`] (the filter's likelihood exponent learned from data) and
 //! [`range_libc`], range_libc's Python API (`PyOMap`, `PyBresenhamsLine`, `PyRayMarching`,
 //! `PyCDDTCast`, `PyGiantLUTCast`) over this project's casters, so that a user of the MIT
 //! racecar particle filter changes one import. Every heavy call releases the GIL. Arrays of the
@@ -17,6 +18,7 @@
 mod amcl;
 mod arrays;
 mod casters;
+mod exponent;
 mod features;
 mod localization;
 mod maps;
@@ -47,6 +49,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(weights::low_variance_resample, m)?)?;
     m.add_class::<motion::OdometryMotionModel>()?;
     m.add_class::<localization::ParticleFilter>()?;
+    m.add_function(wrap_pyfunction!(exponent::likelihood_exponent, m)?)?;
     let compat = PyModule::new(m.py(), "range_libc")?;
     range_libc::register(&compat)?;
     m.add_submodule(&compat)?;

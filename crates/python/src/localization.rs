@@ -31,6 +31,7 @@ fn config(
     update_min_a: f64,
     recovery_alphas: (f64, f64),
     anneal_ess: Option<f64>,
+    likelihood_exponent: f64,
 ) -> PyResult<FilterConfig> {
     let motion = OdometryMotionModel {
         alpha1: alphas.0,
@@ -47,7 +48,8 @@ fn config(
         .with_update_min_a(update_min_a)
         .with_recovery_alpha_slow(recovery_alphas.0)
         .with_recovery_alpha_fast(recovery_alphas.1)
-        .with_anneal_ess(anneal_ess);
+        .with_anneal_ess(anneal_ess)
+        .with_likelihood_exponent(likelihood_exponent);
     if let Some(n) = particles {
         c = c.with_particles(n);
     }
@@ -71,7 +73,7 @@ impl ParticleFilter {
     #[staticmethod]
     #[pyo3(signature = (mean, covariance, seed = 0, particles = None, min_particles = 500,
         max_particles = 2000, alphas = (0.2, 0.2, 0.2, 0.2), update_min_d = 0.25,
-        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = None))]
+        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = None, likelihood_exponent = 1.0))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn gaussian(
         mean: (f64, f64, f64),
@@ -85,6 +87,7 @@ impl ParticleFilter {
         update_min_a: f64,
         recovery_alphas: (f64, f64),
         anneal_ess: Option<f64>,
+        likelihood_exponent: f64,
     ) -> PyResult<Self> {
         let cov = covariance.as_array();
         if cov.shape() != [3, 3] {
@@ -103,6 +106,7 @@ impl ParticleFilter {
             update_min_a,
             recovery_alphas,
             anneal_ess,
+            likelihood_exponent,
         )?;
         let filter = Filter::gaussian(config, Pose2::new(mean.0, mean.1, mean.2), c, seed)
             .map_err(value_error)?;
@@ -114,7 +118,7 @@ impl ParticleFilter {
     #[staticmethod]
     #[pyo3(signature = (map, seed = 0, particles = None, min_particles = 500,
         max_particles = 2000, alphas = (0.2, 0.2, 0.2, 0.2), update_min_d = 0.25,
-        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = Some(0.05)))]
+        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = Some(0.05), likelihood_exponent = 1.0))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn uniform(
         py: Python<'_>,
@@ -128,6 +132,7 @@ impl ParticleFilter {
         update_min_a: f64,
         recovery_alphas: (f64, f64),
         anneal_ess: Option<f64>,
+        likelihood_exponent: f64,
     ) -> PyResult<Self> {
         let config = config(
             particles,
@@ -138,6 +143,7 @@ impl ParticleFilter {
             update_min_a,
             recovery_alphas,
             anneal_ess,
+            likelihood_exponent,
         )?;
         let filter = py
             .detach(|| Filter::uniform(config, FreeSpace::new(&map.grid), seed))

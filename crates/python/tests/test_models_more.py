@@ -273,3 +273,71 @@ def test_the_motion_sampler_has_table_5_6s_variances_and_its_density_peaks_at_th
         sm.OdometryMotionModel(kind="hovercraft")
     with pytest.raises(ValueError, match="density"):
         sm.OdometryMotionModel(kind="omni").density(exact, np.zeros((1, 3)), u_from, u_to)
+
+
+def _office_scans(shift, seed):
+    """Scans of 120 beams (3 degrees apart) sampled by a sharp beam model at free poses of the
+    office, seen from the pose plus a Gaussian error of `shift` (m; a tenth of it in radians)
+    shared by every beam of the scan, and the poses they are scored at."""
+    m = sm.office()
+    caster = sm.Caster(m, "dda", 10.0)
+    beam = sm.BeamModel(0.8, 0.1, 0.05, 0.05, 0.05, 0.5, 10.0)
+    rng = np.random.default_rng(seed)
+    angles = -np.pi + np.arange(120) * (2 * np.pi / 120)
+    poses = []
+    while len(poses) < 300:
+        p = np.array([rng.uniform(1, 19), rng.uniform(1, 14), rng.uniform(-3.1, 3.1)])
+        near = caster.cast(np.array([[p[0], p[1], a] for a in np.linspace(-np.pi, np.pi, 16)]))
+        if near.min() > 0.3:
+            poses.append(p)
+    poses = np.array(poses)
+    seen = poses + rng.normal(0, shift, poses.shape) * np.array([1, 1, 0.1])
+    z_star = caster.expected_scans(seen, angles)
+    ranges = np.stack(
+        [beam.sample(row.astype(np.float64), seed=int(seed * 1000 + k)) for k, row in enumerate(z_star)]
+    ).astype(np.float32)
+    return m, caster, beam, ranges, poses
+
+
+def test_the_likelihood_exponent_is_about_one_for_independent_beams_and_falls_with_a_shared_error():
+    _, caster, beam, ranges, poses = _office_scans(0.0, 3)
+    steps = (0.01, 0.002)
+    own = sm.likelihood_exponent(beam, ranges, -np.pi, 2 * np.pi / 120, poses, caster=caster, steps=steps)
+    assert own["scans"] == 300 and own["beams"] <= 300 * 120
+    assert 0.8 < own["unclamped"] < 1.25, own
+    _, _, _, ranges_shifted, _ = _office_scans(0.04, 3)
+    shared = sm.likelihood_exponent(
+        beam, ranges_shifted, -np.pi, 2 * np.pi / 120, poses, caster=caster, steps=steps
+    )
+    assert shared["exponent"] < 0.5 * own["exponent"], (shared, own)
+    assert len(shared["inflation"]) == 3 and sorted(shared["inflation"]) == shared["inflation"]
+    # The same beams through the fields: an exponent in (0, 1].
+    field = sm.LikelihoodField(sm.office(), 0.9, 0.1, 0.1, 10.0)
+    e = sm.likelihood_exponent(field, ranges_shifted, -np.pi, 2 * np.pi / 120, poses)
+    assert 0 < e["exponent"] <= 1
+    with pytest.raises(ValueError, match="one pose per scan"):
+        sm.likelihood_exponent(field, ranges[:10], -np.pi, 2 * np.pi / 120, poses)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        sm.likelihood_exponent(field, np.asfortranarray(ranges), -np.pi, 2 * np.pi / 120, poses)
+    with pytest.raises(TypeError, match="caster"):
+        sm.likelihood_exponent(beam, ranges, -np.pi, 2 * np.pi / 120, poses)
+    with pytest.raises(ValueError, match="steps.xy"):
+        sm.likelihood_exponent(field, ranges, -np.pi, 2 * np.pi / 120, poses, steps=(0.0, 0.01))
+
+
+def test_the_filter_raises_each_scan_likelihood_to_the_exponent_it_is_given():
+    m, caster, beam, ranges, poses = _office_scans(0.0, 4)
+    angles = (-np.pi, 2 * np.pi / 120)
+    cov = np.diag([0.01, 0.01, 0.001])
+    start = tuple(poses[0])
+    tempered = sm.ParticleFilter.gaussian(start, cov, seed=2, particles=200, likelihood_exponent=0.25)
+    plain = sm.ParticleFilter.gaussian(start, cov, seed=2, particles=200)
+    moved = (start[0], start[1], start[2] + 0.3)   # a turn past update_min_a
+    for f in (tempered, plain):
+        f.update(start, ranges[0], *angles, beam, caster=caster)
+    rt = tempered.update(moved, ranges[0], *angles, beam, caster=caster)
+    rp = plain.update(moved, ranges[0], *angles, beam, caster=caster)
+    assert rt["updated"] and rp["updated"]
+    assert rt["exponent"] == 0.25 and rp["exponent"] == 1.0
+    with pytest.raises(ValueError, match="likelihood_exponent"):
+        sm.ParticleFilter.gaussian(start, cov, likelihood_exponent=0.0)

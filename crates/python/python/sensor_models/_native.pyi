@@ -211,6 +211,16 @@ def associate(
 def log_sum_exp(log_weights: npt.NDArray[np.float64]) -> float: ...
 def normalize_log_weights(log_weights: npt.NDArray[np.float64]) -> float: ...
 def effective_sample_size(log_weights: npt.NDArray[np.float64]) -> float: ...
+def likelihood_exponent(
+    model: Union[LikelihoodField, AmclLikelihoodField, BeamModel],
+    ranges: npt.NDArray[np.float32],
+    angle_min: float,
+    angle_increment: float,
+    poses: npt.NDArray[np.float64],
+    caster: Optional[Caster] = ...,
+    beams: Optional[Sequence[int]] = ...,
+    steps: Tuple[float, float] = ...,
+) -> Dict[str, Union[float, int, list]]: ...
 def low_variance_resample(
     log_weights: npt.NDArray[np.float64], count: Optional[int] = ..., seed: int = ...
 ) -> npt.NDArray[np.uint64]: ...
@@ -254,6 +264,7 @@ class ParticleFilter:
         update_min_a: float = ...,
         recovery_alphas: Tuple[float, float] = ...,
         anneal_ess: Optional[float] = ...,
+        likelihood_exponent: float = ...,
     ) -> "ParticleFilter": ...
     @staticmethod
     def uniform(
@@ -267,6 +278,7 @@ class ParticleFilter:
         update_min_a: float = ...,
         recovery_alphas: Tuple[float, float] = ...,
         anneal_ess: Optional[float] = ...,
+        likelihood_exponent: float = ...,
     ) -> "ParticleFilter": ...
     def update(
         self,
