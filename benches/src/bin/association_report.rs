@@ -55,6 +55,8 @@ struct Setting {
     st: f64,
     scenes: usize,
     seed: u64,
+    /// The gates' probability (individual and joint).
+    gate: f64,
 }
 
 fn run(model: &FeatureModel, s: &Setting) -> Tally {
@@ -92,6 +94,7 @@ fn run(model: &FeatureModel, s: &Setting) -> Tally {
                 .with_method(*method)
                 .with_pose_covariance(cov)
                 .with_node_budget(20_000)
+                .with_gate_probability(s.gate)
                 .with_joint_test(*test);
             let a = associate(model, &map, &estimate, &z, &options);
             for ((id, _), got) in seen.iter().zip(&a.correspondences) {
@@ -135,6 +138,7 @@ fn main() {
                 st: f64::to_radians(deg),
                 scenes: 60,
                 seed: 17,
+                gate: 0.95,
             };
             let t = run(&broad, &s);
             let pct = |c: usize| 100.0 * c as f64 / t.total.max(1) as f64;
@@ -169,25 +173,30 @@ fn main() {
         Pose2::IDENTITY,
     )
     .expect("valid");
-    println!();
-    println!(
-        "| sharp sensor (0.05 m, 0.01 rad), 4 m lattice to 9 m, pose 0.7 m / 0.1 rad, 10 scenes | pairings | right | wrong | left out |"
-    );
-    println!("|---|---|---|---|---|");
-    let s = Setting {
-        spacing: 4.0,
-        jitter: 0.0,
-        range: 9.0,
-        sxy: 0.7,
-        st: 0.1,
-        scenes: 10,
-        seed: 5,
-    };
-    let t = run(&sharp, &s);
-    for (k, (name, _, _)) in METHODS.iter().enumerate() {
-        println!(
-            "| {name} | {} | {} | {} | {} |",
-            t.total, t.right[k], t.wrong[k], t.missed[k]
-        );
+    for gate in [0.95, 0.99] {
+        for seed in [5, 11] {
+            println!();
+            println!(
+                "| sharp sensor (0.05 m, 0.01 rad), 4 m lattice to 9 m, pose 0.7 m / 0.1 rad, 10 scenes, seed {seed}, gates {gate} | pairings | right | wrong | left out |"
+            );
+            println!("|---|---|---|---|---|");
+            let s = Setting {
+                spacing: 4.0,
+                jitter: 0.0,
+                range: 9.0,
+                sxy: 0.7,
+                st: 0.1,
+                scenes: 10,
+                seed,
+                gate,
+            };
+            let t = run(&sharp, &s);
+            for (k, (name, _, _)) in METHODS.iter().enumerate() {
+                println!(
+                    "| {name} | {} | {} | {} | {} |",
+                    t.total, t.right[k], t.wrong[k], t.missed[k]
+                );
+            }
+        }
     }
 }
