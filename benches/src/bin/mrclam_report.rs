@@ -209,9 +209,23 @@ fn association_shares(
     deg: f64,
     gate: f64,
 ) -> Vec<f64> {
-    let normal = Normal::new(0.0, 1.0).expect("valid");
     let st = f64::to_radians(deg);
     let cov = Matrix3::from_diagonal(&Vector3::new(sxy * sxy, sxy * sxy, st * st));
+    association_shares_with(model, map, groups, (sxy, st), &cov, gate)
+}
+
+/// [`association_shares`] with the pose perturbed by `(sxy, stheta)` (metres, radians) and
+/// `cov` as the association's pose covariance.
+fn association_shares_with(
+    model: &FeatureModel,
+    map: &LandmarkMap,
+    groups: &[Group],
+    (sxy, st): (f64, f64),
+    cov: &Matrix3<f64>,
+    gate: f64,
+) -> Vec<f64> {
+    let normal = Normal::new(0.0, 1.0).expect("valid");
+    let cov = *cov;
     let mut rng = StdRng::seed_from_u64(5);
     let mut shares = Vec::new();
     for method in [
@@ -301,6 +315,41 @@ fn split_in_time(map: &LandmarkMap, groups: &[Group], unit: &FeatureModel) {
         sigma[0],
         sigma[1]
     );
+    // The ground truth's own error, learned from the training half: Vicon interpolated to a
+    // measurement's time is off by a pose error that every measurement of that time shares (a
+    // heading error turns every bearing alike). Per time with two or more inlier measurements,
+    // the mean bearing (range) residual's variance beyond what the sensor's own noise gives it
+    // (sigma^2 / n) is the heading (position) error's variance.
+    let common = |k: usize| -> f64 {
+        let (mut sum, mut noise, mut times) = (0.0, 0.0, 0usize);
+        for (pose, zs) in train {
+            let v: Vec<f64> = zs
+                .iter()
+                .filter_map(|(id, z)| {
+                    let l = id.and_then(|i| map.get(i))?;
+                    let v = unit.innovation(z, &unit.expected(pose, l));
+                    let v = [v[0] - bias[0], wrap_angle(v[1] - bias[1])];
+                    (v[0].abs() < 0.5 && v[1].abs() < 0.3).then_some(v[k])
+                })
+                .collect();
+            if v.len() >= 2 {
+                let m = v.iter().sum::<f64>() / v.len() as f64;
+                sum += m * m;
+                noise += sigma[k] * sigma[k] / v.len() as f64;
+                times += 1;
+            }
+        }
+        ((sum - noise) / times.max(1) as f64).max(1e-8).sqrt()
+    };
+    let (truth_xy, truth_theta) = (common(0), common(1));
+    println!(
+        "the ground truth's own error (learned from the training half's common-mode residuals): {truth_xy:.4} m, {truth_theta:.4} rad"
+    );
+    let truth_cov = Matrix3::from_diagonal(&Vector3::new(
+        truth_xy * truth_xy,
+        truth_xy * truth_xy,
+        truth_theta * truth_theta,
+    ));
     println!("| model (learned on the first half) | gate | pose | ml | nn | gnn | jcbb |");
     println!("|---|---|---|---|---|---|---|");
     let params = |scale: f64| LandmarkParams {
@@ -334,6 +383,17 @@ fn split_in_time(map: &LandmarkMap, groups: &[Group], unit: &FeatureModel) {
                     s[2],
                     s[3]
                 );
+                if sxy == 0.0 {
+                    let s = association_shares_with(model, map, test, (0.0, 0.0), &truth_cov, gate);
+                    println!(
+                        "| {name} | {:.1}% | ground truth, P = its learned error | {:.1}% | {:.1}% | {:.1}% | {:.1}% |",
+                        100.0 * gate,
+                        s[0],
+                        s[1],
+                        s[2],
+                        s[3]
+                    );
+                }
             }
         }
     }
