@@ -4,6 +4,8 @@
 //! how well the model's likelihood is calibrated:
 //! `cargo run --release -p sensor-models-benches --bin mrclam_report [DIR]`.
 
+mod bayes;
+
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -396,5 +398,49 @@ fn split_in_time(map: &LandmarkMap, groups: &[Group], unit: &FeatureModel) {
                 }
             }
         }
+    }
+    // The Bayes bound for one time's measurements with the 0.3 m / 5 degree pose error: the
+    // most any single-time association can expect to pair right under the model.
+    let clutter_share = {
+        let (c, n) = train.iter().fold((0usize, 0usize), |(c, n), (_, zs)| {
+            (
+                c + zs.iter().filter(|(id, _)| id.is_none()).count(),
+                n + zs.len(),
+            )
+        });
+        (c as f64 / n.max(1) as f64).max(1e-3)
+    };
+    let (sxy, st) = (0.3, 5f64.to_radians());
+    let cov = Matrix3::from_diagonal(&Vector3::new(sxy * sxy, sxy * sxy, st * st));
+    let calibrated = FeatureModel::new(params(scale_for(0.95)), Pose2::IDENTITY)
+        .expect("valid")
+        .with_bias(bias[0], bias[1])
+        .expect("finite");
+    println!();
+    println!(
+        "Bayes bound, truth + noise 0.3 m / 5 deg, P known (clutter share {:.2}%):",
+        100.0 * clutter_share
+    );
+    for (name, model) in [("+ bias", &biased), ("+ bias, sigmas x 1.10", &calibrated)] {
+        let normal = Normal::new(0.0, 1.0).expect("valid");
+        let mut rng = StdRng::seed_from_u64(5);
+        let (mut right, mut total) = (0usize, 0usize);
+        for (pose, zs) in test {
+            let estimate = Pose2::new(
+                pose.x + sxy * normal.sample(&mut rng),
+                pose.y + sxy * normal.sample(&mut rng),
+                pose.theta + st * normal.sample(&mut rng),
+            );
+            let z: Vec<Measurement> = zs.iter().map(|(_, z)| *z).collect();
+            let post = bayes::posterior(model, map, &estimate, &cov, &z, clutter_share);
+            for ((id, _), got) in zs.iter().zip(&post.best) {
+                total += 1;
+                right += usize::from(id == got);
+            }
+        }
+        println!(
+            "- {name}: {:.1}% of {total} measurements right at best",
+            100.0 * right as f64 / total.max(1) as f64
+        );
     }
 }
