@@ -19,32 +19,57 @@ use sensor_models::features::{
 };
 use sensor_models::maps::{Landmark, LandmarkMap, Pose2};
 
-const METHODS: [(&str, AssociationMethod, JointTest); 5] = [
+/// Name, method, joint test, and whether JCBB's joint gate is the individual gates' probability
+/// (Neira & Tardos) instead of the default 99.9%.
+const METHODS: [(&str, AssociationMethod, JointTest, bool); 6] = [
     (
         "ml",
         AssociationMethod::MaximumLikelihood,
         JointTest::Linear,
+        false,
     ),
-    ("nn", AssociationMethod::NearestNeighbor, JointTest::Linear),
+    (
+        "nn",
+        AssociationMethod::NearestNeighbor,
+        JointTest::Linear,
+        false,
+    ),
     (
         "gnn",
         AssociationMethod::GlobalNearestNeighbor,
         JointTest::Linear,
+        false,
     ),
-    ("jcbb", AssociationMethod::Jcbb, JointTest::Relinearized),
-    ("jcbb-lin", AssociationMethod::Jcbb, JointTest::Linear),
+    (
+        "jcbb",
+        AssociationMethod::Jcbb,
+        JointTest::Relinearized,
+        false,
+    ),
+    (
+        "jcbb-lin",
+        AssociationMethod::Jcbb,
+        JointTest::Linear,
+        false,
+    ),
+    (
+        "jcbb, one gate",
+        AssociationMethod::Jcbb,
+        JointTest::Relinearized,
+        true,
+    ),
 ];
 
 /// Counts over the scenes of one setting, per method.
 #[derive(Default)]
 struct Tally {
     total: usize,
-    right: [usize; 5],
-    wrong: [usize; 5],
-    missed: [usize; 5],
-    nodes: [usize; 2],
-    max_nodes: [usize; 2],
-    fallbacks: [usize; 2],
+    right: [usize; 6],
+    wrong: [usize; 6],
+    missed: [usize; 6],
+    nodes: [usize; 3],
+    max_nodes: [usize; 3],
+    fallbacks: [usize; 3],
 }
 
 struct Setting {
@@ -89,12 +114,13 @@ fn run(model: &FeatureModel, s: &Setting) -> Tally {
         );
         let z: Vec<Measurement> = seen.iter().map(|(_, z)| *z).collect();
         t.total += z.len();
-        for (k, (_, method, test)) in METHODS.iter().enumerate() {
+        for (k, (_, method, test, joint)) in METHODS.iter().enumerate() {
             let options = AssociationOptions::default()
                 .with_method(*method)
                 .with_pose_covariance(cov)
                 .with_node_budget(20_000)
                 .with_gate_probability(s.gate)
+                .with_joint_gate_probability(joint.then_some(s.gate))
                 .with_joint_test(*test);
             let a = associate(model, &map, &estimate, &z, &options);
             for ((id, _), got) in seen.iter().zip(&a.correspondences) {
@@ -128,6 +154,7 @@ fn main() {
         "| spacing | pose sigma | measurements | wrong: ml | nn | gnn | jcbb | jcbb-lin | left out: nn | gnn | jcbb | jcbb-lin | JCBB nodes mean / max (lin) | fallbacks |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut joint_rows = Vec::new();
     for spacing in [4.0, 6.0] {
         for (sxy, deg) in [(0.3, 2.0), (0.6, 5.0), (1.0, 10.0)] {
             let s = Setting {
@@ -162,7 +189,22 @@ fn main() {
                 t.fallbacks[1],
                 s.scenes
             );
+            joint_rows.push(format!(
+                "| {spacing} m | {sxy} m, {deg} deg | {:.1}% | {:.1}% | {:.1}% | {:.1}% |",
+                pct(t.wrong[3]),
+                pct(t.wrong[5]),
+                pct(t.missed[3]),
+                pct(t.missed[5])
+            ));
         }
+    }
+    println!();
+    println!(
+        "| spacing | pose sigma | wrong: jcbb | jcbb, one gate | left out: jcbb | jcbb, one gate |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for row in joint_rows {
+        println!("{row}");
     }
     let sharp = FeatureModel::new(
         LandmarkParams {
@@ -191,7 +233,7 @@ fn main() {
                 gate,
             };
             let t = run(&sharp, &s);
-            for (k, (name, _, _)) in METHODS.iter().enumerate() {
+            for (k, (name, _, _, _)) in METHODS.iter().enumerate() {
                 println!(
                     "| {name} | {} | {} | {} | {} |",
                     t.total, t.right[k], t.wrong[k], t.missed[k]

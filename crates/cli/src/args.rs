@@ -130,6 +130,17 @@ pub fn positive(text: &str) -> Result<f64, String> {
     })
 }
 
+/// A probability strictly between 0 and 1 (a gate's).
+pub fn probability(text: &str) -> Result<f64, String> {
+    finite(text).and_then(|x| {
+        if x > 0.0 && x < 1.0 {
+            Ok(x)
+        } else {
+            Err(format!("{x} is not a probability in (0, 1)"))
+        }
+    })
+}
+
 /// The value parser of `--pose-noise sigma_xy,sigma_theta`: two finite numbers, neither
 /// negative.
 pub fn pose_noise(text: &str) -> Result<PoseNoise, String> {

@@ -50,7 +50,14 @@ fn likelihood_associate_and_sample_pose() {
         .map(|(id, z)| model.log_likelihood(z, &truth, pillars.get(*id).unwrap()))
         .sum();
     assert!((v["log_likelihood"].as_f64().unwrap() - want).abs() < 1e-9 * want.abs().max(1.0));
-    for method in ["ml", "nn", "gnn", "jcbb", "jcbb --joint-test linear"] {
+    for method in [
+        "ml",
+        "nn",
+        "gnn",
+        "jcbb",
+        "jcbb --joint-test linear",
+        "jcbb --gate 0.99 --joint-gate 0.99",
+    ] {
         let mut words = method.split(' ');
         let method = words.next().unwrap();
         let extra: Vec<&str> = words.collect();
@@ -78,6 +85,23 @@ fn likelihood_associate_and_sample_pose() {
         let got: Vec<Option<u32>> = serde_json::from_value(v["correspondences"].clone()).unwrap();
         let truth_ids: Vec<Option<u32>> = seen.iter().map(|(id, _)| Some(*id)).collect();
         assert_eq!(got, truth_ids, "{method}");
+    }
+    for (flag, value) in [("--gate", "1.5"), ("--joint-gate", "0")] {
+        let out = run(&[
+            "features",
+            "associate",
+            "--landmarks",
+            &files[0],
+            "--measurements",
+            &files[1],
+            "--pose",
+            "6.6,7.4,0.32",
+            "--params",
+            &files[2],
+            flag,
+            value,
+        ]);
+        common::assert_bad_input(&out, flag);
     }
     let v = json_of(&run(&[
         "features",

@@ -51,6 +51,13 @@ pub struct AssociationOptions {
     pub method: AssociationMethod,
     /// Gate probability of the chi-square tests (0.95: 95% of true pairings pass).
     pub gate_probability: f64,
+    /// JCBB's joint gate probability. `None` (the default): [`DEFAULT_JOINT_GATE`] (0.999) or
+    /// `gate_probability` if that is higher; `Some(p)`: exactly p (`Some(gate_probability)` is
+    /// Neira & Tardos' single probability). A joint gate of probability p rejects the hypothesis
+    /// of all the true pairings in a share 1 - p of scenes, and JCBB then drops a true pairing
+    /// that nearest neighbour keeps; at 0.999 over individual gates of 0.95 it keeps as many as
+    /// nearest neighbour does and pairs no more wrongly (docs/models.md).
+    pub joint_gate_probability: Option<f64>,
     /// The robot pose's covariance (zero: a known pose).
     pub pose_covariance: Matrix3<f64>,
     /// JCBB's node budget before it falls back to the global nearest neighbour.
@@ -59,6 +66,19 @@ pub struct AssociationOptions {
     /// and the pose prior, [`JointTest::Relinearized`], the default) or linearised once at the
     /// believed pose ([`JointTest::Linear`], Neira & Tardos' original).
     pub joint_test: JointTest,
+}
+
+/// JCBB's joint gate probability unless [`AssociationOptions::joint_gate_probability`] says
+/// otherwise (or the individual gates are wider).
+pub const DEFAULT_JOINT_GATE: f64 = 0.999;
+
+impl AssociationOptions {
+    /// The probability JCBB's joint test gates at: `joint_gate_probability`, or by default the
+    /// larger of [`DEFAULT_JOINT_GATE`] and `gate_probability`.
+    pub fn joint_gate(&self) -> f64 {
+        self.joint_gate_probability
+            .unwrap_or(DEFAULT_JOINT_GATE.max(self.gate_probability))
+    }
 }
 
 /// How JCBB evaluates the joint compatibility of a hypothesis.
@@ -82,6 +102,7 @@ impl Default for AssociationOptions {
         Self {
             method: AssociationMethod::Jcbb,
             gate_probability: 0.95,
+            joint_gate_probability: None,
             pose_covariance: Matrix3::zeros(),
             node_budget: 100_000,
             joint_test: JointTest::default(),
@@ -194,7 +215,7 @@ pub fn associate(
                 .unwrap_or_else(Matrix3::zeros);
             let mut out = vec![None; measurements.len()];
             let mut fell_back = false;
-            let gates = JointGates::new(options.gate_probability);
+            let gates = JointGates::new(options.joint_gate());
             let relinearized = match options.joint_test {
                 JointTest::Relinearized => {
                     Relinearized::new(model, measurements, landmarks, *pose, p, noise_inverse)
@@ -452,6 +473,7 @@ fn hungarian(rows: usize, cols: usize, cost: impl Fn(usize, usize) -> f64) -> Ve
 sensor_models_core::option_setters!(AssociationOptions {
     with_method => method: AssociationMethod,
     with_gate_probability => gate_probability: f64,
+    with_joint_gate_probability => joint_gate_probability: Option<f64>,
     with_pose_covariance => pose_covariance: Matrix3<f64>,
     with_node_budget => node_budget: usize,
     with_joint_test => joint_test: JointTest,

@@ -54,7 +54,9 @@ mod range_only;
 mod relinearize;
 mod sample;
 
-pub use association::{Association, AssociationMethod, AssociationOptions, JointTest, associate};
+pub use association::{
+    Association, AssociationMethod, AssociationOptions, DEFAULT_JOINT_GATE, JointTest, associate,
+};
 pub use bearing_only::BearingOnlyModel;
 pub use chi2::{chi_square_cdf, chi_square_quantile};
 pub use error::FeatureError;

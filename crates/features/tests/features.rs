@@ -541,10 +541,10 @@ fn large_associations_stay_within_their_node_bound_and_pair_everything() {
 
 /// The sensor much sharper than the pose prior (issue 18): 5 cm and 0.01 rad against 0.7 m and
 /// 0.1 rad, a 4 m lattice seen to 9 m, ten scenes. Linearised at the believed pose the joint
-/// test fails many true hypotheses and JCBB leaves pairings out (114 of 162 right here);
-/// relinearized at each hypothesis' own estimate it keeps as many as gated nearest neighbour
-/// (152 and 151), none wrong. 95% gates leave out about 5% of true pairings by design (nearest
-/// neighbour's individual gate alone), so the share right is asserted at 90%.
+/// test fails many true hypotheses and JCBB leaves pairings out (127 of 162 right here);
+/// relinearized at each hypothesis' own estimate it keeps at least as many as gated nearest
+/// neighbour (153 and 151), none wrong. 95% gates leave out about 5% of true pairings by design
+/// (nearest neighbour's individual gate alone), so the share right is asserted at 90%.
 #[test]
 fn relinearized_jcbb_keeps_the_true_pairings_of_a_sharp_sensor() {
     let model = FeatureModel::new(

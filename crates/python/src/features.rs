@@ -291,9 +291,11 @@ impl FeatureModel {
 /// `"nn"` (gated nearest neighbour), `"gnn"` (global nearest neighbour, one-to-one) or
 /// `"jcbb"` (joint compatibility branch and bound), gates at `gate_probability` -> (M,) int64
 /// landmark ids, -1 for none. `joint_test`: JCBB's joint test at each hypothesis' own pose
-/// estimate (`"relinearized"`) or linearised at `pose` (`"linear"`).
+/// estimate (`"relinearized"`) or linearised at `pose` (`"linear"`); `joint_gate_probability`:
+/// JCBB's joint gate (default 0.999, or `gate_probability` if higher; pass `gate_probability`
+/// for Neira & Tardos' single probability).
 #[pyfunction]
-#[pyo3(signature = (model, map, pose, measurements, method = "jcbb", pose_covariance = None, gate_probability = 0.95, joint_test = "relinearized"))]
+#[pyo3(signature = (model, map, pose, measurements, method = "jcbb", pose_covariance = None, gate_probability = 0.95, joint_test = "relinearized", joint_gate_probability = None))]
 #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
 pub fn associate<'py>(
     py: Python<'py>,
@@ -305,6 +307,7 @@ pub fn associate<'py>(
     pose_covariance: Option<PyReadonlyArray2<'py, f64>>,
     gate_probability: f64,
     joint_test: &str,
+    joint_gate_probability: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let method: AssociationMethod = method.parse().map_err(value_error)?;
     let joint_test = match joint_test {
@@ -316,16 +319,24 @@ pub fn associate<'py>(
             )));
         }
     };
-    if !(gate_probability > 0.0 && gate_probability < 1.0) {
-        return Err(PyValueError::new_err(format!(
-            "gate_probability must be in (0, 1), got {gate_probability}"
-        )));
+    for (name, p) in [
+        ("gate_probability", Some(gate_probability)),
+        ("joint_gate_probability", joint_gate_probability),
+    ] {
+        if let Some(p) = p
+            && !(p > 0.0 && p < 1.0)
+        {
+            return Err(PyValueError::new_err(format!(
+                "{name} must be in (0, 1), got {p}"
+            )));
+        }
     }
     let pose = pose_of(pose, "pose")?;
     let z = measurements_of(&measurements, "measurements")?;
     let mut options = AssociationOptions::default()
         .with_method(method)
         .with_gate_probability(gate_probability)
+        .with_joint_gate_probability(joint_gate_probability)
         .with_joint_test(joint_test);
     if let Some(c) = pose_covariance {
         let a = c.as_array();

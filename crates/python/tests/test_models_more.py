@@ -121,6 +121,10 @@ def test_every_association_method_recovers_the_true_pairings(method):
     assert list(found) == [int(t) for t in truth]
     found = sm.associate(model, lm, pose, z, method=method, pose_covariance=cov, gate_probability=0.99999, joint_test="linear")
     assert list(found) == [int(t) for t in truth]
+    found = sm.associate(model, lm, pose, z, method=method, pose_covariance=cov, gate_probability=0.99999, joint_gate_probability=0.99999)
+    assert list(found) == [int(t) for t in truth]
+    with pytest.raises(ValueError, match="joint_gate_probability"):
+        sm.associate(model, lm, pose, z, joint_gate_probability=1.0)
     with pytest.raises(ValueError, match="joint_test"):
         sm.associate(model, lm, pose, z, joint_test="psychic")
     with pytest.raises(ValueError, match="method"):

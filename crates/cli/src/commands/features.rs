@@ -41,6 +41,7 @@ impl FeaturesCommand {
                 a.method,
                 a.pose_cov.as_deref(),
                 a.joint_test,
+                (a.gate, a.joint_gate),
                 a.output.json,
             ),
             FeaturesCommand::Extract(a) => extract_cmd(&a.scan, a.sigma_range, a.output.json),
@@ -83,6 +84,13 @@ pub struct AssociateArgs {
     /// the given pose, Neira & Tardos' original).
     #[arg(long, value_enum, default_value = "relinearized")]
     joint_test: JointTestArg,
+    /// The individual gates' probability (chi-square, 3 degrees of freedom).
+    #[arg(long, default_value = "0.95", value_parser = args::probability)]
+    gate: f64,
+    /// JCBB's joint gate probability (default 0.999, or --gate if higher; give --gate's value
+    /// for Neira & Tardos' single probability).
+    #[arg(long, value_parser = args::probability)]
+    joint_gate: Option<f64>,
     #[command(flatten)]
     output: JsonOutput,
 }
@@ -225,6 +233,7 @@ pub fn associate_cmd(
     method: AssociationMethod,
     pose_cov: Option<&str>,
     joint_test: JointTestArg,
+    (gate, joint_gate): (f64, Option<f64>),
     json: bool,
 ) -> Result<(), CliError> {
     let pose = inputs.pose;
@@ -233,6 +242,8 @@ pub fn associate_cmd(
     let model = model_of(&inputs.params)?;
     let mut options = AssociationOptions::default()
         .with_method(method)
+        .with_gate_probability(gate)
+        .with_joint_gate_probability(joint_gate)
         .with_joint_test(match joint_test {
             JointTestArg::Relinearized => JointTest::Relinearized,
             JointTestArg::Linear => JointTest::Linear,
