@@ -15,8 +15,8 @@ use sensor_models::likelihood_field::{
 use sensor_models::localization::{FilterConfig, ParticleFilter};
 use sensor_models::maps::Pose2;
 use sensor_models::raycast::{
-    BeamSelection, CarmenOptions, CasterKind, CasterOptions, MapBuildOptions, build_caster,
-    build_map, find_no_return, read_carmen, with_range_max,
+    BeamSelection, CarmenOptions, CasterKind, CasterOptions, MapBuildOptions, UnknownCells,
+    build_caster, build_map, find_no_return, read_carmen, with_range_max,
 };
 use sensor_models_benches::data_dir;
 
@@ -71,20 +71,27 @@ fn update(c: &mut Criterion) {
                     .with_aggregation(AmclAggregation::Product),
             ),
         ),
-        (
-            "beam-pcddt",
+    ];
+    // The beam model as `localize` runs it: rays stop at unknown cells (nav2's rule).
+    let mut models = models;
+    for (name, kind) in [
+        ("beam-pcddt", CasterKind::PrunedCddt),
+        ("beam-lut", CasterKind::Lut),
+    ] {
+        models.push((
+            name,
             Box::new(BeamScanModel::new(
                 BeamScorer::new(BeamModel::new(beam).expect("beam"), Evaluation::Direct),
                 build_caster(
-                    CasterKind::PrunedCddt,
+                    kind,
                     &grid,
                     max_range,
-                    CasterOptions::default(),
+                    CasterOptions::default().with_unknown(UnknownCells::Occupied),
                 )
                 .expect("caster"),
             )),
-        ),
-    ];
+        ));
+    }
     let mut group = c.benchmark_group("mcl_update_intel_2000x60");
     group.sample_size(20);
     group.warm_up_time(Duration::from_millis(500));

@@ -14,7 +14,8 @@
 //!   geometric refinement, the diameter as signature) and line segments (split-and-merge), with
 //!   covariances.
 //! - [`associate`]: maximum likelihood, gated nearest neighbour, global nearest neighbour
-//!   (Hungarian), and JCBB with the joint test at every node (relinearized by default).
+//!   (Hungarian), and JCBB with the joint test at every node (relinearized by default, gated at
+//!   99.9%: [`DEFAULT_JOINT_GATE`]).
 //! - Partial sensors: [`RangeOnlyModel`] (radio and UWB beacons: a bias and an outlier
 //!   component, learned robustly by [`learn_range_only`]) and [`BearingOnlyModel`] (markers
 //!   seen by a camera), each with its likelihood, pose Jacobian and pose sampler.
