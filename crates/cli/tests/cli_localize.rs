@@ -524,4 +524,10 @@ fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
     );
     assert_bad_input(&learn(&["--model", "beam", "--steps", "0.05"]), "--steps");
     assert_bad_input(&learn(&[]), "--model");
+    // A nav2 YAML chooses the model (likelihood_field_prob) and the beams, as for localize.
+    let yaml = dir.join("nav2_params.yaml");
+    std::fs::write(&yaml, NAV2_YAML).unwrap();
+    let v = json_of(&learn(&["--nav2-params", yaml.to_str().unwrap(), "--json"]));
+    assert_eq!(v["model"], "amcl-prob", "{v}");
+    assert_eq!(v["beams_per_scan"].as_u64(), Some(60), "{v}");
 }

@@ -31,9 +31,13 @@ pub struct ExponentArgs {
     /// The measurement model and its parameters, as `localize` takes them.
     #[command(flatten)]
     model_args: ModelArgs,
-    /// Beams per scan, evenly spaced: the filter's (nav2's max_beams, default 60).
-    #[arg(long, default_value = "60")]
-    max_beams: NonZeroUsize,
+    /// nav2's amcl parameters (the `amcl: ros__parameters:` block), as `localize` reads them:
+    /// the laser model, its parameters and max_beams.
+    #[arg(long, conflicts_with = "params")]
+    nav2_params: Option<PathBuf>,
+    /// Beams per scan, evenly spaced: the filter's (default nav2's max_beams, 60).
+    #[arg(long)]
+    max_beams: Option<NonZeroUsize>,
     /// The finite-difference steps `xy,theta` (metres, radians) of each beam's score.
     #[arg(long, default_value = "0.05,0.01")]
     steps: String,
@@ -57,7 +61,15 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
         xy: v[0],
         theta: v[1],
     };
-    let model = a.model_args.resolve(None)?;
+    let nav2 = a
+        .nav2_params
+        .as_deref()
+        .map(crate::commands::nav2_params::read_nav2_params)
+        .transpose()?;
+    let model = a.model_args.resolve(nav2.as_ref())?;
+    for w in nav2.iter().flat_map(|n| &n.warnings) {
+        eprintln!("sensor-models: warning: {w}");
+    }
     let grid = load_map(&a.map, LoadOptions::default())?;
     let (records, max_range) = log_records(&a.carmen, None, a.scans)?;
     let Some(first) = records.first() else {
@@ -66,8 +78,19 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
             message: "no scans in the subset asked for".into(),
         });
     };
-    let scan_model = build_model(&a.model_args, model, None, &grid, max_range)?;
-    let beams = filter_beams(first.scan.geometry().beam_count(), a.max_beams.get());
+    let scan_model = build_model(
+        &a.model_args,
+        model,
+        nav2.as_ref().zip(a.nav2_params.as_deref()),
+        &grid,
+        max_range,
+    )?;
+    let max_beams = a
+        .max_beams
+        .map(NonZeroUsize::get)
+        .or(nav2.as_ref().and_then(|n| n.max_beams))
+        .unwrap_or(60);
+    let beams = filter_beams(first.scan.geometry().beam_count(), max_beams);
     let estimate = estimate_likelihood_exponent(
         scan_model.as_ref(),
         records.iter().map(|r| (&r.scan, r.pose)),

@@ -2,9 +2,9 @@
 //! are scored as independent when they are not.
 //!
 //! Every model of this workspace multiplies per-beam densities (Table 6.1's and Table 6.3's
-//! `q = q * p`), as the book does, and the book says why that is too sure: neighbouring beams
-//! share the map's errors, the pose's error and unmodelled objects (section 6.3.4's "overly
-//! confident"). A particle filter then weighs particles as if a scan held 60 independent
+//! `q = q * p`), as the book does, though the book warns that the beams' independence is an
+//! assumption that real scans break (which is why it uses a subset of the beams): neighbouring
+//! beams share the map's errors, the pose's error and unmodelled objects. A particle filter then weighs particles as if a scan held 60 independent
 //! measurements, the weights collapse onto a few particles, and a second cluster can win a single
 //! update. Raising the scan's likelihood to an exponent `k` in (0, 1] is the usual repair (the
 //! racecar filter's squash factor); this module chooses `k` from data instead of by hand.
