@@ -263,3 +263,20 @@ pub fn number_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
         })
         .collect()
 }
+
+/// The pose at time `t` interpolated linearly (heading along the shorter arc) in a ground-truth
+/// table of rows `[t, x, y, theta, ...]` sorted by time (MRCLAM's Vicon, Plaza's GPS), or `None`
+/// outside it.
+pub fn pose_at(truth: &[Vec<f64>], t: f64) -> Option<Pose2> {
+    let i = truth.partition_point(|r| r[0] < t);
+    if i == 0 || i >= truth.len() {
+        return None;
+    }
+    let (a, b) = (&truth[i - 1], &truth[i]);
+    let f = (t - a[0]) / (b[0] - a[0]).max(1e-9);
+    Some(Pose2::new(
+        a[1] + f * (b[1] - a[1]),
+        a[2] + f * (b[2] - a[2]),
+        sensor_models::maps::wrap_angle(a[3] + f * sensor_models::maps::wrap_angle(b[3] - a[3])),
+    ))
+}

@@ -9,7 +9,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 use sensor_models::features::{RangeOnlyModel, RangeOnlyParams, learn_range_only};
-use sensor_models::maps::{Landmark, Pose2, wrap_angle};
+use sensor_models::maps::{Landmark, Pose2};
 
 fn rows(path: &std::path::Path) -> Vec<Vec<f64>> {
     sensor_models_benches::number_rows(path)
@@ -45,19 +45,7 @@ fn main() {
         })
         .collect();
     let truth = rows(&dir.join("Plaza2_GT.txt"));
-    let pose_at = |t: f64| -> Option<Pose2> {
-        let i = truth.partition_point(|r| r[0] < t);
-        if i == 0 || i >= truth.len() {
-            return None;
-        }
-        let (a, b) = (&truth[i - 1], &truth[i]);
-        let f = (t - a[0]) / (b[0] - a[0]).max(1e-9);
-        Some(Pose2::new(
-            a[1] + f * (b[1] - a[1]),
-            a[2] + f * (b[2] - a[2]),
-            wrap_angle(a[3] + f * wrap_angle(b[3] - a[3])),
-        ))
-    };
+    let pose_at = |t: f64| sensor_models_benches::pose_at(&truth, t);
     let unit = RangeOnlyModel::new(
         RangeOnlyParams {
             sigma_range: 1.0,

@@ -50,6 +50,21 @@ fn likelihood_associate_and_sample_pose() {
         .map(|(id, z)| model.log_likelihood(z, &truth, pillars.get(*id).unwrap()))
         .sum();
     assert!((v["log_likelihood"].as_f64().unwrap() - want).abs() < 1e-9 * want.abs().max(1.0));
+    let associate = |extra: &[&str]| {
+        let head = [
+            "features",
+            "associate",
+            "--landmarks",
+            &files[0],
+            "--measurements",
+            &files[1],
+            "--pose",
+            "6.6,7.4,0.32",
+            "--params",
+            &files[2],
+        ];
+        run(&[&head[..], extra].concat())
+    };
     for method in [
         "ml",
         "nn",
@@ -61,47 +76,20 @@ fn likelihood_associate_and_sample_pose() {
         let mut words = method.split(' ');
         let method = words.next().unwrap();
         let extra: Vec<&str> = words.collect();
-        let v = json_of(&run(&[
-            "features",
-            "associate",
-            "--landmarks",
-            &files[0],
-            "--measurements",
-            &files[1],
-            "--pose",
-            "6.6,7.4,0.32",
-            "--params",
-            &files[2],
+        let head = [
             "--method",
             method,
             "--pose-cov",
             "0.01,0,0,0,0.01,0,0,0,0.001",
             "--json",
-        ]
-        .iter()
-        .copied()
-        .chain(extra.iter().copied())
-        .collect::<Vec<_>>()));
+        ];
+        let v = json_of(&associate(&[&head[..], &extra].concat()));
         let got: Vec<Option<u32>> = serde_json::from_value(v["correspondences"].clone()).unwrap();
         let truth_ids: Vec<Option<u32>> = seen.iter().map(|(id, _)| Some(*id)).collect();
         assert_eq!(got, truth_ids, "{method}");
     }
     for (flag, value) in [("--gate", "1.5"), ("--joint-gate", "0")] {
-        let out = run(&[
-            "features",
-            "associate",
-            "--landmarks",
-            &files[0],
-            "--measurements",
-            &files[1],
-            "--pose",
-            "6.6,7.4,0.32",
-            "--params",
-            &files[2],
-            flag,
-            value,
-        ]);
-        common::assert_bad_input(&out, flag);
+        assert_bad_input(&associate(&[flag, value]), flag);
     }
     let v = json_of(&run(&[
         "features",

@@ -37,10 +37,10 @@ fn simulated_log() -> String {
     simulated_log_along(&drive())
 }
 
-/// Runs `localize --map MAP --carmen LOG` with more arguments.
-fn localize(map: &Path, log: &Path, extra: &[&str]) -> Output {
+/// Runs `COMMAND --map MAP --carmen LOG` with more arguments.
+fn on_log(command: &str, map: &Path, log: &Path, extra: &[&str]) -> Output {
     let mut args = vec![
-        "localize",
+        command,
         "--map",
         map.to_str().unwrap(),
         "--carmen",
@@ -48,6 +48,11 @@ fn localize(map: &Path, log: &Path, extra: &[&str]) -> Output {
     ];
     args.extend_from_slice(extra);
     run(&args)
+}
+
+/// Runs `localize --map MAP --carmen LOG` with more arguments.
+fn localize(map: &Path, log: &Path, extra: &[&str]) -> Output {
+    on_log("localize", map, log, extra)
 }
 
 fn setup(name: &str) -> (std::path::PathBuf, std::path::PathBuf, std::path::PathBuf) {
@@ -435,17 +440,7 @@ fn the_corrupted_log_is_written_and_runs_the_same() {
 #[test]
 fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
     let (dir, log, map) = setup("localize_exponent");
-    let learn = |extra: &[&str]| {
-        let mut args = vec![
-            "likelihood-exponent",
-            "--map",
-            map.to_str().unwrap(),
-            "--carmen",
-            log.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        run(&args)
-    };
+    let learn = |extra: &[&str]| on_log("likelihood-exponent", &map, &log, extra);
     let scans = drive().len().div_ceil(2) as u64;
     let mut exponents = Vec::new();
     for model in ["beam", "likelihood-field", "amcl-prob"] {

@@ -51,19 +51,7 @@ fn main() {
     )
     .expect("unique landmark ids");
     let truth: Vec<Vec<f64>> = rows(&dir.join("Robot3_Groundtruth.dat"));
-    let pose_at = |t: f64| -> Option<Pose2> {
-        let i = truth.partition_point(|r| r[0] < t);
-        if i == 0 || i >= truth.len() {
-            return None;
-        }
-        let (a, b) = (&truth[i - 1], &truth[i]);
-        let f = (t - a[0]) / (b[0] - a[0]).max(1e-9);
-        Some(Pose2::new(
-            a[1] + f * (b[1] - a[1]),
-            a[2] + f * (b[2] - a[2]),
-            wrap_angle(a[3] + f * wrap_angle(b[3] - a[3])),
-        ))
-    };
+    let pose_at = |t: f64| sensor_models_benches::pose_at(&truth, t);
     // Measurements grouped by time: (pose, [(subject or None, measurement)]).
     let mut groups: Vec<Group> = Vec::new();
     let mut last_t = f64::NAN;
@@ -216,6 +204,32 @@ fn association_shares(
     association_shares_with(model, map, groups, (sxy, st), &cov, gate)
 }
 
+/// How many of the groups' measurements `pair` pairs right (clutter is right when left out), and
+/// how many there are, each group's pose perturbed by `(sxy, stheta)` (metres, radians) drawn
+/// from `rng` before `pair` sees it.
+fn count_right(
+    groups: &[Group],
+    (sxy, st): (f64, f64),
+    rng: &mut StdRng,
+    mut pair: impl FnMut(&Pose2, &[Measurement]) -> Vec<Option<u32>>,
+) -> (usize, usize) {
+    let normal = Normal::new(0.0, 1.0).expect("valid");
+    let (mut right, mut total) = (0usize, 0usize);
+    for (pose, zs) in groups {
+        let estimate = Pose2::new(
+            pose.x + sxy * normal.sample(rng),
+            pose.y + sxy * normal.sample(rng),
+            pose.theta + st * normal.sample(rng),
+        );
+        let z: Vec<Measurement> = zs.iter().map(|(_, z)| *z).collect();
+        for ((id, _), got) in zs.iter().zip(pair(&estimate, &z)) {
+            total += 1;
+            right += usize::from(*id == got);
+        }
+    }
+    (right, total)
+}
+
 /// [`association_shares`] with the pose perturbed by `(sxy, stheta)` (metres, radians) and
 /// `cov` as the association's pose covariance.
 fn association_shares_with(
@@ -226,7 +240,6 @@ fn association_shares_with(
     cov: &Matrix3<f64>,
     gate: f64,
 ) -> Vec<f64> {
-    let normal = Normal::new(0.0, 1.0).expect("valid");
     let cov = *cov;
     let mut rng = StdRng::seed_from_u64(5);
     let mut shares = Vec::new();
@@ -236,26 +249,13 @@ fn association_shares_with(
         AssociationMethod::GlobalNearestNeighbor,
         AssociationMethod::Jcbb,
     ] {
-        let (mut right, mut total) = (0usize, 0usize);
-        for (pose, zs) in groups {
-            let estimate = Pose2::new(
-                pose.x + sxy * normal.sample(&mut rng),
-                pose.y + sxy * normal.sample(&mut rng),
-                pose.theta + st * normal.sample(&mut rng),
-            );
-            let z: Vec<Measurement> = zs.iter().map(|(_, z)| *z).collect();
-            let options = AssociationOptions::default()
-                .with_method(method)
-                .with_pose_covariance(cov)
-                .with_gate_probability(gate);
-            let a = associate(model, map, &estimate, &z, &options);
-            for ((id, _), got) in zs.iter().zip(&a.correspondences) {
-                total += 1;
-                if *id == *got {
-                    right += 1;
-                }
-            }
-        }
+        let options = AssociationOptions::default()
+            .with_method(method)
+            .with_pose_covariance(cov)
+            .with_gate_probability(gate);
+        let (right, total) = count_right(groups, (sxy, st), &mut rng, |estimate, z| {
+            associate(model, map, estimate, z, &options).correspondences
+        });
         shares.push(100.0 * right as f64 / total.max(1) as f64);
     }
     shares
@@ -422,22 +422,10 @@ fn split_in_time(map: &LandmarkMap, groups: &[Group], unit: &FeatureModel) {
         100.0 * clutter_share
     );
     for (name, model) in [("+ bias", &biased), ("+ bias, sigmas x 1.10", &calibrated)] {
-        let normal = Normal::new(0.0, 1.0).expect("valid");
         let mut rng = StdRng::seed_from_u64(5);
-        let (mut right, mut total) = (0usize, 0usize);
-        for (pose, zs) in test {
-            let estimate = Pose2::new(
-                pose.x + sxy * normal.sample(&mut rng),
-                pose.y + sxy * normal.sample(&mut rng),
-                pose.theta + st * normal.sample(&mut rng),
-            );
-            let z: Vec<Measurement> = zs.iter().map(|(_, z)| *z).collect();
-            let post = bayes::posterior(model, map, &estimate, &cov, &z, clutter_share);
-            for ((id, _), got) in zs.iter().zip(&post.best) {
-                total += 1;
-                right += usize::from(id == got);
-            }
-        }
+        let (right, total) = count_right(test, (sxy, st), &mut rng, |estimate, z| {
+            bayes::posterior(model, map, estimate, &cov, z, clutter_share).best
+        });
         println!(
             "- {name}: {:.1}% of {total} measurements right at best",
             100.0 * right as f64 / total.max(1) as f64
