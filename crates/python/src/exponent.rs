@@ -3,17 +3,16 @@
 //! `likelihood_exponent`.
 
 use numpy::{PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sm::beam::{BeamScanModel, BeamScorer, Evaluation};
 use sm::core::{Pose2, RangeScan, ScanGeometry, ScanLayout, ScanModel};
 use sm::localization::{ExponentEstimate, ScoreSteps, estimate_likelihood_exponent};
 
-use crate::amcl::AmclLikelihoodField;
 use crate::arrays::{self, value_error};
 use crate::casters::Caster;
-use crate::models::{BeamModel, LikelihoodField, beams_of};
+use crate::localization::with_scan_model;
+use crate::models::beams_of;
 
 /// The exponent for a filter's `likelihood_exponent`, from `ranges` (S, beams) float32 scans
 /// (at `angle_min + k angle_increment`) taken at `poses` (S, 3) known poses (corrected ones,
@@ -80,26 +79,9 @@ pub fn likelihood_exponent<'py>(
         })
         .map_err(value_error)
     };
-    let estimate = if let Ok(field) = model.extract::<PyRef<'py, LikelihoodField>>() {
-        run(field.inner(), &scans_of(field.max_range())?)?
-    } else if let Ok(field) = model.extract::<PyRef<'py, AmclLikelihoodField>>() {
-        run(field.inner(), &scans_of(field.max_range())?)?
-    } else if let Ok(beam) = model.extract::<PyRef<'py, BeamModel>>() {
-        let caster = caster.ok_or_else(|| {
-            PyTypeError::new_err(
-                "a BeamModel needs its caster: likelihood_exponent(..., caster=...)",
-            )
-        })?;
-        let scorer = BeamScanModel::new(
-            BeamScorer::new(*beam.inner(), Evaluation::Direct),
-            caster.inner(),
-        );
-        run(&scorer, &scans_of(beam.inner().params().max_range)?)?
-    } else {
-        return Err(PyTypeError::new_err(
-            "model must be a sensor_models.LikelihoodField, AmclLikelihoodField or BeamModel",
-        ));
-    };
+    let estimate = with_scan_model(model, caster, "likelihood_exponent", |scorer, max_range| {
+        run(scorer, &scans_of(max_range)?)
+    })?;
     let d = PyDict::new(py);
     d.set_item("exponent", estimate.exponent)?;
     d.set_item("unclamped", estimate.unclamped)?;

@@ -57,6 +57,37 @@ fn config(
     Ok(c)
 }
 
+/// Calls `f` with the Rust measurement model behind a Python `LikelihoodField`,
+/// `AmclLikelihoodField`, or `BeamModel` over its `caster`, and the model's max range; `call`
+/// names the Python function for the error when a `BeamModel` comes without its caster.
+pub(crate) fn with_scan_model<'py, R>(
+    model: &Bound<'py, PyAny>,
+    caster: Option<PyRef<'py, Caster>>,
+    call: &str,
+    f: impl FnOnce(&dyn ScanModel, f64) -> PyResult<R>,
+) -> PyResult<R> {
+    if let Ok(field) = model.extract::<PyRef<'py, LikelihoodField>>() {
+        f(field.inner(), field.max_range())
+    } else if let Ok(field) = model.extract::<PyRef<'py, AmclLikelihoodField>>() {
+        f(field.inner(), field.max_range())
+    } else if let Ok(beam) = model.extract::<PyRef<'py, BeamModel>>() {
+        let caster = caster.ok_or_else(|| {
+            PyTypeError::new_err(format!(
+                "a BeamModel needs its caster: {call}(..., model, caster=...)"
+            ))
+        })?;
+        let scorer = BeamScanModel::new(
+            BeamScorer::new(*beam.inner(), Evaluation::Direct),
+            caster.inner(),
+        );
+        f(&scorer, beam.inner().params().max_range)
+    } else {
+        Err(PyTypeError::new_err(
+            "model must be a sensor_models.LikelihoodField, AmclLikelihoodField or BeamModel",
+        ))
+    }
+}
+
 /// Monte Carlo localization. Build it with `ParticleFilter.gaussian(mean, covariance, ...)` or
 /// `ParticleFilter.uniform(map, ...)` (global localization, annealed by default), then call
 /// `update(odometry, ranges, angle_min, angle_increment, model)` for every scan with the
@@ -177,55 +208,36 @@ impl ParticleFilter {
                 "beam_skip is nav2's likelihood_field_prob's: pass an AmclLikelihoodField",
             ));
         }
-        let report = if let Ok(field) = model.extract::<PyRef<'py, LikelihoodField>>() {
-            let scan = scan_of(&ranges, angle_min, angle_increment, field.max_range(), 0.0)?;
-            let beams = beams_of(beams, scan.geometry().beam_count())?;
-            let scorer: &dyn ScanModel = field.inner();
-            let filter = &mut self.filter;
-            py.detach(|| filter.update(&odom, &scan, &beams, scorer))
-        } else if let Ok(field) = model.extract::<PyRef<'py, AmclLikelihoodField>>() {
-            let scan = scan_of(&ranges, angle_min, angle_increment, field.max_range(), 0.0)?;
-            let beams = beams_of(beams, scan.geometry().beam_count())?;
-            let filter = &mut self.filter;
+        let filter = &mut self.filter;
+        let report = if beam_skip {
+            let field = model.extract::<PyRef<'py, AmclLikelihoodField>>()?;
             let amcl = field.inner();
-            match beam_skip {
-                false => py.detach(|| filter.update(&odom, &scan, &beams, amcl)),
-                true if amcl.aggregation() == AmclAggregation::Product => py.detach(|| {
-                    filter.update_cloud(&odom, &mut |poses, out| {
-                        let converged = cloud_converged(poses, 0.5);
-                        let w = amcl.prob_log_weights(
-                            &scan,
-                            &beams,
-                            poses,
-                            Some(BeamSkip::default()),
-                            converged,
-                        );
-                        out.copy_from_slice(&w);
-                    })
-                }),
-                true => {
-                    return Err(PyValueError::new_err(
-                        "beam_skip is nav2's likelihood_field_prob's: use aggregation=\"product\"",
-                    ));
-                }
+            if amcl.aggregation() != AmclAggregation::Product {
+                return Err(PyValueError::new_err(
+                    "beam_skip is nav2's likelihood_field_prob's: use aggregation=\"product\"",
+                ));
             }
-        } else if let Ok(beam) = model.extract::<PyRef<'py, BeamModel>>() {
-            let caster = caster.ok_or_else(|| {
-                PyTypeError::new_err("a BeamModel needs its caster: update(..., model, caster=...)")
-            })?;
-            let params = *beam.inner().params();
-            let scan = scan_of(&ranges, angle_min, angle_increment, params.max_range, 0.0)?;
+            let scan = scan_of(&ranges, angle_min, angle_increment, field.max_range(), 0.0)?;
             let beams = beams_of(beams, scan.geometry().beam_count())?;
-            let scorer = BeamScanModel::new(
-                BeamScorer::new(*beam.inner(), Evaluation::Direct),
-                caster.inner(),
-            );
-            let filter = &mut self.filter;
-            py.detach(|| filter.update(&odom, &scan, &beams, &scorer))
+            py.detach(|| {
+                filter.update_cloud(&odom, &mut |poses, out| {
+                    let converged = cloud_converged(poses, 0.5);
+                    let w = amcl.prob_log_weights(
+                        &scan,
+                        &beams,
+                        poses,
+                        Some(BeamSkip::default()),
+                        converged,
+                    );
+                    out.copy_from_slice(&w);
+                })
+            })
         } else {
-            return Err(PyTypeError::new_err(
-                "model must be a sensor_models.LikelihoodField, AmclLikelihoodField or BeamModel",
-            ));
+            with_scan_model(model, caster, "update", |scorer, max_range| {
+                let scan = scan_of(&ranges, angle_min, angle_increment, max_range, 0.0)?;
+                let beams = beams_of(beams, scan.geometry().beam_count())?;
+                Ok(py.detach(|| filter.update(&odom, &scan, &beams, scorer)))
+            })?
         };
         let d = PyDict::new(py);
         d.set_item("updated", report.updated)?;
