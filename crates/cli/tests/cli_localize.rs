@@ -526,3 +526,66 @@ fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
     assert_eq!(v["model"], "amcl-prob", "{v}");
     assert_eq!(v["beams_per_scan"].as_u64(), Some(60), "{v}");
 }
+
+/// [`drive`] as its laser logs it when mounted 0.15 m ahead of the axle (the log still says
+/// 0), with turns on the spot at the end of the north leg.
+fn laser_ahead_of_the_axle() -> Vec<Pose2> {
+    let mut robot = drive();
+    let end = *robot.last().unwrap();
+    for t in [0.4, 0.8, 0.4, 0.0, -0.4, 0.0] {
+        robot.push(Pose2::new(end.x, end.y, end.theta + t));
+    }
+    robot
+        .iter()
+        .map(|p| *p * Pose2::new(0.15, 0.0, 0.0))
+        .collect()
+}
+
+#[test]
+fn the_laser_offset_is_learned_from_where_the_poses_turn() {
+    let (dir, _, map) = setup("localize_offset");
+    let log = dir.join("ahead.log");
+    std::fs::write(&log, simulated_log_along(&laser_ahead_of_the_axle())).unwrap();
+    let base = [
+        "--model",
+        "likelihood-field",
+        "--particles",
+        "300",
+        "--json",
+    ];
+    // The log's own mounting (0): used, with a warning that names the estimate.
+    let out = localize(&map, &log, &base);
+    let v = json_of(&out);
+    assert_eq!(v["laser_offset_m"], 0.0);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("warning") && stderr.contains("0.150 m (+-0.000) ahead of the point"),
+        "{stderr}"
+    );
+    // auto: the laser remounted 0.15 m ahead, the robot's poses the axle's.
+    let out = localize(
+        &map,
+        &log,
+        &[&base[..], &["--laser-offset", "auto"]].concat(),
+    );
+    let v = json_of(&out);
+    let offset = v["laser_offset_m"].as_f64().unwrap();
+    assert!((offset - 0.15).abs() < 1e-6, "{v}");
+    assert_eq!(v["divergences"], 0, "{v}");
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
+    // A number is taken as given; nonsense is refused.
+    let v = json_of(&localize(
+        &map,
+        &log,
+        &[&base[..], &["--laser-offset", "-0.04"]].concat(),
+    ));
+    assert_eq!(v["laser_offset_m"], -0.04);
+    assert_bad_input(
+        &localize(
+            &map,
+            &log,
+            &[&base[..], &["--laser-offset", "ahead"]].concat(),
+        ),
+        "--laser-offset",
+    );
+}

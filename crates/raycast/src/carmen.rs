@@ -94,6 +94,39 @@ pub struct LoggedScan {
     pub odometry: Option<Pose2>,
 }
 
+impl LoggedScan {
+    /// The laser's pose in the world: the robot's pose composed with the mounting pose.
+    pub fn sensor_pose_in_world(&self) -> Pose2 {
+        self.pose * self.scan.geometry().sensor_pose()
+    }
+
+    /// The same scan with the laser mounted at `mount` on the robot instead of where the log
+    /// put it: the laser's pose in the world is kept (it is what the log measured), and the
+    /// robot's pose and odometry move so that `pose * mount` is unchanged. For a log whose
+    /// declared `robot_frontlaser_offset` is wrong (the Intel lab log's 0 where its poses turn
+    /// about a point 8.5 cm behind the laser: `sensor_models::localization::estimate_rotation_centre`).
+    ///
+    /// # Errors
+    /// A non-finite mounting pose, or one farther than
+    /// [`MAX_DISTANCE`](sensor_models_core::MAX_DISTANCE).
+    pub fn remounted(&self, mount: Pose2) -> Result<Self, sensor_models_core::InvalidValue> {
+        let old = self.scan.geometry().sensor_pose();
+        let layout = ScanLayout {
+            sensor_pose: mount,
+            ..*self.scan.geometry().layout()
+        };
+        let scan = RangeScan::new(ScanGeometry::new(layout)?, self.scan.ranges().to_vec())?;
+        let back = mount.inverse();
+        Ok(Self {
+            line: self.line,
+            pose: (self.pose * old * back).wrapped(),
+            scan,
+            timestamp: self.timestamp,
+            odometry: self.odometry.map(|o| (o * old * back).wrapped()),
+        })
+    }
+}
+
 /// Logs longer than this (decompressed) are refused unless the caller raises
 /// [`CarmenOptions::max_bytes`]: the Intel, ACES and Freiburg logs are 20 to 80 MB of text.
 pub const DEFAULT_MAX_LOG_BYTES: u64 = 1 << 30;

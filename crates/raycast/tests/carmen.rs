@@ -167,3 +167,31 @@ fn the_shared_logs_no_return_values_are_found_when_present() {
         assert!((found.value - value).abs() < 0.005, "{name}: {found:?}");
     }
 }
+
+#[test]
+fn remounting_keeps_the_laser_where_the_log_measured_it() {
+    let scans = parse_carmen(LOG, Path::new("t.log"), CarmenOptions::default()).unwrap();
+    for s in &scans {
+        let moved = s.remounted(Pose2::new(-0.05, 0.02, 0.1)).unwrap();
+        let (a, b) = (s.sensor_pose_in_world(), moved.sensor_pose_in_world());
+        assert!(a.distance(&b) < 1e-12, "{a:?} {b:?}");
+        assert!((a.theta - b.theta).abs() < 1e-12);
+        assert_eq!(
+            moved.scan.geometry().sensor_pose(),
+            Pose2::new(-0.05, 0.02, 0.1)
+        );
+        assert_eq!(moved.scan.ranges(), s.scan.ranges());
+        // The odometry moves with the robot: its laser pose is kept too.
+        if let (Some(o), Some(m)) = (s.odometry, moved.odometry) {
+            let (lo, lm) = (
+                o * s.scan.geometry().sensor_pose(),
+                m * moved.scan.geometry().sensor_pose(),
+            );
+            assert!(lo.distance(&lm) < 1e-12);
+        }
+    }
+    // The robot of a laser 0.1 m ahead, remounted at 0.3 m ahead: 0.2 m farther back.
+    let m = scans[0].remounted(Pose2::new(0.3, 0.0, 0.0)).unwrap();
+    assert!((scans[0].pose.distance(&m.pose) - 0.2).abs() < 1e-12);
+    assert!(scans[0].remounted(Pose2::new(f64::NAN, 0.0, 0.0)).is_err());
+}

@@ -433,3 +433,23 @@ fn bad_settings_are_refused_with_nav2_names() {
     );
     assert!(bad.unwrap_err().to_string().contains("covariance"));
 }
+
+#[test]
+fn given_normals_reproduce_the_sampler() {
+    let model = OdometryMotionModel::default();
+    let u = OdometryDelta {
+        rot1: 0.3,
+        trans: 0.8,
+        rot2: -0.2,
+    };
+    let x = Pose2::new(1.0, 2.0, 0.5);
+    let mut a = StdRng::seed_from_u64(5);
+    let mut b = StdRng::seed_from_u64(5);
+    let normals: [f64; 3] = std::array::from_fn(|_| {
+        rand_distr::Distribution::sample(&rand_distr::StandardNormal, &mut b)
+    });
+    assert_eq!(
+        model.sample(&u, &x, &mut a),
+        model.sample_with_normals(&u, &x, normals)
+    );
+}

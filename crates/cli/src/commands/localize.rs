@@ -20,6 +20,7 @@ use sensor_models::raycast::LoggedScan;
 
 use crate::args::{self, JsonOutput};
 use crate::commands::filter_model::{LocalizeModel, ModelArgs, build_model, filter_beams};
+use crate::commands::laser_mount::{mount_laser, parse_laser_offset};
 use crate::commands::nav2_params::Nav2Amcl;
 use crate::commands::shared::{ScanSubset, log_records_noted};
 use crate::error::CliError;
@@ -67,6 +68,13 @@ pub struct LocalizeArgs {
     /// are left out of every particle's weight.
     #[arg(long)]
     beam_skip: bool,
+    /// The laser's distance ahead of the robot's rotation centre, metres, for the odometry and
+    /// the motion model (the laser's pose in the world stays the logged one): a number, or
+    /// `auto` to learn it from the corrected poses' sideways motion on turns
+    /// (`localization::estimate_rotation_centre`). Default: the log's own
+    /// (robot_frontlaser_offset), with a warning when the poses turn about another point.
+    #[arg(long, allow_hyphen_values = true)]
+    laser_offset: Option<String>,
     /// Random seed (the filter's; the odometry noise uses seed + 1).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -368,6 +376,12 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
 
     let grid = load_map(&args.map, LoadOptions::default())?;
     let (records, max_range, mut notes) = log_records_noted(&args.carmen, None, ScanSubset::All)?;
+    let (records, laser_offset, _) = mount_laser(
+        records,
+        parse_laser_offset(args.laser_offset.as_deref())?,
+        &args.carmen.display().to_string(),
+        &mut notes,
+    )?;
     let records: Vec<LoggedScan> = records.into_iter().step_by(args.every.get()).collect();
     if records.len() < 2 {
         return Err(CliError::Argument {
@@ -570,7 +584,13 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         let estimate: Vec<Pose2> = runs[0].iter().map(|s| s.estimate).collect();
         crate::render::plot_localization(&grid, &truth, &estimate, &clouds, path)?;
     }
-    report(args, model, exponent, &runs, matches!(init, Init::Global));
+    report(
+        args,
+        model,
+        (exponent, laser_offset),
+        &runs,
+        matches!(init, Init::Global),
+    );
     Ok(())
 }
 
@@ -667,7 +687,7 @@ fn converged_at(steps: &[Step]) -> Option<usize> {
 fn report(
     args: &LocalizeArgs,
     model: LocalizeModel,
-    exponent: f64,
+    (exponent, laser_offset): (f64, f64),
     runs: &[Vec<Step>],
     global: bool,
 ) {
@@ -698,6 +718,7 @@ fn report(
         "particles_mean": particles,
         "annealed_updates": steps.iter().filter(|s| s.exponent < exponent).count(),
         "likelihood_exponent": exponent,
+        "laser_offset_m": laser_offset,
     });
     if global {
         let ok: Vec<(usize, f64)> = runs

@@ -7,6 +7,7 @@ pub mod evaluate;
 pub mod exponent;
 pub mod features;
 pub mod filter_model;
+mod laser_mount;
 pub mod likelihood_field;
 pub mod localize;
 pub mod map;

@@ -23,6 +23,7 @@ mod exponent;
 mod filter;
 mod motion;
 mod resample;
+mod rotation_centre;
 
 pub use anneal::{annealing_exponent, conditional_effective_sample_size};
 pub use estimate::{Estimate, cloud_converged, estimate_heaviest_cluster, estimate_whole_cloud};
@@ -30,3 +31,4 @@ pub use exponent::{ExponentEstimate, ScoreSteps, estimate_likelihood_exponent};
 pub use filter::{FilterConfig, FreeSpace, ParticleFilter, ResamplePolicy, UpdateReport};
 pub use motion::{MotionKind, OdometryDelta, OdometryMotionModel};
 pub use resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};
+pub use rotation_centre::{RotationCentreEstimate, estimate_rotation_centre};

@@ -149,17 +149,22 @@ impl OdometryMotionModel {
     /// alpha1 rot^2`, across it with `alpha5 trans^2 + alpha4 rot^2`, rotation with `alpha1 rot^2
     /// + alpha2 trans^2` (nav2's omni model), `rot` the whole turn.
     pub fn sample<R: Rng + ?Sized>(&self, u: &OdometryDelta, x: &Pose2, rng: &mut R) -> Pose2 {
-        let mut gauss = |variance: f64| {
-            let n: f64 = StandardNormal.sample(rng);
-            n * variance.max(0.0).sqrt()
-        };
+        let normals: [f64; 3] = std::array::from_fn(|_| StandardNormal.sample(rng));
+        self.sample_with_normals(u, x, normals)
+    }
+
+    /// [`OdometryMotionModel::sample`] with its three standard normal draws given: rot1, trans
+    /// and rot2 for the differential model; along, across and turn for omni. For samplers that
+    /// place the draws themselves (the filter's quasi-random motion sampling).
+    pub fn sample_with_normals(&self, u: &OdometryDelta, x: &Pose2, normals: [f64; 3]) -> Pose2 {
+        let gauss = |k: usize, variance: f64| normals[k] * variance.max(0.0).sqrt();
         match self.kind {
             MotionKind::Differential => {
                 let [v1, vt, v2] = self.variances(u);
                 let hat = OdometryDelta {
-                    rot1: wrap_angle(u.rot1 - gauss(v1)),
-                    trans: u.trans - gauss(vt),
-                    rot2: wrap_angle(u.rot2 - gauss(v2)),
+                    rot1: wrap_angle(u.rot1 - gauss(0, v1)),
+                    trans: u.trans - gauss(1, vt),
+                    rot2: wrap_angle(u.rot2 - gauss(2, v2)),
                 };
                 hat.apply(x)
             }
@@ -167,9 +172,9 @@ impl OdometryMotionModel {
                 let rot = wrap_angle(u.rot1 + u.rot2);
                 let t2 = u.trans * u.trans;
                 let r2 = rot * rot;
-                let along = u.trans + gauss(self.alpha3 * t2 + self.alpha1 * r2);
-                let across = gauss(self.alpha5 * t2 + self.alpha4 * r2);
-                let turn = rot + gauss(self.alpha1 * r2 + self.alpha2 * t2);
+                let along = u.trans + gauss(0, self.alpha3 * t2 + self.alpha1 * r2);
+                let across = gauss(1, self.alpha5 * t2 + self.alpha4 * r2);
+                let turn = rot + gauss(2, self.alpha1 * r2 + self.alpha2 * t2);
                 let heading = x.theta + u.rot1;
                 let (s, c) = heading.sin_cos();
                 Pose2::new(
