@@ -70,6 +70,7 @@ fn every_model_tracks_the_simulated_run() {
     for model in [
         "beam",
         "beam --ray-unknown free",
+        "beam --refine",
         "likelihood-field",
         "amcl-prob",
         "amcl-prob --beam-skip",
@@ -268,6 +269,8 @@ fn bad_input_is_refused_in_one_line() {
     );
     assert_bad_input(&go(&["--alphas", "0.2,-1,0.2,0.2"]), "alpha2");
     assert_bad_input(&go(&["--odometry-drift", "1,0"]), "--odometry-drift");
+    assert_bad_input(&go(&["--refine", "0"]), "refine share");
+    assert_bad_input(&go(&["--refine", "1,0.5"]), "--refine");
     // Writing the trajectory over the log it reads.
     assert_bad_input(&go(&["--trajectory", log.to_str().unwrap()]), "overwrite");
     // A log that does not lie on the map.

@@ -13,7 +13,8 @@ use serde_json::json;
 use sensor_models::core::JsonDocument;
 use sensor_models::likelihood_field::{AmclLikelihoodField, BeamSkip, LikelihoodFieldParams};
 use sensor_models::localization::{
-    FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter, cloud_converged,
+    FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter, Refinement,
+    cloud_converged,
 };
 use sensor_models::maps::{CellState, LoadOptions, Pose2, load_map, wrap_angle};
 use sensor_models::raycast::LoggedScan;
@@ -68,6 +69,13 @@ pub struct LocalizeArgs {
     /// are left out of every particle's weight.
     #[arg(long)]
     beam_skip: bool,
+    /// A second stage of draws in each update around the best particles of the first
+    /// (`localization::Refinement`, adaptive importance sampling): `SHARE[,CENTRES[,SPREAD]]`,
+    /// SHARE more draws per particle around the CENTRES best (default 16), SPREAD motion-noise
+    /// standard deviations wide (default 0.1); `--refine` alone is `1,16,0.1`. Each update then
+    /// scores (1 + SHARE) times the particles.
+    #[arg(long, num_args = 0..=1, default_missing_value = "1")]
+    refine: Option<String>,
     /// The laser's distance ahead of the robot's rotation centre, metres, for the odometry and
     /// the motion model (the laser's pose in the world stays the logged one): a number, or
     /// `auto` to learn it from the corrected poses' sideways motion on turns
@@ -224,6 +232,27 @@ fn parse_anneal(text: &str, global: bool) -> Result<Option<f64>, CliError> {
     }
 }
 
+/// `--refine SHARE[,CENTRES[,SPREAD]]`; the ranges are the filter's to check.
+fn parse_refine(text: &str) -> Result<Refinement, CliError> {
+    let v = args::finite_numbers(text, None).map_err(|message| CliError::Argument {
+        flag: "--refine".into(),
+        message,
+    })?;
+    let d = Refinement::default();
+    let centres = v.get(1).copied().unwrap_or(d.centres as f64);
+    if v.is_empty() || v.len() > 3 || !((1.0..=1e6).contains(&centres) && centres.fract() == 0.0) {
+        return Err(CliError::Argument {
+            flag: "--refine".into(),
+            message: format!("`{text}`: SHARE[,CENTRES[,SPREAD]], CENTRES a whole number from 1"),
+        });
+    }
+    Ok(Refinement {
+        share: v[0],
+        centres: centres as usize,
+        spread: v.get(2).copied().unwrap_or(d.spread),
+    })
+}
+
 fn parse_init(text: &str) -> Result<Init, CliError> {
     match text {
         "truth" => Ok(Init::Truth),
@@ -345,6 +374,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         .as_ref()
         .map_or_else(FilterConfig::default, |n| n.filter)
         .with_motion(alphas)
+        .with_refine(args.refine.as_deref().map(parse_refine).transpose()?)
         .with_likelihood_exponent(exponent)
         .with_anneal_ess(parse_anneal(&args.anneal, matches!(init, Init::Global))?);
     if let Some(p) = args.particles {

@@ -12,6 +12,7 @@ use sensor_models_maps::{CellState, OccupancyGrid};
 use super::anneal::annealing_exponent;
 use super::estimate::{Estimate, estimate_heaviest_cluster, estimate_whole_cloud};
 use super::motion::{OdometryDelta, OdometryMotionModel};
+use super::refine::{Pilot, Refinement, refine};
 use super::resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};
 
 /// When the filter resamples.
@@ -51,6 +52,9 @@ pub struct FilterConfig {
     pub recovery_alpha_fast: f64,
     /// The odometry noise.
     pub motion: OdometryMotionModel,
+    /// A second stage of draws around the best particles of each update
+    /// ([`Refinement`]); None (the default, nav2's way) is Table 8.2's motion-only proposal.
+    pub refine: Option<Refinement>,
     /// Estimate from the heaviest cluster (nav2's way, default) or from the whole cloud.
     pub estimate_heaviest_cluster: bool,
     /// The exponent on each scan's likelihood (1: the Bayes filter as written). Below 1 it
@@ -79,6 +83,7 @@ impl Default for FilterConfig {
             recovery_alpha_slow: 0.0,
             recovery_alpha_fast: 0.0,
             motion: OdometryMotionModel::default(),
+            refine: None,
             estimate_heaviest_cluster: true,
             likelihood_exponent: 1.0,
             anneal_ess: None,
@@ -97,6 +102,7 @@ sensor_models_core::option_setters!(FilterConfig {
     with_recovery_alpha_slow => recovery_alpha_slow: f64,
     with_recovery_alpha_fast => recovery_alpha_fast: f64,
     with_motion => motion: OdometryMotionModel,
+    with_refine => refine: Option<Refinement>,
     with_estimate_heaviest_cluster => estimate_heaviest_cluster: bool,
     with_likelihood_exponent => likelihood_exponent: f64,
     with_anneal_ess => anneal_ess: Option<f64>,
@@ -184,6 +190,9 @@ impl FilterConfig {
                 return Err(InvalidValue::new("ess_threshold", s, "must be in (0, 1]"));
             }
             _ => {}
+        }
+        if let Some(r) = &self.refine {
+            r.validate()?;
         }
         self.motion.validate()
     }
@@ -427,8 +436,24 @@ impl ParticleFilter {
         report.updated = true;
         let t = std::time::Instant::now();
         let motion = self.config.motion;
-        for p in &mut self.poses {
-            *p = motion.sample(&u, p, &mut self.rng);
+        // With the refinement, the pilot keeps its ancestors and noise for the second stage.
+        let mut pilot_state = None;
+        match self.config.refine {
+            None => {
+                for p in &mut self.poses {
+                    *p = motion.sample(&u, p, &mut self.rng);
+                }
+            }
+            Some(_) => {
+                let ancestors = self.poses.clone();
+                let normals: Vec<[f64; 3]> = (0..ancestors.len())
+                    .map(|_| std::array::from_fn(|_| StandardNormal.sample(&mut self.rng)))
+                    .collect();
+                for ((p, a), e) in self.poses.iter_mut().zip(&ancestors).zip(&normals) {
+                    *p = motion.sample_with_normals(&u, a, *e);
+                }
+                pilot_state = Some((ancestors, normals, self.log_weights.clone()));
+            }
         }
         report.seconds[0] = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
@@ -445,19 +470,44 @@ impl ParticleFilter {
             self.annealed = done;
         }
         add_log_likelihoods(&mut self.log_weights, &ll, report.exponent);
-        // Augmented MCL's weighted average likelihood: the weights were normalised before.
+        // Augmented MCL's weighted average likelihood: the weights were normalised before (the
+        // pilot's, with the refinement: its estimate needs no mixture weights).
         let log_w_avg = log_sum_exp(&self.log_weights);
+        if let (Some(settings), Some((ancestors, normals, prior))) =
+            (self.config.refine, pilot_state)
+        {
+            let tempered: Vec<f64> = ll.iter().map(|l| report.exponent * l).collect();
+            let pilot = Pilot {
+                motion: &motion,
+                u: &u,
+                ancestors: &ancestors,
+                prior_log_weights: &prior,
+                normals: &normals,
+                log_likelihoods: &tempered,
+            };
+            let (poses, log_weights) = refine(
+                &settings,
+                &pilot,
+                std::mem::take(&mut self.poses),
+                report.exponent,
+                score,
+                &mut self.rng,
+            );
+            self.poses = poses;
+            self.log_weights = log_weights;
+        }
         normalize_log_weights(&mut self.log_weights);
         self.track_averages(log_w_avg);
         report.seconds[1] = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         self.updates_since_resample += 1;
-        let due = match self.config.resample {
-            ResamplePolicy::Every(k) => self.updates_since_resample >= k,
-            ResamplePolicy::EffectiveSampleSize(s) => {
-                effective_sample_size(&self.log_weights) < s * self.poses.len() as f64
-            }
-        };
+        let due = self.poses.len() > self.config.max_particles
+            || match self.config.resample {
+                ResamplePolicy::Every(k) => self.updates_since_resample >= k,
+                ResamplePolicy::EffectiveSampleSize(s) => {
+                    effective_sample_size(&self.log_weights) < s * self.poses.len() as f64
+                }
+            };
         if due {
             report.injected = self.resample();
             report.resampled = true;

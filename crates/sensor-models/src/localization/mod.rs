@@ -22,6 +22,7 @@ mod estimate;
 mod exponent;
 mod filter;
 mod motion;
+mod refine;
 mod resample;
 mod rotation_centre;
 
@@ -30,5 +31,6 @@ pub use estimate::{Estimate, cloud_converged, estimate_heaviest_cluster, estimat
 pub use exponent::{ExponentEstimate, ScoreSteps, estimate_likelihood_exponent};
 pub use filter::{FilterConfig, FreeSpace, ParticleFilter, ResamplePolicy, UpdateReport};
 pub use motion::{MotionKind, OdometryDelta, OdometryMotionModel};
+pub use refine::Refinement;
 pub use resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};
 pub use rotation_centre::{RotationCentreEstimate, estimate_rotation_centre};
