@@ -12,7 +12,7 @@ use sensor_models::likelihood_field::{
     AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
     UnknownSpace,
 };
-use sensor_models::localization::{FilterConfig, ParticleFilter};
+use sensor_models::localization::{FilterConfig, ParticleFilter, Refinement};
 use sensor_models::maps::Pose2;
 use sensor_models::raycast::{
     BeamSelection, CarmenOptions, CasterKind, CasterOptions, MapBuildOptions, UnknownCells,
@@ -117,6 +117,32 @@ fn update(c: &mut Criterion) {
                 at_truth = !at_truth;
                 let odometry = if at_truth { truth } else { there };
                 filter.update(&odometry, &scan, &beams, model.as_ref())
+            })
+        });
+    }
+    // The beam model as docs/evaluation.md runs it at nav2's time: 1200 particles and 1200
+    // refined draws (`localize --method lut --particles 1200 --refine`): 2400 scored draws.
+    if let Some((_, lut)) = models.iter().find(|(name, _)| *name == "beam-lut") {
+        let config = FilterConfig::default()
+            .with_particles(1200)
+            .with_refine(Some(Refinement::default()))
+            .with_update_min_d(0.0)
+            .with_update_min_a(0.0);
+        let mut filter = ParticleFilter::gaussian(
+            config,
+            truth,
+            [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]],
+            1,
+        )
+        .expect("filter");
+        let there = truth.compose(&Pose2::new(0.3, 0.0, 0.0));
+        filter.update(&truth, &scan, &beams, lut.as_ref());
+        let mut at_truth = false;
+        group.bench_function("beam-lut-1200-refined", |b| {
+            b.iter(|| {
+                at_truth = !at_truth;
+                let odometry = if at_truth { truth } else { there };
+                filter.update(&odometry, &scan, &beams, lut.as_ref())
             })
         });
     }

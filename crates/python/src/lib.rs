@@ -50,6 +50,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<motion::OdometryMotionModel>()?;
     m.add_class::<localization::ParticleFilter>()?;
     m.add_function(wrap_pyfunction!(exponent::likelihood_exponent, m)?)?;
+    m.add_function(wrap_pyfunction!(localization::rotation_centre, m)?)?;
     let compat = PyModule::new(m.py(), "range_libc")?;
     range_libc::register(&compat)?;
     m.add_submodule(&compat)?;

@@ -9,7 +9,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sm::beam::{BeamScanModel, BeamScorer, Evaluation};
 use sm::core::{Pose2, ScanModel};
-use sm::localization::{FilterConfig, FreeSpace, OdometryMotionModel, ParticleFilter as Filter};
+use sm::localization::{
+    FilterConfig, FreeSpace, OdometryMotionModel, ParticleFilter as Filter, Refinement,
+    estimate_rotation_centre,
+};
 
 use sm::likelihood_field::{AmclAggregation, BeamSkip};
 use sm::localization::cloud_converged;
@@ -32,6 +35,7 @@ fn config(
     recovery_alphas: (f64, f64),
     anneal_ess: Option<f64>,
     likelihood_exponent: f64,
+    refine: Option<(f64, usize, f64)>,
 ) -> PyResult<FilterConfig> {
     let motion = OdometryMotionModel {
         alpha1: alphas.0,
@@ -49,7 +53,12 @@ fn config(
         .with_recovery_alpha_slow(recovery_alphas.0)
         .with_recovery_alpha_fast(recovery_alphas.1)
         .with_anneal_ess(anneal_ess)
-        .with_likelihood_exponent(likelihood_exponent);
+        .with_likelihood_exponent(likelihood_exponent)
+        .with_refine(refine.map(|(share, centres, spread)| Refinement {
+            share,
+            centres,
+            spread,
+        }));
     if let Some(n) = particles {
         c = c.with_particles(n);
     }
@@ -101,10 +110,13 @@ pub struct ParticleFilter {
 #[pymethods]
 impl ParticleFilter {
     /// Particles from a Gaussian around `mean` (x, y, theta) with `covariance` (3, 3).
+    /// `refine=(share, centres, spread)` adds the second stage of draws around each update's
+    /// best particles (`localize --refine`; `(1.0, 16, 0.1)` is the CLI's default).
     #[staticmethod]
     #[pyo3(signature = (mean, covariance, seed = 0, particles = None, min_particles = 500,
         max_particles = 2000, alphas = (0.2, 0.2, 0.2, 0.2), update_min_d = 0.25,
-        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = None, likelihood_exponent = 1.0))]
+        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = None, likelihood_exponent = 1.0,
+        refine = None))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn gaussian(
         mean: (f64, f64, f64),
@@ -119,6 +131,7 @@ impl ParticleFilter {
         recovery_alphas: (f64, f64),
         anneal_ess: Option<f64>,
         likelihood_exponent: f64,
+        refine: Option<(f64, usize, f64)>,
     ) -> PyResult<Self> {
         let cov = covariance.as_array();
         if cov.shape() != [3, 3] {
@@ -138,6 +151,7 @@ impl ParticleFilter {
             recovery_alphas,
             anneal_ess,
             likelihood_exponent,
+            refine,
         )?;
         let filter = Filter::gaussian(config, Pose2::new(mean.0, mean.1, mean.2), c, seed)
             .map_err(value_error)?;
@@ -149,7 +163,8 @@ impl ParticleFilter {
     #[staticmethod]
     #[pyo3(signature = (map, seed = 0, particles = None, min_particles = 500,
         max_particles = 2000, alphas = (0.2, 0.2, 0.2, 0.2), update_min_d = 0.25,
-        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = Some(0.05), likelihood_exponent = 1.0))]
+        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = Some(0.05), likelihood_exponent = 1.0,
+        refine = None))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn uniform(
         py: Python<'_>,
@@ -164,6 +179,7 @@ impl ParticleFilter {
         recovery_alphas: (f64, f64),
         anneal_ess: Option<f64>,
         likelihood_exponent: f64,
+        refine: Option<(f64, usize, f64)>,
     ) -> PyResult<Self> {
         let config = config(
             particles,
@@ -175,6 +191,7 @@ impl ParticleFilter {
             recovery_alphas,
             anneal_ess,
             likelihood_exponent,
+            refine,
         )?;
         let filter = py
             .detach(|| Filter::uniform(config, FreeSpace::new(&map.grid), seed))
@@ -275,4 +292,37 @@ impl ParticleFilter {
     fn __len__(&self) -> usize {
         self.filter.poses().len()
     }
+}
+
+/// Where a logged path turns: the sensor's offset ahead of the rotation centre, from consecutive
+/// `poses` (N, 3) of the sensor (the umbrella crate's `estimate_rotation_centre`). A dict with
+/// `offset`, `standard_error`, `steps`, `lateral_rms_before`, `lateral_rms_after`, or None when
+/// the path never turns.
+#[pyfunction]
+pub fn rotation_centre<'py>(
+    py: Python<'py>,
+    poses: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let a = poses.as_array();
+    if a.ncols() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "poses must have shape (N, 3), got {:?}",
+            a.shape()
+        )));
+    }
+    let poses: Vec<Pose2> = a
+        .rows()
+        .into_iter()
+        .map(|r| Pose2::new(r[0], r[1], r[2]))
+        .collect();
+    let Some(e) = estimate_rotation_centre(&poses) else {
+        return Ok(None);
+    };
+    let d = PyDict::new(py);
+    d.set_item("offset", e.offset)?;
+    d.set_item("standard_error", e.standard_error)?;
+    d.set_item("steps", e.steps)?;
+    d.set_item("lateral_rms_before", e.lateral_rms_before)?;
+    d.set_item("lateral_rms_after", e.lateral_rms_after)?;
+    Ok(Some(d))
 }

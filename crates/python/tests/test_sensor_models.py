@@ -268,7 +268,7 @@ def simulated_scans(m, path, seed=5):
     return scans
 
 
-@pytest.mark.parametrize("kind", ["field", "beam"])
+@pytest.mark.parametrize("kind", ["field", "beam", "beam-refined"])
 def test_the_particle_filter_tracks_the_office_drive(kind):
     m = sm.office()
     path = corridor_drive()
@@ -277,7 +277,10 @@ def test_the_particle_filter_tracks_the_office_drive(kind):
         model, caster = sm.LikelihoodField(m, 0.5, 0.5, 0.2, 30.0, unknown="free"), None
     else:
         model, caster = sm.BeamModel(0.8, 0.05, 0.05, 0.1, 0.2, 0.1, 30.0), sm.Caster(m, "pcddt", 30.0)
-    pf = sm.ParticleFilter.gaussian(tuple(path[0]), np.diag([0.01, 0.01, 0.003]), seed=2, particles=500)
+    refine = (1.0, 16, 0.1) if kind == "beam-refined" else None
+    pf = sm.ParticleFilter.gaussian(
+        tuple(path[0]), np.diag([0.01, 0.01, 0.003]), seed=2, particles=500, refine=refine
+    )
     beams = list(range(0, 180, 3))
     errors = []
     for pose, ranges in zip(path, scans):
@@ -356,3 +359,15 @@ def test_likelihood_field_em_recovers_sigma_and_the_mixture():
     assert report["z_hit"] == pytest.approx(0.9, abs=0.02)
     with pytest.raises(ValueError):
         sm.LikelihoodField.learn(np.array([0.1, 0.2]), 10.0)
+
+
+def test_rotation_centre_finds_a_laser_ahead_of_the_axle():
+    # Turning on the spot at (2, 3) with the laser 0.12 m ahead, then driving straight.
+    turns = [(2 + 0.12 * np.cos(t), 3 + 0.12 * np.sin(t), t) for t in np.linspace(0, 3, 10)]
+    e = sm.rotation_centre(np.array(turns))
+    assert abs(e["offset"] - 0.12) < 1e-9 and e["steps"] == 9
+    assert sm.rotation_centre(np.array([(0.5 * i, 0.0, 0.0) for i in range(5)])) is None
+    with pytest.raises(ValueError, match="shape"):
+        sm.rotation_centre(np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="refine"):
+        sm.ParticleFilter.gaussian((0, 0, 0), np.eye(3), refine=(0.0, 16, 0.1))

@@ -30,6 +30,7 @@ from ._native import (
     low_variance_resample,
     normalize_log_weights,
     office,
+    rotation_centre,
 )
 from . import range_libc
 
@@ -52,5 +53,6 @@ __all__ = [
     "normalize_log_weights",
     "office",
     "range_libc",
+    "rotation_centre",
     "__version__",
 ]

@@ -222,6 +222,7 @@ def likelihood_exponent(
     beams: Optional[Sequence[int]] = ...,
     steps: Tuple[float, float] = ...,
 ) -> Dict[str, Union[float, int, list]]: ...
+def rotation_centre(poses: npt.NDArray[np.float64]) -> Optional[dict]: ...
 def low_variance_resample(
     log_weights: npt.NDArray[np.float64], count: Optional[int] = ..., seed: int = ...
 ) -> npt.NDArray[np.uint64]: ...
@@ -266,6 +267,7 @@ class ParticleFilter:
         recovery_alphas: Tuple[float, float] = ...,
         anneal_ess: Optional[float] = ...,
         likelihood_exponent: float = ...,
+        refine: Optional[Tuple[float, int, float]] = ...,
     ) -> "ParticleFilter": ...
     @staticmethod
     def uniform(
@@ -280,6 +282,7 @@ class ParticleFilter:
         recovery_alphas: Tuple[float, float] = ...,
         anneal_ess: Optional[float] = ...,
         likelihood_exponent: float = ...,
+        refine: Optional[Tuple[float, int, float]] = ...,
     ) -> "ParticleFilter": ...
     def update(
         self,
