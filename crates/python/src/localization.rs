@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sm::beam::{BeamScanModel, BeamScorer, Evaluation};
-use sm::core::{Pose2, ScanModel};
+use sm::core::{Pose2, RangeScan, ScanGeometry, ScanLayout, ScanModel};
 use sm::localization::{
     FilterConfig, FreeSpace, OdometryMotionModel, ParticleFilter as Filter, Refinement,
     estimate_rotation_centre,
@@ -64,6 +64,22 @@ fn config(
     }
     c.validate().map_err(value_error)?;
     Ok(c)
+}
+
+/// `scan` with its sensor mounted at `mount` on the robot.
+fn mounted(scan: RangeScan, mount: Pose2) -> PyResult<RangeScan> {
+    if mount == Pose2::IDENTITY {
+        return Ok(scan);
+    }
+    let layout = ScanLayout {
+        sensor_pose: mount,
+        ..*scan.geometry().layout()
+    };
+    RangeScan::new(
+        ScanGeometry::new(layout).map_err(value_error)?,
+        scan.ranges().to_vec(),
+    )
+    .map_err(value_error)
 }
 
 /// Calls `f` with the Rust measurement model behind a Python `LikelihoodField`,
@@ -203,9 +219,10 @@ impl ParticleFilter {
     /// float32 at `angle_min + k * angle_increment`), scored by `model` (a `LikelihoodField`,
     /// an `AmclLikelihoodField`, or a `BeamModel` with its `caster`) on `beams` (default all).
     /// `beam_skip`: nav2's beam skipping, for an `AmclLikelihoodField` with
-    /// `aggregation="product"` (nav2's thresholds). Returns a dict: `updated`, `resampled`,
-    /// `particles`, `injected`, `exponent`.
-    #[pyo3(signature = (odometry, ranges, angle_min, angle_increment, model, caster = None, beams = None, beam_skip = false))]
+    /// `aggregation="product"` (nav2's thresholds). `sensor_pose`: where the sensor sits on the
+    /// robot (x, y, theta; the particles are the robot's poses). Returns a dict: `updated`,
+    /// `resampled`, `particles`, `injected`, `exponent`.
+    #[pyo3(signature = (odometry, ranges, angle_min, angle_increment, model, caster = None, beams = None, beam_skip = false, sensor_pose = (0.0, 0.0, 0.0)))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn update<'py>(
         &mut self,
@@ -218,8 +235,10 @@ impl ParticleFilter {
         caster: Option<PyRef<'py, Caster>>,
         beams: Option<Vec<usize>>,
         beam_skip: bool,
+        sensor_pose: (f64, f64, f64),
     ) -> PyResult<Bound<'py, PyDict>> {
         let odom = Pose2::new(odometry.0, odometry.1, odometry.2);
+        let mount = Pose2::new(sensor_pose.0, sensor_pose.1, sensor_pose.2);
         if beam_skip && model.extract::<PyRef<'py, AmclLikelihoodField>>().is_err() {
             return Err(PyValueError::new_err(
                 "beam_skip is nav2's likelihood_field_prob's: pass an AmclLikelihoodField",
@@ -234,7 +253,10 @@ impl ParticleFilter {
                     "beam_skip is nav2's likelihood_field_prob's: use aggregation=\"product\"",
                 ));
             }
-            let scan = scan_of(&ranges, angle_min, angle_increment, field.max_range(), 0.0)?;
+            let scan = mounted(
+                scan_of(&ranges, angle_min, angle_increment, field.max_range(), 0.0)?,
+                mount,
+            )?;
             let beams = beams_of(beams, scan.geometry().beam_count())?;
             py.detach(|| {
                 filter.update_cloud(&odom, &mut |poses, out| {
@@ -251,7 +273,10 @@ impl ParticleFilter {
             })
         } else {
             with_scan_model(model, caster, "update", |scorer, max_range| {
-                let scan = scan_of(&ranges, angle_min, angle_increment, max_range, 0.0)?;
+                let scan = mounted(
+                    scan_of(&ranges, angle_min, angle_increment, max_range, 0.0)?,
+                    mount,
+                )?;
                 let beams = beams_of(beams, scan.geometry().beam_count())?;
                 Ok(py.detach(|| filter.update(&odom, &scan, &beams, scorer)))
             })?

@@ -371,3 +371,26 @@ def test_rotation_centre_finds_a_laser_ahead_of_the_axle():
         sm.rotation_centre(np.zeros((4, 2)))
     with pytest.raises(ValueError, match="refine"):
         sm.ParticleFilter.gaussian((0, 0, 0), np.eye(3), refine=(0.0, 16, 0.1))
+
+
+def test_the_filter_scores_scans_from_the_sensor_mounted_on_the_robot():
+    m = sm.office()
+    robot = corridor_drive()
+    laser = robot.copy()
+    laser[:, 0] += 0.2 * np.cos(robot[:, 2])
+    laser[:, 1] += 0.2 * np.sin(robot[:, 2])
+    scans = simulated_scans(m, laser)
+    field = sm.LikelihoodField(m, 0.5, 0.5, 0.2, 30.0, unknown="free")
+    beams = list(range(0, 180, 3))
+    rmse = {}
+    for mount in [(0.2, 0.0, 0.0), (0.0, 0.0, 0.0)]:
+        pf = sm.ParticleFilter.gaussian(tuple(robot[0]), np.diag([0.01, 0.01, 0.003]), seed=2, particles=500)
+        errors = []
+        for pose, ranges in zip(robot, scans):
+            r = pf.update(tuple(pose), ranges, -np.pi / 2, np.pi / 180, field, beams=beams, sensor_pose=mount)
+            if r["updated"]:
+                (x, y, _), _ = pf.estimate()
+                errors.append(np.hypot(x - pose[0], y - pose[1]))
+        rmse[mount[0]] = np.sqrt(np.mean(np.square(errors)))
+    # Mounted right, the particles are the robot's poses; mounted wrong, they sit 0.2 m off.
+    assert rmse[0.2] < 0.1 and rmse[0.0] > 0.12, rmse
