@@ -23,7 +23,9 @@
 //! centres, which makes this adaptive importance sampling (AMIS, Cornuet, Marin, Mira and Robert
 //! 2012; population Monte Carlo, Cappe et al. 2004): consistent as the particles grow, with a
 //! bias from the adaptation that vanishes with them. The update's cloud is then `N + M`
-//! weighted particles, and resampling takes it back to the configured count.
+//! weighted particles, and resampling takes it back to the configured count. A score of the
+//! whole cloud ([`ParticleFilter::update_cloud`](super::ParticleFilter::update_cloud), nav2's
+//! beam skipping) is called a second time with the refined draws alone, as a cloud of their own.
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
