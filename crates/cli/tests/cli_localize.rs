@@ -221,22 +221,27 @@ fn global_localization_finds_the_robot_in_the_office() {
     std::fs::write(&log, simulated_log_along(&corridor_and_room())).unwrap();
     let map = dir.join("office.json");
     save_map(&office().grid, &map).unwrap();
-    for model in ["likelihood-field", "amcl-prob", "beam"] {
-        let v = json_of(&localize(
-            &map,
-            &log,
-            &[
-                "--model",
-                model,
-                "--init",
-                "global",
-                "--particles",
-                "5000",
-                "--runs",
-                "10",
-                "--json",
-            ],
-        ));
+    for variant in [
+        "likelihood-field",
+        "amcl-prob",
+        "beam",
+        "beam --anneal-end converged",
+    ] {
+        let mut words = variant.split(' ');
+        let model = words.next().unwrap();
+        let mut args = vec![
+            "--model",
+            model,
+            "--init",
+            "global",
+            "--particles",
+            "5000",
+            "--runs",
+            "10",
+            "--json",
+        ];
+        args.extend(words);
+        let v = json_of(&localize(&map, &log, &args));
         let g = &v["global"];
         assert_eq!(g["runs"], 10, "{model}: {v}");
         assert_eq!(g["converged_runs"], 10, "{model}: {v}");

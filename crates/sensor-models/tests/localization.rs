@@ -453,3 +453,44 @@ fn given_normals_reproduce_the_sampler() {
         model.sample_with_normals(&u, &x, normals)
     );
 }
+
+#[test]
+fn annealing_can_end_once_the_cloud_has_converged() {
+    // A likelihood 1 cm wide always needs tempering; the cloud starts within 0.5 m.
+    let exponents = |until_converged: bool| {
+        let config = FilterConfig::default()
+            .with_particles(500)
+            .with_anneal_ess(Some(0.05))
+            .with_anneal_until_converged(until_converged);
+        let start = Pose2::new(1.0, 1.0, 0.0);
+        let mut filter = ParticleFilter::gaussian(
+            config,
+            start,
+            [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]],
+            4,
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        for k in 0..4 {
+            let odometry = Pose2::new(1.0 + 0.3 * k as f64, 1.0, 0.0);
+            let mut score = |poses: &[Pose2], ll: &mut [f64]| {
+                for (l, p) in ll.iter_mut().zip(poses) {
+                    *l = -0.5 * ((p.x - odometry.x).powi(2) + (p.y - 1.0).powi(2)) / 1e-4;
+                }
+            };
+            let report = filter.update_cloud(&odometry, &mut score);
+            if report.updated {
+                out.push(report.exponent);
+            }
+        }
+        out
+    };
+    let plain = exponents(false);
+    let ending = exponents(true);
+    assert_eq!(plain.len(), 3);
+    assert!(plain.iter().all(|&e| e < 1.0), "{plain:?}");
+    assert!(
+        ending[0] < 1.0 && ending[1..].iter().all(|&e| e == 1.0),
+        "{ending:?}"
+    );
+}

@@ -63,6 +63,11 @@ pub struct LocalizeArgs {
     /// 0.05 for `--init global`, off for a start from a pose; a share in (0, 1); or `off`.
     #[arg(long, default_value = "auto")]
     anneal: String,
+    /// When annealing ends: `untempered` (default: at the first update that needs no
+    /// tempering) or `converged` (also once every particle lies within 0.5 m of the cloud's
+    /// mean, nav2's test of a converged cloud).
+    #[arg(long, value_enum, default_value = "untempered")]
+    anneal_end: AnnealEnd,
     /// nav2's beam skipping for `--model amcl-prob` (do_beamskip with beam_skip_distance 0.5,
     /// beam_skip_threshold 0.3, beam_skip_error_threshold 0.9, or the nav2 YAML's): once the
     /// cloud has converged, beams on which fewer than 30% of the particles agree with the map
@@ -232,6 +237,15 @@ fn parse_anneal(text: &str, global: bool) -> Result<Option<f64>, CliError> {
     }
 }
 
+/// `--anneal-end`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum AnnealEnd {
+    /// At the first update that needs no tempering.
+    Untempered,
+    /// Also once the cloud has converged (nav2's test).
+    Converged,
+}
+
 /// `--refine SHARE[,CENTRES[,SPREAD]]`; the ranges are the filter's to check.
 fn parse_refine(text: &str) -> Result<Refinement, CliError> {
     let v = args::finite_numbers(text, None).map_err(|message| CliError::Argument {
@@ -376,7 +390,8 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         .with_motion(alphas)
         .with_refine(args.refine.as_deref().map(parse_refine).transpose()?)
         .with_likelihood_exponent(exponent)
-        .with_anneal_ess(parse_anneal(&args.anneal, matches!(init, Init::Global))?);
+        .with_anneal_ess(parse_anneal(&args.anneal, matches!(init, Init::Global))?)
+        .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged);
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
     }

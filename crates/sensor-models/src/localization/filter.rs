@@ -15,6 +15,9 @@ use super::motion::{OdometryDelta, OdometryMotionModel};
 use super::refine::{Pilot, Refinement, refine};
 use super::resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};
 
+/// nav2's distance for a converged cloud (`pf_update_converged`), metres.
+const NAV2_CONVERGED: f64 = 0.5;
+
 /// When the filter resamples.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
@@ -67,6 +70,12 @@ pub struct FilterConfig {
     /// nav2's way) is the plain filter; 0.05 is what global localization wants
     /// (`sensor-models localize --init global` uses it unless told `--anneal off`).
     pub anneal_ess: Option<f64>,
+    /// End adaptive annealing also once the cloud has converged in nav2's sense (every particle
+    /// within 0.5 m of the mean in x and y, [`cloud_converged`](super::cloud_converged)), not
+    /// only at the first update that needs no tempering (false, the default). For a likelihood
+    /// that always needs tempering (the beam model under nav2's motion noise), under which the
+    /// tempered estimate lags along corridors.
+    pub anneal_until_converged: bool,
 }
 
 impl Default for FilterConfig {
@@ -87,6 +96,7 @@ impl Default for FilterConfig {
             estimate_heaviest_cluster: true,
             likelihood_exponent: 1.0,
             anneal_ess: None,
+            anneal_until_converged: false,
         }
     }
 }
@@ -106,6 +116,7 @@ sensor_models_core::option_setters!(FilterConfig {
     with_estimate_heaviest_cluster => estimate_heaviest_cluster: bool,
     with_likelihood_exponent => likelihood_exponent: f64,
     with_anneal_ess => anneal_ess: Option<f64>,
+    with_anneal_until_converged => anneal_until_converged: bool,
 });
 
 impl FilterConfig {
@@ -514,6 +525,12 @@ impl ParticleFilter {
             self.updates_since_resample = 0;
         }
         report.seconds[2] = t.elapsed().as_secs_f64();
+        if !self.annealed
+            && self.config.anneal_until_converged
+            && super::cloud_converged(&self.poses, NAV2_CONVERGED)
+        {
+            self.annealed = true;
+        }
         report.particles = self.poses.len();
         report
     }
