@@ -215,7 +215,9 @@ fn global_localization_finds_the_robot_in_the_office() {
     // 1-53 (median 4); without annealing the beam model converged in 5 of 10, and the others'
     // worst runs took 48 updates, having first settled on the corridor's mirror image (the same
     // walls seen facing west, 1 m to the north). Documented bound: every run of the fields
-    // within 10 updates, the beam model's median within 10.
+    // within 10 updates, the beam model's median within 10, also with `--anneal-end converged`
+    // (annealing ended once the cloud has converged, as docs/evaluation.md runs the beam model
+    // on Intel).
     let dir = tmp("localize_global");
     let log = dir.join("sim.log");
     std::fs::write(&log, simulated_log_along(&corridor_and_room())).unwrap();
