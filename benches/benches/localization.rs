@@ -1,5 +1,5 @@
 //! One Monte Carlo localization update (motion, sensor, resampling) on the Intel log with 2000
-//! particles and 60 beams, per model: the map built from the log's even scans at 0.05 m, the
+//! particles and 60 beams, per model (and the beam model refined, 1200 + 1200 draws): the map built from the log's even scans at 0.05 m, the
 //! update at a scan in the middle of the log, the cloud around its corrected pose (seeded).
 //! Skipped when `shared/data/logs/intel-corrected.log.gz` is not there.
 
@@ -15,8 +15,8 @@ use sensor_models::likelihood_field::{
 use sensor_models::localization::{FilterConfig, ParticleFilter, Refinement};
 use sensor_models::maps::Pose2;
 use sensor_models::raycast::{
-    BeamSelection, CarmenOptions, CasterKind, CasterOptions, MapBuildOptions, UnknownCells,
-    build_caster, build_map, find_no_return, read_carmen, with_range_max,
+    BeamSelection, CarmenOptions, CasterKind, CasterOptions, MapBuildOptions, RangeScan,
+    UnknownCells, build_caster, build_map, find_no_return, read_carmen, with_range_max,
 };
 use sensor_models_benches::data_dir;
 
@@ -96,57 +96,61 @@ fn update(c: &mut Criterion) {
     group.sample_size(20);
     group.warm_up_time(Duration::from_millis(500));
     group.measurement_time(Duration::from_secs(3));
+    let every_update = FilterConfig::default()
+        .with_update_min_d(0.0)
+        .with_update_min_a(0.0);
     for (name, model) in &models {
-        let config = FilterConfig::default()
-            .with_particles(2000)
-            .with_update_min_d(0.0)
-            .with_update_min_a(0.0);
-        let mut filter = ParticleFilter::gaussian(
+        let config = every_update.with_particles(2000);
+        bench_updates(
+            &mut group,
+            name,
             config,
+            model.as_ref(),
             truth,
-            [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]],
-            1,
-        )
-        .expect("filter");
-        // Odometry that steps 0.3 m forward and back, so that every call is a full update.
-        let there = truth.compose(&Pose2::new(0.3, 0.0, 0.0));
-        filter.update(&truth, &scan, &beams, model.as_ref());
-        let mut at_truth = false;
-        group.bench_function(*name, |b| {
-            b.iter(|| {
-                at_truth = !at_truth;
-                let odometry = if at_truth { truth } else { there };
-                filter.update(&odometry, &scan, &beams, model.as_ref())
-            })
-        });
+            &scan,
+            &beams,
+        );
     }
     // The beam model as docs/evaluation.md runs it at nav2's time: 1200 particles and 1200
     // refined draws (`localize --method lut --particles 1200 --refine`): 2400 scored draws.
     if let Some((_, lut)) = models.iter().find(|(name, _)| *name == "beam-lut") {
-        let config = FilterConfig::default()
+        let config = every_update
             .with_particles(1200)
-            .with_refine(Some(Refinement::default()))
-            .with_update_min_d(0.0)
-            .with_update_min_a(0.0);
-        let mut filter = ParticleFilter::gaussian(
-            config,
-            truth,
-            [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]],
-            1,
-        )
-        .expect("filter");
-        let there = truth.compose(&Pose2::new(0.3, 0.0, 0.0));
-        filter.update(&truth, &scan, &beams, lut.as_ref());
-        let mut at_truth = false;
-        group.bench_function("beam-lut-1200-refined", |b| {
-            b.iter(|| {
-                at_truth = !at_truth;
-                let odometry = if at_truth { truth } else { there };
-                filter.update(&odometry, &scan, &beams, lut.as_ref())
-            })
-        });
+            .with_refine(Some(Refinement::default()));
+        let name = "beam-lut-1200-refined";
+        bench_updates(&mut group, name, config, lut.as_ref(), truth, &scan, &beams);
     }
     group.finish();
+}
+
+/// Times one full filter update of `config` over `model` (the cloud around `truth`).
+fn bench_updates(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    config: FilterConfig,
+    model: &dyn ScanModel,
+    truth: Pose2,
+    scan: &RangeScan,
+    beams: &[usize],
+) {
+    let mut filter = ParticleFilter::gaussian(
+        config,
+        truth,
+        [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]],
+        1,
+    )
+    .expect("filter");
+    // Odometry that steps 0.3 m forward and back, so that every call is a full update.
+    let there = truth.compose(&Pose2::new(0.3, 0.0, 0.0));
+    filter.update(&truth, scan, beams, model);
+    let mut at_truth = false;
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            at_truth = !at_truth;
+            let odometry = if at_truth { truth } else { there };
+            filter.update(&odometry, scan, beams, model)
+        })
+    });
 }
 
 criterion_group!(benches, update);

@@ -268,6 +268,20 @@ def simulated_scans(m, path, seed=5):
     return scans
 
 
+def tracking_errors(pf, path, scans, model, caster=None, sensor_pose=(0.0, 0.0, 0.0)):
+    """The filter run along `path` (every 3rd beam): the position error at each update."""
+    errors = []
+    for pose, ranges in zip(path, scans):
+        r = pf.update(
+            tuple(pose), ranges, -np.pi / 2, np.pi / 180, model,
+            caster=caster, beams=list(range(0, 180, 3)), sensor_pose=sensor_pose,
+        )
+        if r["updated"]:
+            (x, y, _), _cov = pf.estimate()
+            errors.append(np.hypot(x - pose[0], y - pose[1]))
+    return errors
+
+
 @pytest.mark.parametrize("kind", ["field", "beam", "beam-refined"])
 def test_the_particle_filter_tracks_the_office_drive(kind):
     m = sm.office()
@@ -281,13 +295,7 @@ def test_the_particle_filter_tracks_the_office_drive(kind):
     pf = sm.ParticleFilter.gaussian(
         tuple(path[0]), np.diag([0.01, 0.01, 0.003]), seed=2, particles=500, refine=refine
     )
-    beams = list(range(0, 180, 3))
-    errors = []
-    for pose, ranges in zip(path, scans):
-        r = pf.update(tuple(pose), ranges, -np.pi / 2, np.pi / 180, model, caster=caster, beams=beams)
-        if r["updated"]:
-            (x, y, _), _cov = pf.estimate()
-            errors.append(np.hypot(x - pose[0], y - pose[1]))
+    errors = tracking_errors(pf, path, scans, model, caster=caster)
     assert len(errors) >= 40 and len(pf) == 500
     assert np.sqrt(np.mean(np.square(errors))) < 0.15, errors
     assert pf.poses().shape == (500, 3) and pf.log_weights().shape == (500,)
@@ -381,16 +389,10 @@ def test_the_filter_scores_scans_from_the_sensor_mounted_on_the_robot():
     laser[:, 1] += 0.2 * np.sin(robot[:, 2])
     scans = simulated_scans(m, laser)
     field = sm.LikelihoodField(m, 0.5, 0.5, 0.2, 30.0, unknown="free")
-    beams = list(range(0, 180, 3))
     rmse = {}
     for mount in [(0.2, 0.0, 0.0), (0.0, 0.0, 0.0)]:
         pf = sm.ParticleFilter.gaussian(tuple(robot[0]), np.diag([0.01, 0.01, 0.003]), seed=2, particles=500)
-        errors = []
-        for pose, ranges in zip(robot, scans):
-            r = pf.update(tuple(pose), ranges, -np.pi / 2, np.pi / 180, field, beams=beams, sensor_pose=mount)
-            if r["updated"]:
-                (x, y, _), _ = pf.estimate()
-                errors.append(np.hypot(x - pose[0], y - pose[1]))
+        errors = tracking_errors(pf, robot, scans, field, sensor_pose=mount)
         rmse[mount[0]] = np.sqrt(np.mean(np.square(errors)))
     # Mounted right, the particles are the robot's poses; mounted wrong, they sit 0.2 m off.
     assert rmse[0.2] < 0.1 and rmse[0.0] > 0.12, rmse
