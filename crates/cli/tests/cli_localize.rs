@@ -581,6 +581,7 @@ fn the_laser_offset_is_learned_from_where_the_poses_turn() {
     let v = json_of(&out);
     let offset = v["laser_offset_m"].as_f64().unwrap();
     assert!((offset - 0.15).abs() < 1e-6, "{v}");
+    assert_eq!(v["laser_offset_estimate"]["offset_m"], v["laser_offset_m"]);
     assert_eq!(v["divergences"], 0, "{v}");
     assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
     // A number is taken as given; nonsense is refused.

@@ -10,6 +10,7 @@ pub mod filter_model;
 mod laser_mount;
 pub mod likelihood_field;
 pub mod localize;
+mod localize_output;
 pub mod map;
 mod nav2_params;
 pub mod raycast;

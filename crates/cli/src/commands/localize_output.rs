@@ -1,0 +1,222 @@
+//! `localize`'s output: the per-update record, the report, the trajectory CSV and the log the
+//! filter ran on.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde_json::json;
+
+use sensor_models::maps::Pose2;
+use sensor_models::raycast::LoggedScan;
+
+use crate::commands::filter_model::LocalizeModel;
+use crate::error::CliError;
+
+/// One run's per-update record.
+pub(super) struct Step {
+    pub(super) index: usize,
+    pub(super) timestamp: f64,
+    pub(super) estimate: Pose2,
+    pub(super) truth: Pose2,
+    pub(super) error: f64,
+    pub(super) heading_error: f64,
+    pub(super) particles: usize,
+    pub(super) seconds: [f64; 3],
+    pub(super) travelled: f64,
+    /// The exponent on this update's likelihood (below 1 while annealing).
+    pub(super) exponent: f64,
+}
+
+/// The records as CARMEN FLASER lines with `odometry` in the odometry fields (both poses the
+/// laser's, the robot's taken forward by the mounting offset, as the reader expects).
+pub(super) fn write_log(
+    path: &Path,
+    records: &[LoggedScan],
+    odometry: &[Pose2],
+) -> Result<(), CliError> {
+    use std::fmt::Write as _;
+    let offset = records[0].scan.geometry().sensor_pose().x;
+    let mut text = String::from(
+        "# written by sensor-models localize: corrected poses kept, odometry fields replaced\n",
+    );
+    let _ = writeln!(
+        text,
+        "PARAM robot_frontlaser_offset {offset} sensor-models 0"
+    );
+    for (r, odom) in records.iter().zip(odometry) {
+        let g = r.scan.geometry();
+        let n = g.beam_count();
+        let span = if n % 2 == 1 && n > 1 { n - 1 } else { n };
+        let flaser = (g.angle_min() + std::f64::consts::FRAC_PI_2).abs() < 1e-9
+            && (g.angle_increment() - std::f64::consts::PI / span as f64).abs() < 1e-9
+            && g.sensor_pose() == Pose2::new(offset, 0.0, 0.0);
+        if !flaser {
+            return Err(CliError::Argument {
+                flag: "--write-log".into(),
+                message: format!(
+                    "the scan of line {} is not a FLASER scan (180 degrees from -90, the laser {offset} m ahead): only FLASER logs can be written",
+                    r.line
+                ),
+            });
+        }
+        let laser = r.pose * Pose2::new(offset, 0.0, 0.0);
+        let odom = *odom * Pose2::new(offset, 0.0, 0.0);
+        let _ = write!(text, "FLASER {n}");
+        for z in r.scan.ranges() {
+            let _ = write!(text, " {z}");
+        }
+        let _ = writeln!(
+            text,
+            " {:.6} {:.6} {:.6} {:.6} {:.6} {:.6} {} sensor-models {}",
+            laser.x, laser.y, laser.theta, odom.x, odom.y, odom.theta, r.timestamp, r.timestamp
+        );
+    }
+    let bytes = if path.extension().is_some_and(|e| e == "gz") {
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+        std::io::Write::write_all(&mut enc, text.as_bytes()).map_err(|e| CliError::io(path, e))?;
+        enc.finish().map_err(|e| CliError::io(path, e))?
+    } else {
+        text.into_bytes()
+    };
+    sensor_models::core::write_atomically(path, &bytes).map_err(|e| CliError::io(path, e))
+}
+
+pub(super) fn write_trajectory(path: &std::path::Path, steps: &[Step]) -> Result<(), CliError> {
+    let mut text = String::from("update,scan,t,x,y,theta,true_x,true_y,true_theta,error_m\n");
+    for (k, s) in steps.iter().enumerate() {
+        text.push_str(&format!(
+            "{k},{},{},{:.4},{:.4},{:.5},{:.4},{:.4},{:.5},{:.4}\n",
+            s.index,
+            s.timestamp,
+            s.estimate.x,
+            s.estimate.y,
+            s.estimate.theta,
+            s.truth.x,
+            s.truth.y,
+            s.truth.theta,
+            s.error
+        ));
+    }
+    sensor_models::core::write_atomically(path, text.as_bytes()).map_err(|e| CliError::io(path, e))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Where a run comes within 0.5 m and stays: the first update (0-based) from which every error
+/// is under 0.5 m.
+fn converged_at(steps: &[Step]) -> Option<usize> {
+    match steps
+        .iter()
+        .rposition(|s| s.error.is_nan() || s.error >= 0.5)
+    {
+        None if !steps.is_empty() => Some(0),
+        None => None,
+        Some(k) => (k + 1 < steps.len()).then_some(k + 1),
+    }
+}
+
+/// What a `localize` run was, for its report.
+pub(super) struct RunFacts {
+    pub(super) model: LocalizeModel,
+    /// The beam model's caster.
+    pub(super) method: Option<&'static str>,
+    pub(super) exponent: f64,
+    pub(super) laser_offset: f64,
+    /// Where the logged poses turn (offset, standard error), when they turn.
+    pub(super) offset_estimate: Option<(f64, f64)>,
+    pub(super) global: bool,
+    pub(super) json: bool,
+}
+
+/// The report on stdout: one JSON object with `--json`, else three lines.
+pub(super) fn report(facts: &RunFacts, runs: &[Vec<Step>]) {
+    let RunFacts {
+        model,
+        method,
+        exponent,
+        laser_offset,
+        offset_estimate,
+        global,
+        json: as_json,
+    } = *facts;
+    let steps = &runs[0];
+    let n = steps.len().max(1) as f64;
+    let errors: Vec<f64> = steps.iter().map(|s| s.error).collect();
+    let rmse = (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
+    let heading_rmse = (steps.iter().map(|s| s.heading_error.powi(2)).sum::<f64>() / n)
+        .sqrt()
+        .to_degrees();
+    let within = errors.iter().filter(|&&e| e <= 0.2).count() as f64 / n;
+    let divergences = errors.iter().filter(|&&e| e.is_nan() || e > 1.0).count();
+    let parts: [f64; 3] =
+        std::array::from_fn(|k| steps.iter().map(|s| s.seconds[k]).sum::<f64>() / n * 1e3);
+    let ms = parts.iter().sum::<f64>();
+    let particles = steps.iter().map(|s| s.particles as f64).sum::<f64>() / n;
+    let mut out = json!({
+        "model": model.name(),
+        "method": method,
+        "updates": steps.len(),
+        "position_rmse_m": rmse,
+        "position_median_m": median(errors.clone()),
+        "heading_rmse_deg": heading_rmse,
+        "share_within_0_2_m": within,
+        "divergences": divergences,
+        "ms_per_update": ms,
+        "ms_per_update_parts": {"motion": parts[0], "sensor": parts[1], "resampling": parts[2]},
+        "particles_mean": particles,
+        "annealed_updates": steps.iter().filter(|s| s.exponent < exponent).count(),
+        "likelihood_exponent": exponent,
+        "laser_offset_m": laser_offset,
+        "laser_offset_estimate": offset_estimate
+            .map(|(m, se)| json!({"offset_m": m, "standard_error_m": se})),
+    });
+    if global {
+        let ok: Vec<(usize, f64)> = runs
+            .iter()
+            .filter_map(|r| converged_at(r).map(|k| (k + 1, r[k].travelled)))
+            .collect();
+        out["global"] = json!({
+            "converged_runs": ok.len(),
+            "runs": runs.len(),
+            "median_updates_to_converge": median(ok.iter().map(|c| c.0 as f64).collect()),
+            "median_metres_to_converge": median(ok.iter().map(|c| c.1).collect()),
+            "updates_to_converge": runs.iter().map(|r| converged_at(r).map(|k| k + 1)).collect::<Vec<_>>(),
+        });
+    }
+    if as_json {
+        outln!("{out}");
+        return;
+    }
+    outln!(
+        "{} over {} updates: position RMSE {:.3} m (median {:.3} m), heading RMSE {:.2} deg, {:.1}% within 0.2 m, {} updates over 1 m off",
+        model.name(),
+        steps.len(),
+        rmse,
+        median(errors),
+        heading_rmse,
+        100.0 * within,
+        divergences
+    );
+    outln!(
+        "{ms:.2} ms per update (motion {:.2}, sensor {:.2}, resampling {:.2}), {particles:.0} particles on average",
+        parts[0],
+        parts[1],
+        parts[2]
+    );
+    if let Some(g) = out.get("global") {
+        outln!(
+            "global: {} of {} runs converged (within 0.5 m for good), median {} updates, {:.1} m travelled",
+            g["converged_runs"],
+            g["runs"],
+            g["median_updates_to_converge"],
+            g["median_metres_to_converge"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    let _ = std::io::stdout().flush();
+}
