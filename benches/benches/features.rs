@@ -46,12 +46,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| model.log_likelihood(&z[0], &pose, &l))
     });
     let cov = Matrix3::from_diagonal(&Vector3::new(0.09, 0.09, 3f64.to_radians().powi(2)));
-    for method in [
-        AssociationMethod::MaximumLikelihood,
-        AssociationMethod::NearestNeighbor,
-        AssociationMethod::GlobalNearestNeighbor,
-        AssociationMethod::Jcbb,
-    ] {
+    for method in AssociationMethod::ALL {
         let options = AssociationOptions::default()
             .with_method(method)
             .with_pose_covariance(cov);

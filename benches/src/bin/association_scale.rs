@@ -61,12 +61,7 @@ fn time(
     cov: Matrix3<f64>,
 ) {
     let mut row = format!("| {label} |");
-    for method in [
-        AssociationMethod::MaximumLikelihood,
-        AssociationMethod::NearestNeighbor,
-        AssociationMethod::GlobalNearestNeighbor,
-        AssociationMethod::Jcbb,
-    ] {
+    for method in AssociationMethod::ALL {
         let options = AssociationOptions::default()
             .with_method(method)
             .with_pose_covariance(cov);

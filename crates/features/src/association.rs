@@ -26,6 +26,16 @@ pub enum AssociationMethod {
     Jcbb,
 }
 
+impl AssociationMethod {
+    /// Every method, in the order the reports and benches list them.
+    pub const ALL: [AssociationMethod; 4] = [
+        Self::MaximumLikelihood,
+        Self::NearestNeighbor,
+        Self::GlobalNearestNeighbor,
+        Self::Jcbb,
+    ];
+}
+
 impl std::str::FromStr for AssociationMethod {
     type Err = sensor_models_core::InvalidValue;
     fn from_str(s: &str) -> Result<Self, Self::Err> {

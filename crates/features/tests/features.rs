@@ -250,12 +250,7 @@ fn association_on_simulated_scenes() {
     let mut wrong = [0usize; 4];
     let mut missed = [0usize; 4];
     let mut total = 0usize;
-    let methods = [
-        AssociationMethod::MaximumLikelihood,
-        AssociationMethod::NearestNeighbor,
-        AssociationMethod::GlobalNearestNeighbor,
-        AssociationMethod::Jcbb,
-    ];
+    let methods = AssociationMethod::ALL;
     for _ in 0..30 {
         let map = field(6.0, &mut rng);
         let truth = Pose2::new(
@@ -517,12 +512,7 @@ fn large_associations_stay_within_their_node_bound_and_pair_everything() {
     let map = LandmarkMap::new(landmarks).unwrap();
     let cov = Matrix3::from_diagonal(&Vector3::new(0.09, 0.09, 3f64.to_radians().powi(2)));
     let estimate = Pose2::new(19.05, 18.95, 0.305);
-    for method in [
-        AssociationMethod::MaximumLikelihood,
-        AssociationMethod::NearestNeighbor,
-        AssociationMethod::GlobalNearestNeighbor,
-        AssociationMethod::Jcbb,
-    ] {
+    for method in AssociationMethod::ALL {
         let options = AssociationOptions::default()
             .with_method(method)
             .with_pose_covariance(cov)

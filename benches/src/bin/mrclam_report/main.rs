@@ -243,12 +243,7 @@ fn association_shares_with(
     let cov = *cov;
     let mut rng = StdRng::seed_from_u64(5);
     let mut shares = Vec::new();
-    for method in [
-        AssociationMethod::MaximumLikelihood,
-        AssociationMethod::NearestNeighbor,
-        AssociationMethod::GlobalNearestNeighbor,
-        AssociationMethod::Jcbb,
-    ] {
+    for method in AssociationMethod::ALL {
         let options = AssociationOptions::default()
             .with_method(method)
             .with_pose_covariance(cov)
