@@ -2,5 +2,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    sensor_models::readers::carmen(data);
+    sensor_models_readers::carmen(data);
 });

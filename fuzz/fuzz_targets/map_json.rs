@@ -2,5 +2,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    sensor_models::readers::map_json(data);
+    sensor_models_readers::map_json(data);
 });

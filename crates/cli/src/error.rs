@@ -29,6 +29,9 @@ pub enum CliError {
     /// A scan or a caster could not be made.
     #[error(transparent)]
     Raycast(#[from] sensor_models::raycast::RaycastError),
+    /// A filter, its model or a nav2 parameters file could not be made or read.
+    #[error(transparent)]
+    Localization(#[from] sensor_models::localization::LocalizationError),
     /// An input file could not be read or is not valid.
     #[error(transparent)]
     File(#[from] sensor_models::core::FileError),

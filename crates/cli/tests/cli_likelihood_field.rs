@@ -80,7 +80,7 @@ fn score_equals_the_library_and_learn_reads_a_log() {
         );
     }
     assert!(got[0] > got[1]);
-    for mode in ["amcl-unknown", "amcl-cube", "amcl-prob"] {
+    for mode in ["amcl-unknown", "amcl", "amcl-prob"] {
         json_of(&score(&["--mode", mode, "--json"]));
     }
     // A CARMEN log of simulated scans along the corridor.

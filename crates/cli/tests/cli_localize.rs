@@ -64,6 +64,42 @@ fn setup(name: &str) -> (std::path::PathBuf, std::path::PathBuf, std::path::Path
     (dir, log, map)
 }
 
+/// nav2's max_beams rule: of a 361-beam scan, max_beams 60 scores every 6th beam from beam 0,
+/// 61 beams (not 60, and not the 52 of every ceil(361 / 60)-th).
+#[test]
+fn max_beams_follows_nav2s_rule_on_a_361_beam_log() {
+    let dir = tmp("localize_361");
+    let log = dir.join("sim361.log");
+    std::fs::write(&log, common::simulated_log_with_beams(&drive(), 361)).unwrap();
+    let map = dir.join("office.json");
+    save_map(&office().grid, &map).unwrap();
+    for (max_beams, expected) in [("60", 61), ("2", 2), ("361", 361)] {
+        let out = localize(
+            &map,
+            &log,
+            &[
+                "--model",
+                "likelihood-field",
+                "--particles",
+                "200",
+                "--max-beams",
+                max_beams,
+                "--json",
+            ],
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            json_of(&out)["beams_per_scan"],
+            expected,
+            "max_beams {max_beams}"
+        );
+    }
+}
+
 #[test]
 fn every_model_tracks_the_simulated_run() {
     let (dir, log, map) = setup("localize");

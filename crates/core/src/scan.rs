@@ -388,6 +388,25 @@ impl RangeScan {
         &self.geometry
     }
 
+    /// The same readings from a sensor mounted at `mount` on the robot (the scan's own mount
+    /// replaced).
+    ///
+    /// # Errors
+    /// A mount that is not finite.
+    pub fn remounted(&self, mount: Pose2) -> Result<Self, InvalidValue> {
+        if mount == self.geometry.sensor_pose() {
+            return Ok(self.clone());
+        }
+        let layout = ScanLayout {
+            sensor_pose: mount,
+            ..*self.geometry.layout()
+        };
+        Ok(Self {
+            geometry: ScanGeometry::new(layout)?,
+            ranges: self.ranges.clone(),
+        })
+    }
+
     /// The readings in metres.
     #[inline]
     pub fn ranges(&self) -> &[f32] {

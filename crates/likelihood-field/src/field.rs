@@ -12,17 +12,42 @@ use crate::error::LikelihoodFieldError;
 use crate::lanes::{LaneEndpoints, sum_nearest};
 use crate::params::LikelihoodFieldParams;
 
-/// What an endpoint in unknown space, or off the map, scores.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// What an endpoint in unknown space, or off the map, scores. Named `book` and `free` (the
+/// CLI's `--unknown`, JSON).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum UnknownSpace {
-    /// The book's rule (Table 6.3 discussion): an endpoint off the map or in an unknown cell gets
+    /// `book`, the book's rule (Table 6.3 discussion): an endpoint off the map or in an unknown cell gets
     /// `q = 1 / max_range`, "no information".
     #[default]
+    #[serde(rename = "book")]
     Book,
-    /// nav2_amcl's: unknown cells are free space (their distance to the nearest obstacle counts),
+    /// `free`, nav2_amcl's rule: unknown cells are free space (their distance to the nearest obstacle counts),
     /// and an endpoint off the map scores as if at the distance cap (nav2's
     /// `laser_likelihood_max_dist`; 2 m when the parameters set no cap).
+    #[serde(rename = "free")]
     Amcl,
+}
+
+impl UnknownSpace {
+    /// The name: `book` or `free`.
+    pub fn name(self) -> &'static str {
+        match self {
+            UnknownSpace::Book => "book",
+            UnknownSpace::Amcl => "free",
+        }
+    }
+}
+
+impl std::str::FromStr for UnknownSpace {
+    type Err = sensor_models_core::InvalidValue;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [UnknownSpace::Book, UnknownSpace::Amcl]
+            .into_iter()
+            .find(|u| u.name() == s)
+            .ok_or_else(|| {
+                sensor_models_core::InvalidValue::new("unknown", s, "expected book or free")
+            })
+    }
 }
 
 /// How an endpoint reads the distance field.

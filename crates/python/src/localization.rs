@@ -8,14 +8,15 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sm::beam::{BeamScanModel, BeamScorer, Evaluation};
-use sm::core::{Pose2, RangeScan, ScanGeometry, ScanLayout, ScanModel};
+use sm::core::{Pose2, RangeScan, ScanModel};
 use sm::localization::{
     FilterConfig, FreeSpace, OdometryMotionModel, ParticleFilter as Filter, Refinement,
     estimate_rotation_centre,
 };
 
 use sm::likelihood_field::{AmclAggregation, BeamSkip};
-use sm::localization::cloud_converged;
+use sm::localization::GLOBAL_ANNEAL_ESS;
+use sm::localization::spec::score_with_beam_skipping;
 
 use crate::amcl::AmclLikelihoodField;
 use crate::arrays::value_error;
@@ -23,37 +24,43 @@ use crate::casters::Caster;
 use crate::maps::Map;
 use crate::models::{BeamModel, LikelihoodField, beams_of, scan_of};
 
-/// The filter's settings from keyword arguments, nav2's names and defaults.
+/// The filter's settings from keyword arguments: each one not given is the library's default
+/// (`FilterConfig::default()`, nav2's values).
 #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
 fn config(
     particles: Option<usize>,
-    min_particles: usize,
-    max_particles: usize,
-    alphas: (f64, f64, f64, f64),
-    update_min_d: f64,
-    update_min_a: f64,
-    recovery_alphas: (f64, f64),
+    min_particles: Option<usize>,
+    max_particles: Option<usize>,
+    alphas: Option<(f64, f64, f64, f64)>,
+    update_min_d: Option<f64>,
+    update_min_a: Option<f64>,
+    recovery_alphas: Option<(f64, f64)>,
     anneal_ess: Option<f64>,
-    likelihood_exponent: f64,
+    likelihood_exponent: Option<f64>,
     refine: Option<(f64, usize, f64)>,
 ) -> PyResult<FilterConfig> {
-    let motion = OdometryMotionModel {
-        alpha1: alphas.0,
-        alpha2: alphas.1,
-        alpha3: alphas.2,
-        alpha4: alphas.3,
-        ..OdometryMotionModel::default()
+    let d = FilterConfig::default();
+    let motion = match alphas {
+        Some((alpha1, alpha2, alpha3, alpha4)) => OdometryMotionModel {
+            alpha1,
+            alpha2,
+            alpha3,
+            alpha4,
+            ..d.motion
+        },
+        None => d.motion,
     };
-    let mut c = FilterConfig::default()
-        .with_min_particles(min_particles)
-        .with_max_particles(max_particles)
+    let (slow, fast) = recovery_alphas.unwrap_or((d.recovery_alpha_slow, d.recovery_alpha_fast));
+    let mut c = d
+        .with_min_particles(min_particles.unwrap_or(d.min_particles))
+        .with_max_particles(max_particles.unwrap_or(d.max_particles))
         .with_motion(motion)
-        .with_update_min_d(update_min_d)
-        .with_update_min_a(update_min_a)
-        .with_recovery_alpha_slow(recovery_alphas.0)
-        .with_recovery_alpha_fast(recovery_alphas.1)
+        .with_update_min_d(update_min_d.unwrap_or(d.update_min_d))
+        .with_update_min_a(update_min_a.unwrap_or(d.update_min_a))
+        .with_recovery_alpha_slow(slow)
+        .with_recovery_alpha_fast(fast)
         .with_anneal_ess(anneal_ess)
-        .with_likelihood_exponent(likelihood_exponent)
+        .with_likelihood_exponent(likelihood_exponent.unwrap_or(d.likelihood_exponent))
         .with_refine(refine.map(|(share, centres, spread)| Refinement {
             share,
             centres,
@@ -68,18 +75,7 @@ fn config(
 
 /// `scan` with its sensor mounted at `mount` on the robot.
 fn mounted(scan: RangeScan, mount: Pose2) -> PyResult<RangeScan> {
-    if mount == Pose2::IDENTITY {
-        return Ok(scan);
-    }
-    let layout = ScanLayout {
-        sensor_pose: mount,
-        ..*scan.geometry().layout()
-    };
-    RangeScan::new(
-        ScanGeometry::new(layout).map_err(value_error)?,
-        scan.ranges().to_vec(),
-    )
-    .map_err(value_error)
+    scan.remounted(mount).map_err(value_error)
 }
 
 /// Calls `f` with the Rust measurement model behind a Python `LikelihoodField`,
@@ -129,24 +125,23 @@ impl ParticleFilter {
     /// `refine=(share, centres, spread)` adds the second stage of draws around each update's
     /// best particles (`localize --refine`; `(1.0, 16, 0.1)` is the CLI's default).
     #[staticmethod]
-    #[pyo3(signature = (mean, covariance, seed = 0, particles = None, min_particles = 500,
-        max_particles = 2000, alphas = (0.2, 0.2, 0.2, 0.2), update_min_d = 0.25,
-        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = None, likelihood_exponent = 1.0,
-        refine = None))]
+    #[pyo3(signature = (mean, covariance, seed = 0, particles = None, min_particles = None,
+        max_particles = None, alphas = None, update_min_d = None, update_min_a = None,
+        recovery_alphas = None, anneal_ess = None, likelihood_exponent = None, refine = None))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn gaussian(
         mean: (f64, f64, f64),
         covariance: PyReadonlyArray2<'_, f64>,
         seed: u64,
         particles: Option<usize>,
-        min_particles: usize,
-        max_particles: usize,
-        alphas: (f64, f64, f64, f64),
-        update_min_d: f64,
-        update_min_a: f64,
-        recovery_alphas: (f64, f64),
+        min_particles: Option<usize>,
+        max_particles: Option<usize>,
+        alphas: Option<(f64, f64, f64, f64)>,
+        update_min_d: Option<f64>,
+        update_min_a: Option<f64>,
+        recovery_alphas: Option<(f64, f64)>,
         anneal_ess: Option<f64>,
-        likelihood_exponent: f64,
+        likelihood_exponent: Option<f64>,
         refine: Option<(f64, usize, f64)>,
     ) -> PyResult<Self> {
         let cov = covariance.as_array();
@@ -177,9 +172,9 @@ impl ParticleFilter {
     /// Particles uniform over the map's free cells and all headings (global localization;
     /// `anneal_ess` 0.05 by default, as `sensor-models localize --init global`).
     #[staticmethod]
-    #[pyo3(signature = (map, seed = 0, particles = None, min_particles = 500,
-        max_particles = 2000, alphas = (0.2, 0.2, 0.2, 0.2), update_min_d = 0.25,
-        update_min_a = 0.2, recovery_alphas = (0.0, 0.0), anneal_ess = Some(0.05), likelihood_exponent = 1.0,
+    #[pyo3(signature = (map, seed = 0, particles = None, min_particles = None,
+        max_particles = None, alphas = None, update_min_d = None, update_min_a = None,
+        recovery_alphas = None, anneal_ess = Some(GLOBAL_ANNEAL_ESS), likelihood_exponent = None,
         refine = None))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn uniform(
@@ -187,14 +182,14 @@ impl ParticleFilter {
         map: &Map,
         seed: u64,
         particles: Option<usize>,
-        min_particles: usize,
-        max_particles: usize,
-        alphas: (f64, f64, f64, f64),
-        update_min_d: f64,
-        update_min_a: f64,
-        recovery_alphas: (f64, f64),
+        min_particles: Option<usize>,
+        max_particles: Option<usize>,
+        alphas: Option<(f64, f64, f64, f64)>,
+        update_min_d: Option<f64>,
+        update_min_a: Option<f64>,
+        recovery_alphas: Option<(f64, f64)>,
         anneal_ess: Option<f64>,
-        likelihood_exponent: f64,
+        likelihood_exponent: Option<f64>,
         refine: Option<(f64, usize, f64)>,
     ) -> PyResult<Self> {
         let config = config(
@@ -260,15 +255,7 @@ impl ParticleFilter {
             let beams = beams_of(beams, scan.geometry().beam_count())?;
             py.detach(|| {
                 filter.update_cloud(&odom, &mut |poses, out| {
-                    let converged = cloud_converged(poses, 0.5);
-                    let w = amcl.prob_log_weights(
-                        &scan,
-                        &beams,
-                        poses,
-                        Some(BeamSkip::default()),
-                        converged,
-                    );
-                    out.copy_from_slice(&w);
+                    score_with_beam_skipping(amcl, BeamSkip::default(), &scan, &beams, poses, out);
                 })
             })
         } else {

@@ -111,11 +111,7 @@ impl LoggedScan {
     /// [`MAX_DISTANCE`](sensor_models_core::MAX_DISTANCE).
     pub fn remounted(&self, mount: Pose2) -> Result<Self, sensor_models_core::InvalidValue> {
         let old = self.scan.geometry().sensor_pose();
-        let layout = ScanLayout {
-            sensor_pose: mount,
-            ..*self.scan.geometry().layout()
-        };
-        let scan = RangeScan::new(ScanGeometry::new(layout)?, self.scan.ranges().to_vec())?;
+        let scan = self.scan.remounted(mount)?;
         let back = mount.inverse();
         Ok(Self {
             line: self.line,

@@ -7,14 +7,38 @@ use crate::error::{RaycastError, invalid};
 use sensor_models_core::ScanGeometry;
 use sensor_models_core::sin_cos;
 
-/// How a caster treats unknown cells (-1).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// How a caster treats unknown cells (-1). Named `free` and `occupied` (the CLI's `--unknown`,
+/// JSON).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum UnknownCells {
     /// Rays pass through unknown cells (the project's default, docs/architecture.md).
     #[default]
     Free,
     /// Rays stop at unknown cells (AMCL's choice).
     Occupied,
+}
+
+impl UnknownCells {
+    /// The name: `free` or `occupied`.
+    pub fn name(self) -> &'static str {
+        match self {
+            UnknownCells::Free => "free",
+            UnknownCells::Occupied => "occupied",
+        }
+    }
+}
+
+impl std::str::FromStr for UnknownCells {
+    type Err = sensor_models_core::InvalidValue;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [UnknownCells::Free, UnknownCells::Occupied]
+            .into_iter()
+            .find(|u| u.name() == s)
+            .ok_or_else(|| {
+                sensor_models_core::InvalidValue::new("unknown", s, "expected free or occupied")
+            })
+    }
 }
 
 /// Rays longer than this many cells are refused (a lookup table stores ranges in u16 steps).

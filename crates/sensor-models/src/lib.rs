@@ -11,9 +11,9 @@
 //! | `beam` (default) | [`beam`] | Table 6.1 exactly, sampling, EM (Table 6.2 with the mixing weights), (z*, z) tables |
 //! | `likelihood-field` (default) | [`likelihood_field`] | Table 6.3 at a table lookup per beam, nav2 compatibility, EM |
 //! | `features` (default) | [`features`] | landmarks (Tables 6.4, 6.5), Jacobians, data association (ML, NN, GNN, JCBB) |
-//! | `localization` (default) | [`localization`] | Monte Carlo localization on [`ScanModel`]: Table 5.6 odometry, KLD-sampling, augmented MCL |
+//! | `localization` (default) | [`localization`] | Monte Carlo localization on [`ScanModel`]: the model spec, the particle filter, nav2 compatibility, log replay |
 //!
-//! More features: `ros` (default: ROS map_server YAML and images), `gzip` (default: gzipped
+//! More features: `nav2` (default: nav2's amcl YAML), `ros` (default: ROS map_server YAML and images), `gzip` (default: gzipped
 //! CARMEN logs), `nalgebra` and `glam` (default: Pose2 conversions), and `parallel` (rayon in
 //! every crate that has a parallel path).
 //!
@@ -49,14 +49,13 @@ pub use sensor_models_raycast as raycast;
 pub use sensor_models_beam::BeamScanModel;
 pub use sensor_models_core as core;
 
-#[cfg(feature = "localization")]
-pub mod localization;
-pub mod readers;
 /// The measurement interface and the log-space weight arithmetic, from `sensor-models-core`.
 pub use sensor_models_core::{
     PreparedScan, ScanModel, add_log_likelihoods, check_scan_model, effective_sample_size,
     log_sum_exp, normalize_log_weights,
 };
+#[cfg(feature = "localization")]
+pub use sensor_models_localization as localization;
 
 /// The types most programs use, in one import.
 pub mod prelude {

@@ -16,6 +16,8 @@ use serde_json::{Value, json};
 
 use sensor_models::beam::{BeamModel, BeamParams};
 use sensor_models::core::{Pose2, ScanGeometry, ScanLayout};
+use sensor_models::localization::ModelKind;
+use sensor_models::localization::spec::defaults;
 use sensor_models::raycast::{BeamSelection, CasterKind};
 
 use crate::App;
@@ -90,7 +92,7 @@ pub async fn info(State(app): State<Arc<App>>) -> Json<Value> {
         "office": app.is_office,
         "landmarks": landmarks,
         "casters": casters,
-        "heatmap_models": ["beam", "likelihood-field", "amcl-cube", "amcl-prob", "landmarks"],
+        "heatmap_models": ModelKind::ALL.iter().map(|m| m.name()).chain(["landmarks"]).collect::<Vec<_>>(),
         "association_methods": ["ml", "nn", "gnn", "jcbb"],
         "limits": {
             "density_points": limits::DENSITY_POINTS, "scan_beams": limits::SCAN_BEAMS,
@@ -203,7 +205,7 @@ struct ScanRequest {
 }
 
 pub fn default_method() -> String {
-    "pcddt".into()
+    defaults::CASTER.name().into()
 }
 
 /// `POST /api/scan`: `{pose, method, params, beams, fov, seed}` -> the angles, the expected

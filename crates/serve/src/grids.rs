@@ -8,13 +8,14 @@ use axum::extract::State;
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-use sensor_models::beam::{BeamParams, BeamScanModel, BeamScorer, Evaluation};
-use sensor_models::core::{Pose2, RangeScan, ScanGeometry, ScanLayout, ScanModel};
+use sensor_models::beam::BeamParams;
+use sensor_models::core::{Pose2, RangeScan, ScanGeometry, ScanLayout};
 use sensor_models::features::{FeatureModel, LandmarkParams, Measurement};
 use sensor_models::likelihood_field::{
-    AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
-    UnknownSpace,
+    AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams, UnknownSpace,
 };
+use sensor_models::localization::spec::defaults;
+use sensor_models::localization::{FilterModel, ModelKind, ModelSpec};
 use sensor_models::maps::CellState;
 use sensor_models::raycast::BeamSelection;
 
@@ -240,10 +241,46 @@ fn required<T>(v: Option<T>, field: &str, model: &str) -> Result<T, ApiError> {
     v.ok_or_else(|| ApiError::bad(format!("{field} is required with model {model:?}")))
 }
 
+/// The model a heatmap scores with: the request's model name and parameters as a
+/// [`ModelSpec`], the beam model over the app's cached caster `method`.
+fn heatmap_model<'a>(app: &'a App, r: &HeatmapRequest) -> Result<FilterModel<'a>, ApiError> {
+    let kind = ModelKind::from_name(&r.model).map_err(|_| {
+        ApiError::bad(format!(
+            "model = {:?}: expected beam, likelihood-field, amcl, amcl-prob or landmarks",
+            r.model
+        ))
+    })?;
+    let built = if kind == ModelKind::Beam {
+        let params = required(r.beam_params, "beam_params", &r.model)?;
+        beam_model(params)?;
+        let caster = app.caster(caster_kind(&r.method)?, params.max_range)?;
+        let spec = ModelSpec {
+            beam: Some(params),
+            ..ModelSpec::new(kind, params.max_range)
+        };
+        spec.build_with_caster(&app.grid, Box::new(caster))
+    } else {
+        let p = required(r.field_params, "field_params", &r.model)?;
+        check_range(
+            "field_params.max_range",
+            p.max_range,
+            0.1,
+            limits::MAX_RANGE,
+        )?;
+        let spec = ModelSpec {
+            field: p.into(),
+            max_dist: p.distance_cap.unwrap_or(defaults::MAX_DIST),
+            ..ModelSpec::new(kind, p.max_range)
+        };
+        spec.build(&app.grid)
+    };
+    built.map_err(|e| ApiError::bad(format!("{}: {e}", r.model)))
+}
+
 /// `POST /api/heatmap`: the log-likelihood of one scan (or of landmark measurements with
 /// their ids) at every free position of a grid of `cell` metres, the best of `headings`
 /// evenly spaced headings: `model` beam (over `method`), likelihood-field (the book's,
-/// unknown free), amcl-cube, amcl-prob, or landmarks (Table 6.4). Answers the grid (`null`
+/// unknown free), amcl, amcl-prob, or landmarks (Table 6.4). Answers the grid (`null`
 /// off free space), the best heading per position, and the best pose.
 pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Value>, ApiError> {
     let r: HeatmapRequest = parse(&body)?;
@@ -287,7 +324,12 @@ pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Va
         let mut scores = vec![f64::NEG_INFINITY; poses.len()];
         if r.model == "landmarks" {
             let params = required(r.landmark_params, "landmark_params", &r.model)?;
-            check_count("measurements", r.measurements.len(), 0, limits::MEASUREMENTS)?;
+            check_count(
+                "measurements",
+                r.measurements.len(),
+                0,
+                limits::MEASUREMENTS,
+            )?;
             let model = FeatureModel::new(params, Pose2::IDENTITY)
                 .map_err(|e| ApiError::bad(format!("landmark_params: {e}")))?;
             let mut seen = Vec::new();
@@ -297,13 +339,26 @@ pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Va
                 })?;
                 let z = Measurement {
                     range: check_range(&format!("measurements[{i}].range"), m.range, 0.0, 1e6)?,
-                    bearing: check_range(&format!("measurements[{i}].bearing"), m.bearing, -10.0, 10.0)?,
-                    signature: check_range(&format!("measurements[{i}].signature"), m.signature, -1e6, 1e6)?,
+                    bearing: check_range(
+                        &format!("measurements[{i}].bearing"),
+                        m.bearing,
+                        -10.0,
+                        10.0,
+                    )?,
+                    signature: check_range(
+                        &format!("measurements[{i}].signature"),
+                        m.signature,
+                        -1e6,
+                        1e6,
+                    )?,
                 };
                 seen.push((z, *l));
             }
             for (s, p) in scores.iter_mut().zip(&poses) {
-                *s = seen.iter().map(|(z, l)| model.log_likelihood(z, p, l)).sum();
+                *s = seen
+                    .iter()
+                    .map(|(z, l)| model.log_likelihood(z, p, l))
+                    .sum();
             }
         } else {
             let scan = scan_of(required(r.scan.as_ref(), "scan", &r.model)?)?;
@@ -314,48 +369,8 @@ pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Va
                 0,
                 limits::HEATMAP_BEAM_EVALUATIONS,
             )?;
-            let field_params = || -> Result<LikelihoodFieldParams, ApiError> {
-                let p = required(r.field_params, "field_params", &r.model)?;
-                check_range("field_params.max_range", p.max_range, 0.1, limits::MAX_RANGE)?;
-                Ok(p)
-            };
-            let model: Box<dyn ScanModel> = match r.model.as_str() {
-                "beam" => {
-                    let params = required(r.beam_params, "beam_params", &r.model)?;
-                    let model = beam_model(params)?;
-                    let caster = app.caster(caster_kind(&r.method)?, params.max_range)?;
-                    Box::new(BeamScanModel::new(
-                        BeamScorer::new(model, Evaluation::Direct),
-                        caster,
-                    ))
-                }
-                "likelihood-field" => Box::new(
-                    LikelihoodField::new(
-                        &app.grid,
-                        field_params()?,
-                        FieldOptions::default().with_unknown(UnknownSpace::Amcl),
-                    )
-                    .map_err(|e| ApiError::bad(format!("field_params: {e}")))?,
-                ),
-                "amcl-cube" | "amcl-prob" => {
-                    let aggregation = if r.model == "amcl-cube" {
-                        AmclAggregation::CubeSum
-                    } else {
-                        AmclAggregation::Product
-                    };
-                    Box::new(
-                        AmclLikelihoodField::new(&app.grid, field_params()?)
-                            .map_err(|e| ApiError::bad(format!("field_params: {e}")))?
-                            .with_aggregation(aggregation),
-                    )
-                }
-                other => {
-                    return Err(ApiError::bad(format!(
-                        "model = {other:?}: expected beam, likelihood-field, amcl-cube, amcl-prob or landmarks"
-                    )));
-                }
-            };
-            model.scan_log_likelihoods(&scan, &beams, &poses, &mut scores);
+            let model = heatmap_model(&app, &r)?;
+            model.score_cloud(&scan, &beams, &poses, &mut scores);
         }
         let mut values = vec![None; grid.cols * grid.rows];
         let mut best_heading = vec![None; grid.cols * grid.rows];
@@ -365,7 +380,10 @@ pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Va
             let (h, s) = row
                 .iter()
                 .enumerate()
-                .fold((0, f64::NEG_INFINITY), |b, (h, &s)| if s > b.1 { (h, s) } else { b });
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |b, (h, &s)| if s > b.1 { (h, s) } else { b },
+                );
             if s.is_finite() {
                 values[i] = Some(s);
                 let pose = poses[k * headings + h];

@@ -13,14 +13,11 @@ use rand::SeedableRng;
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-use sensor_models::beam::{BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation};
-use sensor_models::core::{Pose2, ScanGeometry, ScanLayout, ScanModel};
-use sensor_models::likelihood_field::{
-    AmclAggregation, AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams,
-    UnknownSpace,
-};
+use sensor_models::beam::{BeamModel, BeamParams};
+use sensor_models::core::{Pose2, ScanGeometry, ScanLayout};
+use sensor_models::localization::replay::{OdometryNoise, UpdateRecord};
 use sensor_models::localization::{
-    FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter,
+    FilterConfig, FreeSpace, GLOBAL_ANNEAL_ESS, ModelKind, ModelSpec, OdometryDelta, ParticleFilter,
 };
 use sensor_models::raycast::{BeamSelection, CasterKind};
 
@@ -114,44 +111,27 @@ fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
     })
     .map_err(|e| ApiError::bad(e.to_string()))?;
     let truth_model = BeamModel::new(TRUE_BEAM).map_err(|e| ApiError::bad(e.to_string()))?;
-    let field_params = LikelihoodFieldParams {
-        z_hit: 0.8,
-        z_rand: 0.2,
-        sigma_hit: 0.1,
-        max_range: 10.0,
-        distance_cap: None,
-    };
-    let model: Box<dyn ScanModel> = match r.model.as_str() {
-        "likelihood-field" => Box::new(
-            LikelihoodField::new(
-                grid,
-                field_params,
-                FieldOptions::default().with_unknown(UnknownSpace::Amcl),
-            )
-            .map_err(|e| ApiError::bad(e.to_string()))?,
-        ),
-        "amcl-prob" => Box::new(
-            AmclLikelihoodField::new(grid, field_params)
-                .map_err(|e| ApiError::bad(e.to_string()))?
-                .with_aggregation(AmclAggregation::Product),
-        ),
-        "beam" => Box::new(BeamScanModel::new(
-            BeamScorer::new(
-                BeamModel::new(BeamParams {
-                    sigma_hit: 0.1,
-                    ..TRUE_BEAM
-                })
-                .map_err(|e| ApiError::bad(e.to_string()))?,
-                Evaluation::Direct,
-            ),
-            app.caster(CasterKind::PrunedCddt, 10.0)?,
-        )),
-        other => {
+    let kind = ModelKind::from_name(&r.model).map_err(|_| {
+        ApiError::bad(format!(
+            "model = {:?}: expected likelihood-field, amcl-prob or beam",
+            r.model
+        ))
+    })?;
+    // The filter's model: the spec's defaults (nav2's), at the simulated sensor's range.
+    let spec = ModelSpec::new(kind, TRUE_BEAM.max_range);
+    let model = match kind {
+        ModelKind::Beam => {
+            spec.build_with_caster(grid, Box::new(app.caster(spec.caster, spec.max_range)?))
+        }
+        ModelKind::LikelihoodField | ModelKind::AmclProb => spec.build(grid),
+        _ => {
             return Err(ApiError::bad(format!(
-                "model = {other:?}: expected likelihood-field, amcl-prob or beam"
+                "model = {:?}: expected likelihood-field, amcl-prob or beam",
+                r.model
             )));
         }
-    };
+    }
+    .map_err(|e| ApiError::bad(e.to_string()))?;
     let config = FilterConfig::default()
         .with_particles(particles)
         .with_update_min_d(0.2)
@@ -165,7 +145,7 @@ fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
             r.seed,
         ),
         "global" => ParticleFilter::uniform(
-            config.with_anneal_ess(Some(0.05)),
+            config.with_anneal_ess(Some(GLOBAL_ANNEAL_ESS)),
             FreeSpace::new(grid),
             r.seed,
         ),
@@ -176,13 +156,8 @@ fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
         }
     }
     .map_err(|e| ApiError::bad(e.to_string()))?;
-    let noise = OdometryMotionModel {
-        alpha1: 0.01,
-        alpha2: 0.005,
-        alpha3: 0.01,
-        alpha4: 0.005,
-        ..OdometryMotionModel::default()
-    };
+    // The simulated odometry's noise: the replay's default, without its drift.
+    let noise = OdometryNoise::default().noise;
     let mut rng = rand::rngs::StdRng::seed_from_u64(r.seed.wrapping_add(17));
     let beams = BeamSelection::Every(3).indices(geometry.beam_count());
     let mut odometry = path[0];
@@ -193,8 +168,8 @@ fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
             odometry = noise.sample(&u, &odometry, &mut rng);
         }
         let scan = truth_model.sample_scan(exact.as_ref(), &geometry, truth, &mut rng);
-        let report = filter.update(&odometry, &scan, &beams, model.as_ref());
-        let estimate = filter.estimate();
+        let report = filter.update_with(&odometry, &scan, &beams, &model);
+        let record = UpdateRecord::new(k, k as f64, &filter, &report, *truth, 0.0);
         let poses = filter.poses();
         let stride = poses.len().div_ceil(limits::PARTICLES_PER_FRAME).max(1);
         let cloud: Vec<[f64; 3]> = poses
@@ -202,12 +177,12 @@ fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
             .step_by(stride)
             .map(|p| [p.x, p.y, p.theta])
             .collect();
-        let e = estimate.pose;
+        let e = record.estimate;
         frames.push(json!({
             "truth": [truth.x, truth.y, truth.theta],
             "odometry": [odometry.x, odometry.y, odometry.theta],
             "estimate": [e.x, e.y, e.theta],
-            "error_m": e.distance(truth),
+            "error_m": record.error,
             "updated": report.updated,
             "particles": cloud,
             "particle_count": poses.len(),

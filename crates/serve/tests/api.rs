@@ -299,7 +299,7 @@ fn heat_maps_peak_at_the_pose_the_scan_was_taken_from() {
     let readings = json!({"angle_min": scan["angle_min"], "angle_increment": scan["angle_increment"],
                           "ranges": scan["expected"], "max_range": 10.0});
     let field = json!({"z_hit": 0.8, "z_rand": 0.2, "sigma_hit": 0.2, "max_range": 10.0});
-    for model in ["beam", "likelihood-field", "amcl-prob", "amcl-cube"] {
+    for model in ["beam", "likelihood-field", "amcl-prob", "amcl"] {
         let v = post_json(
             s.addr,
             "/api/heatmap",

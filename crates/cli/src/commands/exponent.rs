@@ -7,11 +7,13 @@ use std::path::PathBuf;
 
 use serde_json::json;
 
+use sensor_models::localization::nav2::{nav2_beams, read_nav2_params};
+use sensor_models::localization::spec::defaults;
 use sensor_models::localization::{ScoreSteps, estimate_likelihood_exponent};
 use sensor_models::maps::{LoadOptions, load_map};
 
 use crate::args::{self, JsonOutput};
-use crate::commands::filter_model::{ModelArgs, build_model, filter_beams};
+use crate::commands::filter_model::ModelArgs;
 use crate::commands::shared::{ScanSubset, log_records};
 use crate::error::CliError;
 
@@ -61,11 +63,7 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
         xy: v[0],
         theta: v[1],
     };
-    let nav2 = a
-        .nav2_params
-        .as_deref()
-        .map(crate::commands::nav2_params::read_nav2_params)
-        .transpose()?;
+    let nav2 = a.nav2_params.as_deref().map(read_nav2_params).transpose()?;
     let model = a.model_args.resolve(nav2.as_ref())?;
     for w in nav2.iter().flat_map(|n| &n.warnings) {
         eprintln!("sensor-models: warning: {w}");
@@ -78,21 +76,20 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
             message: "no scans in the subset asked for".into(),
         });
     };
-    let scan_model = build_model(
-        &a.model_args,
+    let spec = a.model_args.spec(
         model,
         nav2.as_ref().zip(a.nav2_params.as_deref()),
-        &grid,
         max_range,
     )?;
+    let built = spec.build(&grid)?;
     let max_beams = a
         .max_beams
         .map(NonZeroUsize::get)
         .or(nav2.as_ref().and_then(|n| n.max_beams))
-        .unwrap_or(60);
-    let beams = filter_beams(first.scan.geometry().beam_count(), max_beams);
+        .unwrap_or(defaults::MAX_BEAMS);
+    let beams = nav2_beams(first.scan.geometry().beam_count(), max_beams);
     let estimate = estimate_likelihood_exponent(
-        scan_model.as_ref(),
+        built.scan_model(),
         records.iter().map(|r| (&r.scan, r.pose)),
         &beams,
         steps,

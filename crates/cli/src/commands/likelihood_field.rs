@@ -87,7 +87,7 @@ pub enum ScoreMode {
     /// Table 6.3 with AMCL's unknown space (unknown is free, off-map at the cap).
     AmclUnknown,
     /// nav2's LikelihoodFieldModel: ln(1 + sum pz^3), unnormalized Gaussian.
-    AmclCube,
+    Amcl,
     /// nav2's LikelihoodFieldModelProb: sum of ln pz, unnormalized Gaussian.
     AmclProb,
 }
@@ -142,7 +142,7 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
             field.scan_log_likelihoods(&scan, &beams, &poses, &mut out);
             out
         }
-        ScoreMode::AmclCube => AmclLikelihoodField::new(&grid, params)?
+        ScoreMode::Amcl => AmclLikelihoodField::new(&grid, params)?
             .cube_sum_weights(&scan, &beams, &poses)
             .into_iter()
             .map(f64::ln)

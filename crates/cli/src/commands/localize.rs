@@ -5,23 +5,22 @@ use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use rand::SeedableRng;
-use rand::rngs::StdRng;
 
-use sensor_models::core::JsonDocument;
-use sensor_models::likelihood_field::{AmclLikelihoodField, BeamSkip, LikelihoodFieldParams};
-use sensor_models::localization::{
-    FilterConfig, FreeSpace, OdometryDelta, OdometryMotionModel, ParticleFilter, Refinement,
-    cloud_converged,
+use sensor_models::localization::nav2::{Nav2Amcl, nav2_beams, read_nav2_params};
+use sensor_models::localization::replay::{
+    LaserOffset, OdometryNoise, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry,
 };
-use sensor_models::maps::{CellState, LoadOptions, Pose2, load_map, wrap_angle};
+use sensor_models::localization::spec::defaults;
+use sensor_models::localization::{
+    FilterConfig, FilterModel, FreeSpace, GLOBAL_ANNEAL_ESS, ModelKind, ModelSpec,
+    OdometryMotionModel, ParticleFilter, Refinement,
+};
+use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map};
 use sensor_models::raycast::LoggedScan;
 
 use crate::args::{self, JsonOutput};
-use crate::commands::filter_model::{LocalizeModel, ModelArgs, build_model, filter_beams};
-use crate::commands::laser_mount::{mount_laser, parse_laser_offset};
-use crate::commands::localize_output::{RunFacts, Step, report, write_log, write_trajectory};
-use crate::commands::nav2_params::Nav2Amcl;
+use crate::commands::filter_model::ModelArgs;
+use crate::commands::localize_output::{RunFacts, report, write_log, write_trajectory};
 use crate::commands::shared::{ScanSubset, log_records_noted};
 use crate::error::CliError;
 
@@ -93,7 +92,8 @@ pub struct LocalizeArgs {
     /// Use every K-th scan of the log.
     #[arg(long, default_value = "1")]
     every: NonZeroUsize,
-    /// Beams per scan (nav2's max_beams, default 60), evenly spaced.
+    /// Beams per scan (nav2's max_beams, default 60), spaced by nav2's rule: every
+    /// `(n - 1) / (max_beams - 1)`-th beam from beam 0 (61 of 361).
     #[arg(long)]
     max_beams: Option<NonZeroUsize>,
     /// The filter's odometry noise alpha1..alpha4 (nav2's, default 0.2 each).
@@ -137,69 +137,6 @@ fn numbers(flag: &str, text: &str, n: usize) -> Result<Vec<f64>, CliError> {
     })
 }
 
-/// The odometry the filter sees: the log's own when it has genuine raw odometry (differing from
-/// the corrected poses), else the corrected poses' relative motions corrupted by Table 5.6
-/// noise and a drift, integrated from the first pose.
-fn odometry_of(
-    records: &[LoggedScan],
-    noise: OdometryMotionModel,
-    drift: (f64, f64),
-    seed: u64,
-) -> (Vec<Pose2>, bool) {
-    let genuine = records.iter().any(|r| {
-        r.odometry.is_some_and(|o| {
-            o.distance(&r.pose) > 1e-3 || wrap_angle(o.theta - r.pose.theta).abs() > 1e-3
-        })
-    });
-    if genuine && records.iter().all(|r| r.odometry.is_some()) {
-        return (records.iter().filter_map(|r| r.odometry).collect(), true);
-    }
-    let mut rng = StdRng::seed_from_u64(seed);
-    let mut out = Vec::with_capacity(records.len());
-    let Some(first) = records.first() else {
-        return (out, false);
-    };
-    out.push(first.pose);
-    for w in records.windows(2) {
-        let mut u = OdometryDelta::between(&w[0].pose, &w[1].pose);
-        u.trans *= drift.0;
-        u.rot1 *= drift.1;
-        u.rot2 *= drift.1;
-        let prev = out[out.len() - 1];
-        out.push(noise.sample(&u, &prev, &mut rng));
-    }
-    (out, false)
-}
-
-/// nav2's beam skipping for `amcl-prob`: `--beam-skip` (nav2's thresholds, or the YAML's), or
-/// `do_beamskip: true` in the nav2 YAML. Refused with any other model when asked by flag.
-fn beam_skip_of(
-    args: &LocalizeArgs,
-    model: LocalizeModel,
-    nav2: Option<&Nav2Amcl>,
-) -> Result<Option<BeamSkip>, CliError> {
-    let from_yaml = nav2.and_then(|n| n.beam_skip);
-    let skip = if args.beam_skip {
-        Some(from_yaml.unwrap_or_default())
-    } else {
-        from_yaml
-    };
-    match (skip, model) {
-        (Some(s), LocalizeModel::AmclProb) => Ok(Some(s)),
-        (Some(_), _) if args.beam_skip => Err(CliError::Argument {
-            flag: "--beam-skip".into(),
-            message: format!(
-                "beam skipping is nav2's likelihood_field_prob's: use --model amcl-prob, not {}",
-                model.name()
-            ),
-        }),
-        _ => Ok(None),
-    }
-}
-
-/// nav2's `dist_threshold` for a converged cloud (`pf_update_converged`).
-const NAV2_CONVERGED_DISTANCE: f64 = 0.5;
-
 enum Init {
     Gaussian(Pose2, f64, f64),
     Truth,
@@ -209,7 +146,7 @@ enum Init {
 /// `--anneal`: `auto` anneals a global start to 5%, `off` never, a share in (0, 1) any start.
 fn parse_anneal(text: &str, global: bool) -> Result<Option<f64>, CliError> {
     match text {
-        "auto" => Ok(global.then_some(0.05)),
+        "auto" => Ok(global.then_some(GLOBAL_ANNEAL_ESS)),
         "off" => Ok(None),
         _ => match text.parse::<f64>() {
             Ok(t) if t > 0.0 && t < 1.0 => Ok(Some(t)),
@@ -299,82 +236,62 @@ fn likelihood_exponent_of(text: &str) -> Result<f64, CliError> {
         })
 }
 
-/// `localize`.
-pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
-    let nav2 = args
-        .nav2_params
-        .as_deref()
-        .map(crate::commands::nav2_params::read_nav2_params)
-        .transpose()?;
-    let model = args.model_args.resolve(nav2.as_ref())?;
-    let nav2_motion = nav2.as_ref().map(|n| n.filter.motion);
-    let a = match (&args.alphas, nav2_motion) {
-        (Some(text), _) => numbers("--alphas", text, 4)?,
-        (None, Some(m)) => vec![m.alpha1, m.alpha2, m.alpha3, m.alpha4],
-        (None, None) => vec![0.2; 4],
-    };
-    let n = numbers("--odometry-noise", &args.odometry_noise, 4)?;
-    let d = numbers("--odometry-drift", &args.odometry_drift, 2)?;
-    let alphas = OdometryMotionModel {
+/// Four alphas as a motion model of `kind`'s kind, checked (`flag` names it in errors).
+fn alphas_model(
+    flag: &str,
+    a: &[f64],
+    base: OdometryMotionModel,
+) -> Result<OdometryMotionModel, CliError> {
+    let m = OdometryMotionModel {
         alpha1: a[0],
         alpha2: a[1],
         alpha3: a[2],
         alpha4: a[3],
-        ..nav2_motion.unwrap_or_default()
+        ..base
     };
-    alphas.validate().map_err(|source| CliError::Invalid {
-        context: "--alphas".into(),
+    m.validate().map_err(|source| CliError::Invalid {
+        context: flag.into(),
         source,
     })?;
-    let noise = OdometryMotionModel {
-        alpha1: n[0],
-        alpha2: n[1],
-        alpha3: n[2],
-        alpha4: n[3],
-        ..OdometryMotionModel::default()
-    };
-    noise.validate().map_err(|source| CliError::Invalid {
-        context: "--odometry-noise".into(),
-        source,
-    })?;
+    Ok(m)
+}
+
+/// `--odometry-noise` and `--odometry-drift`.
+fn odometry_noise_of(args: &LocalizeArgs) -> Result<OdometryNoise, CliError> {
+    let n = numbers("--odometry-noise", &args.odometry_noise, 4)?;
+    let d = numbers("--odometry-drift", &args.odometry_drift, 2)?;
+    let noise = alphas_model("--odometry-noise", &n, OdometryMotionModel::default())?;
     if !(d[0] > 0.0 && d[1] > 0.0) {
         return Err(CliError::Argument {
             flag: "--odometry-drift".into(),
             message: format!("scales must be positive, got {},{}", d[0], d[1]),
         });
     }
-    let init = match (&args.init, nav2.as_ref().and_then(|n| n.initial_pose)) {
-        (Some(text), _) => parse_init(text)?,
-        (None, Some(p)) => Init::Gaussian(p, 0.5, 0.26),
-        (None, None) => Init::Truth,
+    Ok(OdometryNoise {
+        noise,
+        drift: (d[0], d[1]),
+    })
+}
+
+/// The filter's settings from the nav2 file (if any) and the flags over it.
+fn filter_config(
+    args: &LocalizeArgs,
+    nav2: Option<&Nav2Amcl>,
+    global: bool,
+) -> Result<(FilterConfig, f64), CliError> {
+    let nav2_motion = nav2.map(|n| n.filter.motion);
+    let base = nav2_motion.unwrap_or_default();
+    let motion = match &args.alphas {
+        Some(text) => alphas_model("--alphas", &numbers("--alphas", text, 4)?, base)?,
+        None => base,
     };
-    for out in [&args.trajectory, &args.plot, &args.write_log]
-        .into_iter()
-        .flatten()
-    {
-        crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
-    }
-    if let Some(p) = &args.plot
-        && !p
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("svg"))
-    {
-        return Err(CliError::Argument {
-            flag: "--plot".into(),
-            message: format!(
-                "{}: the picture is a PNG or an SVG (name it .png or .svg)",
-                p.display()
-            ),
-        });
-    }
     let exponent = likelihood_exponent_of(&args.likelihood_exponent)?;
     let mut config = nav2
-        .as_ref()
         .map_or_else(FilterConfig::default, |n| n.filter)
-        .with_motion(alphas)
+        .with_motion(motion)
         .with_refine(args.refine.as_deref().map(parse_refine).transpose()?)
         .with_likelihood_exponent(exponent)
-        .with_anneal_ess(parse_anneal(&args.anneal, matches!(init, Init::Global))?)
+        .with_anneal_ess(parse_anneal(&args.anneal, global)?)
         .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged);
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
@@ -402,33 +319,96 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         context: "filter".into(),
         source,
     })?;
+    Ok((config, exponent))
+}
 
-    let grid = load_map(&args.map, LoadOptions::default())?;
-    let (records, max_range, mut notes) = log_records_noted(&args.carmen, None, ScanSubset::All)?;
-    let (records, laser_offset, offset_estimate) = mount_laser(
-        records,
-        parse_laser_offset(args.laser_offset.as_deref())?,
-        &args.carmen.display().to_string(),
-        &mut notes,
-    )?;
-    let records: Vec<LoggedScan> = records.into_iter().step_by(args.every.get()).collect();
+/// The output flags: none may name an input, and the picture is a PNG or an SVG.
+fn check_outputs(args: &LocalizeArgs) -> Result<(), CliError> {
+    for out in [&args.trajectory, &args.plot, &args.write_log]
+        .into_iter()
+        .flatten()
+    {
+        crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
+    }
+    if let Some(p) = &args.plot
+        && !p
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("svg"))
+    {
+        return Err(CliError::Argument {
+            flag: "--plot".into(),
+            message: format!(
+                "{}: the picture is a PNG or an SVG (name it .png or .svg)",
+                p.display()
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The log as the filter runs on it: records mounted as asked and thinned, the odometry, the
+/// laser offset and its estimate; notes for the user.
+struct Replay {
+    records: Vec<LoggedScan>,
+    odometry: Vec<Pose2>,
+    max_range: f64,
+    laser_offset: f64,
+    offset_estimate: Option<(f64, f64)>,
+}
+
+fn replay_of(args: &LocalizeArgs, notes: &mut Vec<String>) -> Result<Replay, CliError> {
+    let noise = odometry_noise_of(args)?;
+    let offset = match args.laser_offset.as_deref() {
+        None => LaserOffset::Logged,
+        Some(text) => text.parse().map_err(|source| CliError::Invalid {
+            context: "--laser-offset".into(),
+            source,
+        })?,
+    };
+    let (records, max_range, read_notes) = log_records_noted(&args.carmen, None, ScanSubset::All)?;
+    notes.extend(read_notes);
+    let name = args.carmen.display().to_string();
+    let mounted = mount_laser(records, offset, &name)?;
+    notes.extend(mounted.notes.iter().map(|n| format!("sensor-models: {n}")));
+    let records: Vec<LoggedScan> = mounted
+        .records
+        .into_iter()
+        .step_by(args.every.get())
+        .collect();
     if records.len() < 2 {
         return Err(CliError::Argument {
-            flag: args.carmen.display().to_string(),
+            flag: name,
             message: format!("{} scans: localization needs at least two", records.len()),
         });
     }
-    let (odometry, genuine) = odometry_of(&records, noise, (d[0], d[1]), args.seed.wrapping_add(1));
-    let name = args.carmen.display();
-    notes.push(if genuine {
-        format!("sensor-models: {name}: the log's own odometry is used (it differs from the corrected poses)")
-    } else {
-        format!(
+    let (odometry, source) = replay_log_odometry(&records, &noise, args.seed.wrapping_add(1));
+    notes.push(match source {
+        OdometrySource::Logged => format!(
+            "sensor-models: {name}: the log's own odometry is used (it differs from the corrected poses)"
+        ),
+        OdometrySource::Derived => format!(
             "sensor-models: {name}: odometry derived from the corrected poses with noise {} and drift {}",
             args.odometry_noise, args.odometry_drift
-        )
+        ),
     });
-    // The logged path on the map.
+    Ok(Replay {
+        records,
+        odometry,
+        max_range,
+        laser_offset: mounted.offset,
+        offset_estimate: mounted.estimate.map(|e| (e.offset, e.standard_error)),
+    })
+}
+
+/// Warnings about the map: the logged path off it (refused past a tenth), the start not in free
+/// space.
+fn check_map(
+    args: &LocalizeArgs,
+    grid: &OccupancyGrid,
+    records: &[LoggedScan],
+    init: &Init,
+    notes: &mut Vec<String>,
+) -> Result<(), CliError> {
     let off = records
         .iter()
         .filter(|r| grid.state_at_world(r.pose.x, r.pose.y).is_none())
@@ -454,172 +434,221 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             p.x, p.y
         ));
     }
-    if let Some(n) = &nav2 {
-        notes.extend(
-            n.warnings
-                .iter()
-                .map(|w| format!("sensor-models: warning: {w}")),
-        );
+    Ok(())
+}
+
+/// The model spec from the flags over the nav2 file: `--beam-skip` (or the file's
+/// `do_beamskip`) for amcl-prob.
+fn model_spec(
+    args: &LocalizeArgs,
+    model: ModelKind,
+    nav2: Option<&Nav2Amcl>,
+    max_range: f64,
+    notes: &mut Vec<String>,
+) -> Result<ModelSpec, CliError> {
+    let mut spec = args
+        .model_args
+        .spec(model, nav2.zip(args.nav2_params.as_deref()), max_range)?;
+    if args.beam_skip {
+        if model != ModelKind::AmclProb {
+            return Err(CliError::Argument {
+                flag: "--beam-skip".into(),
+                message: format!(
+                    "beam skipping is nav2's likelihood_field_prob's: use --model amcl-prob, not {}",
+                    model.name()
+                ),
+            });
+        }
+        spec.beam_skip = Some(nav2.and_then(|n| n.beam_skip).unwrap_or_default());
     }
-    if let Some(out) = &args.write_log {
-        write_log(out, &records, &odometry)?;
-    }
-    let scan_model = build_model(
-        &args.model_args,
-        model,
-        nav2.as_ref().zip(args.nav2_params.as_deref()),
-        &grid,
-        max_range,
-    )?;
-    // nav2's beam skipping scores the cloud as a whole: the product field, unwrapped.
-    let beam_skip = beam_skip_of(args, model, nav2.as_ref())?;
-    if nav2.as_ref().is_some_and(|n| n.beam_skip.is_some()) && beam_skip.is_none() {
+    if nav2.is_some_and(|n| n.beam_skip.is_some()) && model != ModelKind::AmclProb {
         notes.push(format!(
             "sensor-models: warning: do_beamskip applies to likelihood_field_prob only (as in nav2), not to {}",
             model.name()
         ));
     }
-    let skipping = match beam_skip {
-        Some(skip) => {
-            let cap = nav2.as_ref().map_or(2.0, |n| n.max_dist);
-            let params = match &args.model_args.params {
-                Some(p) => LikelihoodFieldParams {
-                    max_range,
-                    distance_cap: Some(cap),
-                    ..LikelihoodFieldParams::read(p)?
-                },
-                None => {
-                    let (z_hit, z_rand, sigma_hit) =
-                        nav2.as_ref().map_or((0.5, 0.5, 0.2), |n| n.field);
-                    LikelihoodFieldParams {
-                        z_hit,
-                        z_rand,
-                        sigma_hit,
-                        max_range,
-                        distance_cap: Some(cap),
-                    }
-                }
-            };
-            Some((AmclLikelihoodField::new(&grid, params)?, skip))
-        }
-        None => None,
-    };
-    for note in notes {
-        eprintln!("{note}");
-    }
-    let beam_count = records[0].scan.geometry().beam_count();
-    let max_beams = args
-        .max_beams
-        .map(NonZeroUsize::get)
-        .or(nav2.as_ref().and_then(|n| n.max_beams))
-        .unwrap_or(60);
-    let beams = filter_beams(beam_count, max_beams);
-    let free = matches!(init, Init::Global).then(|| FreeSpace::new(&grid));
+    Ok(spec)
+}
 
-    let show_bar = !args.output.json && std::io::IsTerminal::is_terminal(&std::io::stdout());
-    let mut runs = Vec::new();
-    // Five clouds along the first run, for the picture.
-    let snapshots: Vec<usize> = (1..=5).map(|k| k * (records.len() - 1) / 5).collect();
-    let mut clouds: Vec<Vec<Pose2>> = Vec::new();
-    for run in 0..args.runs.get() {
-        let seed = args.seed.wrapping_add(run as u64 * 7919);
-        let mut filter = match &init {
-            Init::Truth => ParticleFilter::gaussian(
-                config,
-                records[0].pose,
-                [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.068]],
-                seed,
-            ),
-            Init::Gaussian(p, sxy, st) => ParticleFilter::gaussian(
-                config,
-                *p,
-                [
-                    [sxy * sxy, 0.0, 0.0],
-                    [0.0, sxy * sxy, 0.0],
-                    [0.0, 0.0, st * st],
-                ],
-                seed,
-            ),
-            Init::Global => ParticleFilter::uniform(
-                config,
-                free.clone().unwrap_or_else(|| FreeSpace::new(&grid)),
-                seed,
-            ),
-        }
-        .map_err(|source| CliError::Invalid {
-            context: "--init".into(),
-            source,
-        })?;
-        let bar = if show_bar {
-            let b = ProgressBar::new(records.len() as u64);
-            if let Ok(style) =
-                ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed}")
-            {
-                b.set_style(style.progress_chars("=> "));
-            }
-            b.set_message(format!("localize {} run {}", model.name(), run + 1));
-            b
-        } else {
-            ProgressBar::hidden()
-        };
+/// One run of the filter over the replayed log.
+struct Run<'a> {
+    replay: &'a Replay,
+    model: &'a FilterModel<'a>,
+    beams: &'a [usize],
+    /// Scan indices after which a cloud is kept for the picture (empty: none).
+    snapshots: &'a [usize],
+}
+
+impl Run<'_> {
+    fn go(
+        &self,
+        mut filter: ParticleFilter,
+        bar: &ProgressBar,
+    ) -> (Vec<UpdateRecord>, Vec<Vec<Pose2>>) {
+        let records = &self.replay.records;
         let mut steps = Vec::new();
+        let mut clouds = Vec::new();
         let mut travelled = 0.0;
-        for (i, (r, odom)) in records.iter().zip(&odometry).enumerate() {
+        for (i, (r, odom)) in records.iter().zip(&self.replay.odometry).enumerate() {
             if i > 0 {
                 travelled += r.pose.distance(&records[i - 1].pose);
             }
-            let report = match &skipping {
-                Some((field, skip)) => filter.update_cloud(odom, &mut |poses, out| {
-                    let converged = cloud_converged(poses, NAV2_CONVERGED_DISTANCE);
-                    let w = field.prob_log_weights(&r.scan, &beams, poses, Some(*skip), converged);
-                    out.copy_from_slice(&w);
-                }),
-                None => filter.update(odom, &r.scan, &beams, scan_model.as_ref()),
-            };
+            let report = filter.update_with(odom, &r.scan, self.beams, self.model);
             bar.inc(1);
             if !report.updated {
                 continue;
             }
-            if run == 0
-                && args.plot.is_some()
-                && clouds.len() < snapshots.len()
-                && i >= snapshots[clouds.len()]
-            {
+            if clouds.len() < self.snapshots.len() && i >= self.snapshots[clouds.len()] {
                 let stride = filter.poses().len().div_ceil(400).max(1);
                 clouds.push(filter.poses().iter().step_by(stride).copied().collect());
             }
-            let e = filter.estimate().pose;
-            steps.push(Step {
-                index: i,
-                timestamp: r.timestamp,
-                estimate: e,
-                truth: r.pose,
-                error: e.distance(&r.pose),
-                heading_error: wrap_angle(e.theta - r.pose.theta),
-                particles: report.particles,
-                seconds: report.seconds,
+            steps.push(UpdateRecord::new(
+                i,
+                r.timestamp,
+                &filter,
+                &report,
+                r.pose,
                 travelled,
-                exponent: report.exponent,
-            });
+            ));
         }
+        (steps, clouds)
+    }
+}
+
+fn initial_filter(
+    init: &Init,
+    config: FilterConfig,
+    first: Pose2,
+    free: &FreeSpace,
+    seed: u64,
+) -> Result<ParticleFilter, CliError> {
+    let diagonal = |sxy: f64, st: f64| {
+        [
+            [sxy * sxy, 0.0, 0.0],
+            [0.0, sxy * sxy, 0.0],
+            [0.0, 0.0, st * st],
+        ]
+    };
+    match init {
+        // nav2's initial_cov: 0.25 m^2 in x and y, 0.068 rad^2.
+        Init::Truth => ParticleFilter::gaussian(
+            config,
+            first,
+            [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.068]],
+            seed,
+        ),
+        Init::Gaussian(p, sxy, st) => {
+            ParticleFilter::gaussian(config, *p, diagonal(*sxy, *st), seed)
+        }
+        Init::Global => ParticleFilter::uniform(config, free.clone(), seed),
+    }
+    .map_err(|source| CliError::Invalid {
+        context: "--init".into(),
+        source,
+    })
+}
+
+fn progress_bar(show: bool, len: usize, model: ModelKind, run: usize) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let b = ProgressBar::new(len as u64);
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed}") {
+        b.set_style(style.progress_chars("=> "));
+    }
+    b.set_message(format!("localize {} run {}", model.name(), run + 1));
+    b
+}
+
+/// `localize`.
+pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
+    let nav2 = args
+        .nav2_params
+        .as_deref()
+        .map(read_nav2_params)
+        .transpose()?;
+    let model = args.model_args.resolve(nav2.as_ref())?;
+    let init = match (&args.init, nav2.as_ref().and_then(|n| n.initial_pose)) {
+        (Some(text), _) => parse_init(text)?,
+        (None, Some(p)) => Init::Gaussian(p, 0.5, 0.26),
+        (None, None) => Init::Truth,
+    };
+    let global = matches!(init, Init::Global);
+    let (config, exponent) = filter_config(args, nav2.as_ref(), global)?;
+    check_outputs(args)?;
+
+    let grid = load_map(&args.map, LoadOptions::default())?;
+    let mut notes = Vec::new();
+    let replay = replay_of(args, &mut notes)?;
+    check_map(args, &grid, &replay.records, &init, &mut notes)?;
+    notes.extend(
+        nav2.iter()
+            .flat_map(|n| &n.warnings)
+            .map(|w| format!("sensor-models: warning: {w}")),
+    );
+    if let Some(out) = &args.write_log {
+        write_log(out, &replay.records, &replay.odometry)?;
+    }
+    let spec = model_spec(args, model, nav2.as_ref(), replay.max_range, &mut notes)?;
+    let filter_model = spec.build(&grid)?;
+    for note in notes {
+        eprintln!("{note}");
+    }
+    let max_beams = args
+        .max_beams
+        .map(NonZeroUsize::get)
+        .or(nav2.as_ref().and_then(|n| n.max_beams))
+        .unwrap_or(defaults::MAX_BEAMS);
+    let beams = nav2_beams(replay.records[0].scan.geometry().beam_count(), max_beams);
+    // Global localization's particles come from the free cells.
+    let free = if global {
+        FreeSpace::new(&grid)
+    } else {
+        FreeSpace::empty()
+    };
+
+    let show_bar = !args.output.json && std::io::IsTerminal::is_terminal(&std::io::stdout());
+    let len = replay.records.len();
+    // Five clouds along the first run, for the picture.
+    let snapshots: Vec<usize> = match args.plot {
+        Some(_) => (1..=5).map(|k| k * (len - 1) / 5).collect(),
+        None => Vec::new(),
+    };
+    let mut runs = Vec::new();
+    let mut clouds = Vec::new();
+    for run in 0..args.runs.get() {
+        let seed = args.seed.wrapping_add(run as u64 * 7919);
+        let filter = initial_filter(&init, config, replay.records[0].pose, &free, seed)?;
+        let bar = progress_bar(show_bar, len, model, run);
+        let runner = Run {
+            replay: &replay,
+            model: &filter_model,
+            beams: &beams,
+            snapshots: if run == 0 { &snapshots } else { &[] },
+        };
+        let (steps, kept) = runner.go(filter, &bar);
         bar.finish_and_clear();
+        if run == 0 {
+            clouds = kept;
+        }
         runs.push(steps);
     }
     if let Some(path) = &args.trajectory {
         write_trajectory(path, &runs[0])?;
     }
     if let Some(path) = &args.plot {
-        let truth: Vec<Pose2> = records.iter().map(|r| r.pose).collect();
+        let truth: Vec<Pose2> = replay.records.iter().map(|r| r.pose).collect();
         let estimate: Vec<Pose2> = runs[0].iter().map(|s| s.estimate).collect();
         crate::render::plot_localization(&grid, &truth, &estimate, &clouds, path)?;
     }
     let facts = RunFacts {
         model,
-        method: (model == LocalizeModel::Beam).then(|| args.model_args.method.name()),
+        method: (model == ModelKind::Beam).then(|| spec.caster.name()),
         exponent,
-        laser_offset,
-        offset_estimate: offset_estimate.map(|e| (e.offset, e.standard_error)),
-        global: matches!(init, Init::Global),
+        laser_offset: replay.laser_offset,
+        offset_estimate: replay.offset_estimate,
+        beams_per_scan: beams.len(),
+        global,
         json: args.output.json,
     };
     report(&facts, &runs);

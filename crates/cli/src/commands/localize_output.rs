@@ -6,26 +6,13 @@ use std::path::Path;
 
 use serde_json::json;
 
+use sensor_models::localization::ModelKind;
+use sensor_models::localization::replay::UpdateRecord;
+use sensor_models::localization::summary::{RunSummary, converged_at, median};
 use sensor_models::maps::Pose2;
 use sensor_models::raycast::LoggedScan;
 
-use crate::commands::filter_model::LocalizeModel;
 use crate::error::CliError;
-
-/// One run's per-update record.
-pub(super) struct Step {
-    pub(super) index: usize,
-    pub(super) timestamp: f64,
-    pub(super) estimate: Pose2,
-    pub(super) truth: Pose2,
-    pub(super) error: f64,
-    pub(super) heading_error: f64,
-    pub(super) particles: usize,
-    pub(super) seconds: [f64; 3],
-    pub(super) travelled: f64,
-    /// The exponent on this update's likelihood (below 1 while annealing).
-    pub(super) exponent: f64,
-}
 
 /// The records as CARMEN FLASER lines with `odometry` in the odometry fields (both poses the
 /// laser's, the robot's taken forward by the mounting offset, as the reader expects).
@@ -81,7 +68,10 @@ pub(super) fn write_log(
     sensor_models::core::write_atomically(path, &bytes).map_err(|e| CliError::io(path, e))
 }
 
-pub(super) fn write_trajectory(path: &std::path::Path, steps: &[Step]) -> Result<(), CliError> {
+pub(super) fn write_trajectory(
+    path: &std::path::Path,
+    steps: &[UpdateRecord],
+) -> Result<(), CliError> {
     let mut text = String::from("update,scan,t,x,y,theta,true_x,true_y,true_theta,error_m\n");
     for (k, s) in steps.iter().enumerate() {
         text.push_str(&format!(
@@ -100,77 +90,50 @@ pub(super) fn write_trajectory(path: &std::path::Path, steps: &[Step]) -> Result
     sensor_models::core::write_atomically(path, text.as_bytes()).map_err(|e| CliError::io(path, e))
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-/// Where a run comes within 0.5 m and stays: the first update (0-based) from which every error
-/// is under 0.5 m.
-fn converged_at(steps: &[Step]) -> Option<usize> {
-    match steps
-        .iter()
-        .rposition(|s| s.error.is_nan() || s.error >= 0.5)
-    {
-        None if !steps.is_empty() => Some(0),
-        None => None,
-        Some(k) => (k + 1 < steps.len()).then_some(k + 1),
-    }
-}
-
 /// What a `localize` run was, for its report.
 pub(super) struct RunFacts {
-    pub(super) model: LocalizeModel,
+    pub(super) model: ModelKind,
     /// The beam model's caster.
     pub(super) method: Option<&'static str>,
     pub(super) exponent: f64,
     pub(super) laser_offset: f64,
     /// Where the logged poses turn (offset, standard error), when they turn.
     pub(super) offset_estimate: Option<(f64, f64)>,
+    /// Beams scored of each scan (nav2's max_beams rule).
+    pub(super) beams_per_scan: usize,
     pub(super) global: bool,
     pub(super) json: bool,
 }
 
 /// The report on stdout: one JSON object with `--json`, else three lines.
-pub(super) fn report(facts: &RunFacts, runs: &[Vec<Step>]) {
+pub(super) fn report(facts: &RunFacts, runs: &[Vec<UpdateRecord>]) {
     let RunFacts {
         model,
         method,
         exponent,
         laser_offset,
         offset_estimate,
+        beams_per_scan,
         global,
         json: as_json,
     } = *facts;
-    let steps = &runs[0];
-    let n = steps.len().max(1) as f64;
-    let errors: Vec<f64> = steps.iter().map(|s| s.error).collect();
-    let rmse = (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
-    let heading_rmse = (steps.iter().map(|s| s.heading_error.powi(2)).sum::<f64>() / n)
-        .sqrt()
-        .to_degrees();
-    let within = errors.iter().filter(|&&e| e <= 0.2).count() as f64 / n;
-    let divergences = errors.iter().filter(|&&e| e.is_nan() || e > 1.0).count();
-    let parts: [f64; 3] =
-        std::array::from_fn(|k| steps.iter().map(|s| s.seconds[k]).sum::<f64>() / n * 1e3);
-    let ms = parts.iter().sum::<f64>();
-    let particles = steps.iter().map(|s| s.particles as f64).sum::<f64>() / n;
+    let s = RunSummary::of(&runs[0], exponent);
+    let parts = s.ms_parts;
+    let ms = s.ms_per_update();
     let mut out = json!({
         "model": model.name(),
         "method": method,
-        "updates": steps.len(),
-        "position_rmse_m": rmse,
-        "position_median_m": median(errors.clone()),
-        "heading_rmse_deg": heading_rmse,
-        "share_within_0_2_m": within,
-        "divergences": divergences,
+        "updates": s.updates,
+        "beams_per_scan": beams_per_scan,
+        "position_rmse_m": s.position_rmse_m,
+        "position_median_m": s.position_median_m,
+        "heading_rmse_deg": s.heading_rmse_deg,
+        "share_within_0_2_m": s.share_within_0_2_m,
+        "divergences": s.divergences,
         "ms_per_update": ms,
         "ms_per_update_parts": {"motion": parts[0], "sensor": parts[1], "resampling": parts[2]},
-        "particles_mean": particles,
-        "annealed_updates": steps.iter().filter(|s| s.exponent < exponent).count(),
+        "particles_mean": s.particles_mean,
+        "annealed_updates": s.annealed_updates,
         "likelihood_exponent": exponent,
         "laser_offset_m": laser_offset,
         "laser_offset_estimate": offset_estimate
@@ -196,18 +159,19 @@ pub(super) fn report(facts: &RunFacts, runs: &[Vec<Step>]) {
     outln!(
         "{} over {} updates: position RMSE {:.3} m (median {:.3} m), heading RMSE {:.2} deg, {:.1}% within 0.2 m, {} updates over 1 m off",
         model.name(),
-        steps.len(),
-        rmse,
-        median(errors),
-        heading_rmse,
-        100.0 * within,
-        divergences
+        s.updates,
+        s.position_rmse_m,
+        s.position_median_m,
+        s.heading_rmse_deg,
+        100.0 * s.share_within_0_2_m,
+        s.divergences
     );
     outln!(
-        "{ms:.2} ms per update (motion {:.2}, sensor {:.2}, resampling {:.2}), {particles:.0} particles on average",
+        "{ms:.2} ms per update (motion {:.2}, sensor {:.2}, resampling {:.2}), {:.0} particles on average",
         parts[0],
         parts[1],
-        parts[2]
+        parts[2],
+        s.particles_mean
     );
     if let Some(g) = out.get("global") {
         outln!(

@@ -76,12 +76,19 @@ pub fn simulated_log() -> String {
 
 /// [`simulated_log`]'s lines along any path.
 pub fn simulated_log_along(path: &[Pose2]) -> String {
+    simulated_log_with_beams(path, 180)
+}
+
+/// [`simulated_log_along`] with `beams` FLASER beams over 180 degrees (an odd count spans its
+/// ends, as CARMEN's 361-beam logs do).
+pub fn simulated_log_with_beams(path: &[Pose2], beams: usize) -> String {
+    let span = if beams % 2 == 1 { beams - 1 } else { beams };
     let map = office();
     let caster = ExactCaster::new(&map.grid, 30.0, CasterOptions::default()).unwrap();
     let geometry = ScanGeometry::new(ScanLayout {
         angle_min: -std::f64::consts::FRAC_PI_2,
-        angle_increment: std::f64::consts::PI / 180.0,
-        beam_count: 180,
+        angle_increment: std::f64::consts::PI / span as f64,
+        beam_count: beams,
         range_min: 0.0,
         range_max: 30.0,
         sensor_pose: Pose2::IDENTITY,
@@ -91,8 +98,13 @@ pub fn simulated_log_along(path: &[Pose2]) -> String {
     let noise = Normal::new(0.0, 0.01).unwrap();
     let mut log = String::from("# simulated\nPARAM robot_frontlaser_offset 0.0 nohost 0\n");
     for (i, p) in path.iter().enumerate() {
-        let mut ranges = vec![0.0f32; 180];
-        caster.expected_scan(p, &geometry, &BeamSelection::All.indices(180), &mut ranges);
+        let mut ranges = vec![0.0f32; beams];
+        caster.expected_scan(
+            p,
+            &geometry,
+            &BeamSelection::All.indices(beams),
+            &mut ranges,
+        );
         let text: Vec<String> = ranges
             .iter()
             .map(|&r| {
@@ -104,7 +116,7 @@ pub fn simulated_log_along(path: &[Pose2]) -> String {
             })
             .collect();
         log.push_str(&format!(
-            "FLASER 180 {} {} {} {} {} {} {} {} host {}\n",
+            "FLASER {beams} {} {} {} {} {} {} {} {} host {}\n",
             text.join(" "),
             p.x,
             p.y,

@@ -46,8 +46,8 @@ const MIN_TURNING: f64 = 1e-6;
 /// path (fewer than two poses, or no turn) says nothing about it.
 ///
 /// ```
-/// use sensor_models::core::Pose2;
-/// use sensor_models::localization::estimate_rotation_centre;
+/// use sensor_models_core::Pose2;
+/// use sensor_models_localization::estimate_rotation_centre;
 /// // A laser 0.1 m ahead of the axle while the robot turns on the spot at (1, 2).
 /// let poses: Vec<Pose2> = (0..10)
 ///     .map(|i| {

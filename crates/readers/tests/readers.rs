@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
-use sensor_models::readers;
+use sensor_models_readers as readers;
 
 type Reader = fn(&[u8]) -> bool;
 

@@ -1,16 +1,42 @@
-//! nav2's `amcl` parameters (the `amcl: ros__parameters:` block of nav2_params.yaml) for
-//! `localize --nav2-params`.
+//! nav2_amcl compatibility: its parameter file (the `amcl: ros__parameters:` block of
+//! nav2_params.yaml) read into this crate's settings, its `max_beams` rule and its convergence
+//! distance. As `beluga_ros` keeps ROS out of Beluga's core, nothing else in the crate knows
+//! nav2's names.
+//!
+//! ```
+//! use sensor_models_localization::nav2::{Nav2Amcl, nav2_beams};
+//! use sensor_models_localization::ModelKind;
+//!
+//! let yaml = serde_json::json!({"amcl": {"ros__parameters": {
+//!     "laser_model_type": "likelihood_field_prob", "max_beams": 60, "alpha1": 0.05}}});
+//! let nav2 = Nav2Amcl::from_value(&yaml, std::path::Path::new("nav2_params.yaml")).unwrap();
+//! assert_eq!(nav2.model_kind(), Some(ModelKind::AmclProb));
+//! assert_eq!(nav2.filter.motion.alpha1, 0.05);
+//! // nav2's rule: every (n - 1) / (max_beams - 1)-th beam; 361 beams give 61.
+//! assert_eq!(nav2_beams(361, 60).len(), 61);
+//! ```
 
 use std::path::Path;
 
 use serde_json::{Map, Value};
 
-use sensor_models::beam::BeamParams;
-use sensor_models::likelihood_field::BeamSkip;
-use sensor_models::localization::{FilterConfig, MotionKind, OdometryMotionModel, ResamplePolicy};
-use sensor_models::maps::Pose2;
+use sensor_models_beam::BeamParams;
+use sensor_models_core::{BeamSelection, Pose2};
 
-use crate::error::CliError;
+use crate::error::LocalizationError;
+use crate::spec::{BeamSkipSpec, FieldParams, ModelKind, ModelSpec, defaults};
+use crate::{FilterConfig, MotionKind, OdometryMotionModel, ResamplePolicy};
+
+/// nav2's distance for a converged cloud (`pf_update_converged`'s `dist_threshold`), metres:
+/// every particle within this of the mean in x and in y.
+pub const NAV2_CONVERGED_DISTANCE: f64 = 0.5;
+
+/// The beams nav2 scores of a scan of `beam_count` beams with `max_beams` (its
+/// `LaserData`'s rule: every `(beam_count - 1) / (max_beams - 1)`-th beam from beam 0, in
+/// integer division, at least every beam).
+pub fn nav2_beams(beam_count: usize, max_beams: usize) -> Vec<usize> {
+    BeamSelection::MaxBeams(max_beams).indices(beam_count)
+}
 
 /// The nav2 amcl parameters this project reads; anything else is named in a warning.
 const KNOWN: &[&str] = &[
@@ -68,6 +94,7 @@ const IGNORED: &[&str] = &[
 
 /// What a nav2 amcl YAML sets.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Nav2Amcl {
     /// The filter's settings.
     pub filter: FilterConfig,
@@ -75,7 +102,7 @@ pub struct Nav2Amcl {
     /// given (nav2's defaults sum to 1.1).
     pub beam: BeamParams,
     /// The likelihood fields' z_hit, z_rand, sigma_hit.
-    pub field: (f64, f64, f64),
+    pub field: FieldParams,
     /// `laser_likelihood_max_dist`.
     pub max_dist: f64,
     /// `laser_model_type`: "beam", "likelihood_field" or "likelihood_field_prob".
@@ -84,21 +111,27 @@ pub struct Nav2Amcl {
     pub max_beams: Option<usize>,
     /// `do_beamskip` with `beam_skip_distance`, `beam_skip_threshold` and
     /// `beam_skip_error_threshold` (nav2's defaults 0.5, 0.3, 0.9), when `do_beamskip` is true.
-    pub beam_skip: Option<BeamSkip>,
+    pub beam_skip: Option<BeamSkipSpec>,
     /// `initial_pose` when `set_initial_pose` is true.
     pub initial_pose: Option<Pose2>,
     /// Warnings: parameters this project does not know, and ones it reads but does not use.
     pub warnings: Vec<String>,
 }
 
-fn bad(path: &Path, key: &str, value: &Value, reason: &str) -> CliError {
-    CliError::Argument {
-        flag: path.display().to_string(),
-        message: format!("amcl.ros__parameters.{key}: {value} {reason}"),
+fn bad(path: &Path, key: &str, value: &Value, reason: &str) -> LocalizationError {
+    LocalizationError::Nav2Parameter {
+        path: path.into(),
+        key: key.into(),
+        value: value.to_string(),
+        reason: reason.into(),
     }
 }
 
-fn number(path: &Path, map: &Map<String, Value>, key: &str) -> Result<Option<f64>, CliError> {
+fn number(
+    path: &Path,
+    map: &Map<String, Value>,
+    key: &str,
+) -> Result<Option<f64>, LocalizationError> {
     match map.get(key) {
         None => Ok(None),
         Some(v) => match v.as_f64() {
@@ -108,7 +141,11 @@ fn number(path: &Path, map: &Map<String, Value>, key: &str) -> Result<Option<f64
     }
 }
 
-fn count(path: &Path, map: &Map<String, Value>, key: &str) -> Result<Option<usize>, CliError> {
+fn count(
+    path: &Path,
+    map: &Map<String, Value>,
+    key: &str,
+) -> Result<Option<usize>, LocalizationError> {
     match map.get(key) {
         None => Ok(None),
         Some(v) => match v.as_u64() {
@@ -124,22 +161,69 @@ fn count(path: &Path, map: &Map<String, Value>, key: &str) -> Result<Option<usiz
 /// # Errors
 /// The file cannot be read, is not YAML, has no `amcl.ros__parameters` mapping, or a parameter
 /// has the wrong type or range (named with its path in the file).
-pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, CliError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
-    let doc: Value = serde_saphyr::from_str(&text).map_err(|e| CliError::Argument {
-        flag: path.display().to_string(),
+#[cfg(feature = "nav2")]
+pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, LocalizationError> {
+    let text = std::fs::read_to_string(path).map_err(|source| LocalizationError::Io {
+        path: path.into(),
+        source,
+    })?;
+    let doc: Value = serde_saphyr::from_str(&text).map_err(|e| LocalizationError::Nav2File {
+        path: path.into(),
         message: format!(
             "not YAML: {}",
             e.to_string().lines().next().unwrap_or_default()
         ),
     })?;
+    Nav2Amcl::from_value(&doc, path)
+}
+
+impl Nav2Amcl {
+    /// The parameters from a document already parsed (YAML or JSON) into a tree; `path` names
+    /// it in errors and warnings.
+    ///
+    /// # Errors
+    /// No `amcl.ros__parameters` mapping, or a parameter of the wrong type or range.
+    pub fn from_value(doc: &Value, path: &Path) -> Result<Self, LocalizationError> {
+        parse(doc, path)
+    }
+
+    /// The model nav2 would run (`laser_model_type`), when the file says.
+    pub fn model_kind(&self) -> Option<ModelKind> {
+        self.laser_model.as_deref().and_then(ModelKind::from_nav2)
+    }
+
+    /// The spec of `model` with the file's laser parameters at `max_range`: the beam model's
+    /// weights as given (renormalised when `renormalize`), the fields' z_hit, z_rand, sigma_hit
+    /// and distance cap, and beam skipping for `amcl-prob` when `do_beamskip` is on.
+    pub fn model_spec(&self, model: ModelKind, max_range: f64, renormalize: bool) -> ModelSpec {
+        ModelSpec {
+            beam: Some(BeamParams {
+                max_range,
+                ..self.beam
+            }),
+            renormalize,
+            field: self.field,
+            max_dist: self.max_dist,
+            beam_skip: self.beam_skip.filter(|_| model == ModelKind::AmclProb),
+            ..ModelSpec::new(model, max_range)
+        }
+    }
+
+    /// The beams to score of a scan of `beam_count` beams: nav2's rule with the file's
+    /// `max_beams` (60 when it does not say).
+    pub fn beams(&self, beam_count: usize) -> Vec<usize> {
+        nav2_beams(beam_count, self.max_beams.unwrap_or(defaults::MAX_BEAMS))
+    }
+}
+
+fn parse(doc: &Value, path: &Path) -> Result<Nav2Amcl, LocalizationError> {
     let Some(map) = doc
         .get("amcl")
         .and_then(|a| a.get("ros__parameters"))
         .and_then(Value::as_object)
     else {
-        return Err(CliError::Argument {
-            flag: path.display().to_string(),
+        return Err(LocalizationError::Nav2File {
+            path: path.into(),
             message: "has no `amcl: ros__parameters:` mapping (nav2_params.yaml's amcl block)"
                 .into(),
         });
@@ -201,11 +285,10 @@ pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, CliError> {
         ))
         .with_update_min_d(number(path, map, "update_min_d")?.unwrap_or(d.update_min_d))
         .with_update_min_a(number(path, map, "update_min_a")?.unwrap_or(d.update_min_a));
-    filter.validate().map_err(|source| CliError::Invalid {
-        context: format!("{}: amcl.ros__parameters", path.display()),
-        source,
+    filter.validate().map_err(|source| {
+        LocalizationError::invalid(format!("{}: amcl.ros__parameters", path.display()), source)
     })?;
-    let get = |key: &str, default: f64| -> Result<f64, CliError> {
+    let get = |key: &str, default: f64| -> Result<f64, LocalizationError> {
         Ok(number(path, map, key)?.unwrap_or(default))
     };
     let nav2 = BeamParams::nav2_defaults(1.0);
@@ -248,8 +331,8 @@ pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, CliError> {
     let beam_skip = match map.get("do_beamskip") {
         None | Some(Value::Bool(false)) => None,
         Some(Value::Bool(true)) => {
-            let d = BeamSkip::default();
-            let skip = BeamSkip {
+            let d = BeamSkipSpec::default();
+            let skip = BeamSkipSpec {
                 distance: get("beam_skip_distance", d.distance)?,
                 threshold: get("beam_skip_threshold", d.threshold)?,
                 error_threshold: get("beam_skip_error_threshold", d.error_threshold)?,
@@ -278,8 +361,12 @@ pub fn read_nav2_params(path: &Path) -> Result<Nav2Amcl, CliError> {
         filter,
         beam_skip,
         beam,
-        field: (beam.z_hit, beam.z_rand, beam.sigma_hit),
-        max_dist: get("laser_likelihood_max_dist", 2.0)?,
+        field: FieldParams {
+            z_hit: beam.z_hit,
+            z_rand: beam.z_rand,
+            sigma_hit: beam.sigma_hit,
+        },
+        max_dist: get("laser_likelihood_max_dist", defaults::MAX_DIST)?,
         laser_model,
         max_beams: count(path, map, "max_beams")?,
         initial_pose,

@@ -91,7 +91,11 @@ pub fn estimate_heaviest_cluster(
         }
         i
     }
-    let list: Vec<((i64, i64, i64), usize)> = cells.iter().map(|(k, v)| (*k, *v)).collect();
+    // In the order the cells were first occupied, not the hash map's (which differs from run to
+    // run): the roots, and so the tie-break between clusters of equal weight, are the same for
+    // the same cloud.
+    let mut list: Vec<((i64, i64, i64), usize)> = cells.iter().map(|(k, v)| (*k, *v)).collect();
+    list.sort_unstable_by_key(|&(_, v)| v);
     for ((cx, cy, ct), i) in &list {
         for dx in -1..=1 {
             for dy in -1..=1 {
@@ -161,5 +165,29 @@ mod converged_tests {
         spread.push(Pose2::new(3.0, 1.0, 0.0));
         assert!(!cloud_converged(&spread, 0.5));
         assert!(!cloud_converged(&[], 0.5));
+    }
+}
+
+#[cfg(test)]
+mod cluster_tests {
+    use super::*;
+
+    #[test]
+    fn clusters_of_equal_weight_give_the_same_estimate_every_time() {
+        // Four clusters of five particles each, far apart, every weight equal (as after
+        // resampling): a tie that must break the same way for every hash map.
+        let poses: Vec<Pose2> = (0..20)
+            .map(|i| {
+                let c = (i / 5) as f64;
+                Pose2::new(10.0 * c + 0.01 * i as f64, -7.0 * c, 0.3 * c)
+            })
+            .collect();
+        let log_w = vec![-(20f64).ln(); 20];
+        let first = estimate_heaviest_cluster(&poses, &log_w, (0.5, 0.17));
+        assert_eq!(first.particles, 5);
+        for _ in 0..50 {
+            let again = estimate_heaviest_cluster(&poses, &log_w, (0.5, 0.17));
+            assert_eq!(again.pose, first.pose);
+        }
     }
 }

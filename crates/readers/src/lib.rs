@@ -5,11 +5,14 @@
 //! Text readers see the bytes as UTF-8 (invalid UTF-8 is refused before them, as `read` does);
 //! sizes are kept small (maps of at most 2^20 cells) so that a fuzzer explores shapes, not
 //! allocation.
+//!
+//! A crate of its own, not published: the fuzz workspace (`fuzz/`) and this crate's tests are its
+//! only users.
+#![deny(missing_docs)]
 
 use std::path::Path;
 
 const FUZZ_PATH: &str = "fuzz.input";
-#[cfg(feature = "maps")]
 const FUZZ_CELLS: u64 = 1 << 20;
 
 fn text(data: &[u8]) -> Option<&str> {
@@ -17,16 +20,14 @@ fn text(data: &[u8]) -> Option<&str> {
 }
 
 /// A map_server YAML (its image is not read).
-#[cfg(feature = "ros")]
 pub fn map_yaml(data: &[u8]) -> bool {
-    text(data).is_some_and(|t| crate::maps::parse_map_yaml(t, Path::new(FUZZ_PATH)).is_ok())
+    text(data).is_some_and(|t| sensor_models::maps::parse_map_yaml(t, Path::new(FUZZ_PATH)).is_ok())
 }
 
 /// A map image (PGM, PNG or BMP by content), turned into a grid by map_server's rules in each
 /// mode.
-#[cfg(feature = "ros")]
 pub fn map_image(data: &[u8]) -> bool {
-    use crate::maps::{LoadOptions, MapMode, MapYaml, decode_map_image, grid_from_image};
+    use sensor_models::maps::{LoadOptions, MapMode, MapYaml, decode_map_image, grid_from_image};
     let options = LoadOptions::default().with_max_cells(FUZZ_CELLS);
     let Ok(image) = decode_map_image(data, Path::new(FUZZ_PATH), options) else {
         return false;
@@ -39,7 +40,7 @@ pub fn map_image(data: &[u8]) -> bool {
     let meta = MapYaml {
         image: FUZZ_PATH.into(),
         resolution: 0.05,
-        origin: crate::core::Pose2::IDENTITY,
+        origin: sensor_models::core::Pose2::IDENTITY,
         negate: data.len().is_multiple_of(2),
         occupied_thresh: 0.65,
         free_thresh: 0.196,
@@ -49,62 +50,49 @@ pub fn map_image(data: &[u8]) -> bool {
 }
 
 /// A map JSON.
-#[cfg(feature = "maps")]
 pub fn map_json(data: &[u8]) -> bool {
-    let options = crate::maps::LoadOptions::default().with_max_cells(FUZZ_CELLS);
-    text(data)
-        .is_some_and(|t| crate::maps::parse_map_json(t, Path::new(FUZZ_PATH), options).is_ok())
+    let options = sensor_models::maps::LoadOptions::default().with_max_cells(FUZZ_CELLS);
+    text(data).is_some_and(|t| {
+        sensor_models::maps::parse_map_json(t, Path::new(FUZZ_PATH), options).is_ok()
+    })
 }
 
 /// A scan JSON (a LaserScan message's fields); when accepted, written and read back equal.
 pub fn scan_json(data: &[u8]) -> bool {
-    let Some(Ok(scan)) = text(data).map(crate::core::RangeScan::from_json_str) else {
+    let Some(Ok(scan)) = text(data).map(sensor_models::core::RangeScan::from_json_str) else {
         return false;
     };
-    let back = crate::core::RangeScan::from_json_str(&scan.to_json_string());
+    let back = sensor_models::core::RangeScan::from_json_str(&scan.to_json_string());
     assert!(back.is_ok(), "a scan written by the project reads back");
     true
 }
 
 /// The three parameters files (beam, likelihood field, landmark sensor).
 pub fn params_json(data: &[u8]) -> bool {
-    use crate::core::JsonDocument;
+    use sensor_models::core::JsonDocument;
     let Some(t) = text(data) else {
         return false;
     };
-    let mut any = false;
-    #[cfg(feature = "beam")]
-    {
-        any |= crate::beam::BeamParams::from_json_str(t)
-            .map(|p| crate::beam::BeamModel::new(p).is_ok())
-            .unwrap_or(false);
-    }
-    #[cfg(feature = "likelihood-field")]
-    {
-        any |= crate::likelihood_field::LikelihoodFieldParams::from_json_str(t).is_ok();
-    }
-    #[cfg(feature = "features")]
-    {
-        any |= crate::features::LandmarkParams::from_json_str(t).is_ok();
-    }
-    any
+    let beam = sensor_models::beam::BeamParams::from_json_str(t)
+        .is_ok_and(|p| sensor_models::beam::BeamModel::new(p).is_ok());
+    let field = sensor_models::likelihood_field::LikelihoodFieldParams::from_json_str(t).is_ok();
+    let landmark = sensor_models::features::LandmarkParams::from_json_str(t).is_ok();
+    beam || field || landmark
 }
 
 /// A landmarks JSON, or a measurements JSON.
-#[cfg(feature = "features")]
 pub fn landmarks_json(data: &[u8]) -> bool {
     let Some(t) = text(data) else {
         return false;
     };
-    let map = crate::maps::LandmarkMap::from_json_str(t).is_ok();
-    let measurements = serde_json::from_str::<Vec<crate::features::Measurement>>(t).is_ok();
+    let map = sensor_models::maps::LandmarkMap::from_json_str(t).is_ok();
+    let measurements = serde_json::from_str::<Vec<sensor_models::features::Measurement>>(t).is_ok();
     map || measurements
 }
 
 /// CARMEN log text (FLASER, ROBOTLASER1, PARAM lines).
-#[cfg(feature = "raycast")]
 pub fn carmen(data: &[u8]) -> bool {
     text(data).is_some_and(|t| {
-        crate::raycast::parse_carmen(t, Path::new(FUZZ_PATH), Default::default()).is_ok()
+        sensor_models::raycast::parse_carmen(t, Path::new(FUZZ_PATH), Default::default()).is_ok()
     })
 }

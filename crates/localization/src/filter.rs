@@ -1,0 +1,367 @@
+//! Monte Carlo localization over any [`ScanModel`]: [`ParticleFilter`].
+
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, StandardNormal};
+use sensor_models_core::{
+    InvalidValue, Pose2, RangeScan, ScanModel, add_log_likelihoods, log_sum_exp,
+    normalize_log_weights, wrap_angle,
+};
+
+use crate::config::FilterConfig;
+use crate::estimate::{Estimate, estimate_heaviest_cluster, estimate_whole_cloud};
+use crate::free_space::FreeSpace;
+use crate::motion::OdometryDelta;
+use crate::refine::{Pilot, Refinement, refine};
+use crate::steps::{
+    Annealing, OdometryGate, PilotDraws, Recovery, predict, resample, resample_due,
+};
+
+/// What one call of [`ParticleFilter::update`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateReport {
+    /// Whether the odometry had moved enough for a sensor update.
+    pub updated: bool,
+    /// Whether the cloud was resampled.
+    pub resampled: bool,
+    /// Random particles injected (augmented MCL).
+    pub injected: usize,
+    /// Particles after the update.
+    pub particles: usize,
+    /// Seconds in the motion, sensor and resampling steps.
+    pub seconds: [f64; 3],
+    /// The exponent the scan's likelihood was raised to (below `likelihood_exponent` while
+    /// annealing).
+    pub exponent: f64,
+}
+
+/// Monte Carlo localization (Table 8.2, with KLD-sampling and augmented MCL's recovery) over any
+/// [`ScanModel`], with weights in log space so that no likelihood underflows.
+///
+/// Feed it odometry poses and scans in order ([`ParticleFilter::update`]): it moves the
+/// particles by Table 5.6 with the odometry's change since its last sensor update, and only when
+/// that change exceeds `update_min_d` or `update_min_a` (as nav2) weighs them by the scan and
+/// resamples by the policy. Deterministic for a seed.
+#[derive(Debug)]
+pub struct ParticleFilter {
+    config: FilterConfig,
+    poses: Vec<Pose2>,
+    log_weights: Vec<f64>,
+    rng: StdRng,
+    /// The odometry at the last sensor update.
+    last_odometry: Option<Pose2>,
+    updates_since_resample: usize,
+    recovery: Recovery,
+    free: Option<FreeSpace>,
+    annealing: Annealing,
+}
+
+impl ParticleFilter {
+    fn with_poses(config: FilterConfig, poses: Vec<Pose2>, rng: StdRng) -> Self {
+        let n = poses.len();
+        Self {
+            config,
+            log_weights: vec![-(n as f64).ln(); n],
+            poses,
+            rng,
+            last_odometry: None,
+            updates_since_resample: 0,
+            recovery: Recovery::of(&config),
+            free: None,
+            annealing: Annealing::of(&config),
+        }
+    }
+
+    /// `max_particles` particles drawn from a Gaussian around `mean` with covariance
+    /// `covariance` over (x, y, theta) (nav2's `initial_pose` and its covariance; the heading's
+    /// variance in rad^2). The covariance is used through its Cholesky factor.
+    ///
+    /// # Errors
+    /// A bad setting, or a covariance that is not symmetric positive semi-definite.
+    pub fn gaussian(
+        config: FilterConfig,
+        mean: Pose2,
+        covariance: [[f64; 3]; 3],
+        seed: u64,
+    ) -> Result<Self, InvalidValue> {
+        config.validate()?;
+        let l = cholesky3(&covariance).ok_or_else(|| {
+            InvalidValue::new(
+                "covariance",
+                format!("{covariance:?}"),
+                "is not positive semi-definite",
+            )
+        })?;
+        let mut rng = StdRng::seed_from_u64(seed);
+        let poses = (0..config.max_particles)
+            .map(|_| {
+                let n: [f64; 3] = std::array::from_fn(|_| StandardNormal.sample(&mut rng));
+                let d: [f64; 3] = std::array::from_fn(|i| (0..=i).map(|j| l[i][j] * n[j]).sum());
+                Pose2::new(mean.x + d[0], mean.y + d[1], wrap_angle(mean.theta + d[2]))
+            })
+            .collect();
+        Ok(Self::with_poses(config, poses, rng))
+    }
+
+    /// `max_particles` particles uniform over the map's free cells and all headings (global
+    /// localization).
+    ///
+    /// # Errors
+    /// A bad setting, or a map with no free cell.
+    pub fn uniform(config: FilterConfig, free: FreeSpace, seed: u64) -> Result<Self, InvalidValue> {
+        config.validate()?;
+        if free.is_empty() {
+            return Err(InvalidValue::new(
+                "map",
+                "no free cell",
+                "global localization needs free space",
+            ));
+        }
+        let mut rng = StdRng::seed_from_u64(seed);
+        let poses = (0..config.max_particles)
+            .map(|_| free.sample(&mut rng))
+            .collect();
+        let mut f = Self::with_poses(config, poses, rng);
+        f.free = Some(free);
+        Ok(f)
+    }
+
+    /// Gives the filter the map's free space for augmented MCL's random particles (needed only
+    /// when `recovery_alpha_*` are set and the filter did not start uniform).
+    pub fn with_free_space(mut self, free: FreeSpace) -> Self {
+        self.free = Some(free);
+        self
+    }
+
+    /// The particles' poses.
+    pub fn poses(&self) -> &[Pose2] {
+        &self.poses
+    }
+
+    /// Their normalised log-weights.
+    pub fn log_weights(&self) -> &[f64] {
+        &self.log_weights
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &FilterConfig {
+        &self.config
+    }
+
+    /// The pose estimate: the weighted mean and covariance of the heaviest cluster (nav2's) or
+    /// of the whole cloud, by the configuration.
+    pub fn estimate(&self) -> Estimate {
+        if self.config.estimate_heaviest_cluster {
+            estimate_heaviest_cluster(&self.poses, &self.log_weights, self.config.kld_cell)
+        } else {
+            estimate_whole_cloud(&self.poses, &self.log_weights)
+        }
+    }
+
+    /// One step: the odometry pose `odometry` (any fixed frame) and the scan taken there.
+    /// The first call only records the odometry; later calls update when it has moved
+    /// `update_min_d` or turned `update_min_a` since the last sensor update.
+    pub fn update(
+        &mut self,
+        odometry: &Pose2,
+        scan: &RangeScan,
+        beams: &[usize],
+        model: &dyn ScanModel,
+    ) -> UpdateReport {
+        self.update_cloud(odometry, &mut |poses, out| {
+            model.scan_log_likelihoods(scan, beams, poses, out);
+        })
+    }
+
+    /// One step scored by a model a [`ModelSpec`](crate::ModelSpec) built (nav2's beam
+    /// skipping included).
+    pub fn update_with(
+        &mut self,
+        odometry: &Pose2,
+        scan: &RangeScan,
+        beams: &[usize],
+        model: &crate::FilterModel<'_>,
+    ) -> UpdateReport {
+        self.update_cloud(odometry, &mut |poses, out| {
+            model.score_cloud(scan, beams, poses, out);
+        })
+    }
+
+    /// [`ParticleFilter::update`] with a score of the whole cloud at once instead of a
+    /// [`ScanModel`]: `score(poses, out)` writes each moved particle's log-likelihood of the
+    /// scan taken at `odometry`. For models whose score of a particle depends on the others,
+    /// as nav2's beam skipping does ([`score_with_beam_skipping`](crate::spec::score_with_beam_skipping)).
+    /// `score` is called only when the odometry has moved enough for an update.
+    ///
+    /// The update is the steps of [`steps`](crate::steps) in order: gate, predict, score,
+    /// temper, reweight, refine, recover, resample.
+    pub fn update_cloud(
+        &mut self,
+        odometry: &Pose2,
+        score: &mut dyn FnMut(&[Pose2], &mut [f64]),
+    ) -> UpdateReport {
+        let mut report = UpdateReport {
+            updated: false,
+            resampled: false,
+            injected: 0,
+            particles: self.poses.len(),
+            seconds: [0.0; 3],
+            exponent: self.config.likelihood_exponent,
+        };
+        let Some(u) = self.gate(odometry) else {
+            return report;
+        };
+        report.updated = true;
+        let t = Instant::now();
+        let motion = self.config.motion;
+        let keep_draws = self.config.refine.is_some();
+        let pilot = predict(
+            &motion,
+            &u,
+            &mut self.poses,
+            &self.log_weights,
+            keep_draws,
+            &mut self.rng,
+        );
+        report.seconds[0] = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        let mut ll = vec![0.0; self.poses.len()];
+        score(&self.poses, &mut ll);
+        report.exponent = self
+            .annealing
+            .exponent(&self.log_weights, &ll, report.exponent);
+        add_log_likelihoods(&mut self.log_weights, &ll, report.exponent);
+        // Augmented MCL's weighted average likelihood: the weights were normalised before (the
+        // pilot's, with the refinement: its estimate needs no mixture weights).
+        let log_w_avg = log_sum_exp(&self.log_weights);
+        if let (Some(settings), Some(draws)) = (self.config.refine, pilot) {
+            self.refine(&settings, &u, &draws, &ll, report.exponent, score);
+        }
+        normalize_log_weights(&mut self.log_weights);
+        self.recovery.track(log_w_avg);
+        report.seconds[1] = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        self.updates_since_resample += 1;
+        if resample_due(
+            &self.config,
+            self.poses.len(),
+            self.updates_since_resample,
+            &self.log_weights,
+        ) {
+            report.injected = self.resample();
+            report.resampled = true;
+            self.updates_since_resample = 0;
+        }
+        report.seconds[2] = t.elapsed().as_secs_f64();
+        self.annealing.after_resampling(&self.poses);
+        report.particles = self.poses.len();
+        report
+    }
+
+    /// Step 1: the odometry motion since the last sensor update when it is enough for one (the
+    /// first call only records the odometry).
+    fn gate(&mut self, odometry: &Pose2) -> Option<OdometryDelta> {
+        let Some(last) = self.last_odometry else {
+            self.last_odometry = Some(*odometry);
+            return None;
+        };
+        let u = OdometryGate::of(&self.config).pass(&last, odometry)?;
+        self.last_odometry = Some(*odometry);
+        Some(u)
+    }
+
+    /// Step 6: the refinement's second stage around the first stage's best particles.
+    fn refine(
+        &mut self,
+        settings: &Refinement,
+        u: &OdometryDelta,
+        draws: &PilotDraws,
+        ll: &[f64],
+        exponent: f64,
+        score: &mut dyn FnMut(&[Pose2], &mut [f64]),
+    ) {
+        let tempered: Vec<f64> = ll.iter().map(|l| exponent * l).collect();
+        let pilot = Pilot {
+            motion: &self.config.motion,
+            u,
+            ancestors: &draws.ancestors,
+            prior_log_weights: &draws.prior_log_weights,
+            normals: &draws.normals,
+            log_likelihoods: &tempered,
+        };
+        let (poses, log_weights) = refine(
+            settings,
+            &pilot,
+            std::mem::take(&mut self.poses),
+            exponent,
+            score,
+            &mut self.rng,
+        );
+        self.poses = poses;
+        self.log_weights = log_weights;
+    }
+
+    /// Probability of a random particle at resampling: `max(0, 1 - w_fast / w_slow)` (0 without
+    /// the map's free space to draw them from).
+    pub fn random_particle_probability(&self) -> f64 {
+        match self.free {
+            Some(_) => self.recovery.random_particle_probability(),
+            None => 0.0,
+        }
+    }
+
+    /// Step 8; returns how many random particles were injected.
+    fn resample(&mut self) -> usize {
+        let p_random = self.random_particle_probability();
+        let (cloud, injected) = resample(
+            &self.config,
+            &self.poses,
+            &self.log_weights,
+            p_random,
+            self.free.as_ref(),
+            &mut self.rng,
+        );
+        let n = cloud.len();
+        self.poses = cloud;
+        self.log_weights = vec![-(n as f64).ln(); n];
+        if injected > 0 {
+            self.recovery.reset();
+        }
+        injected
+    }
+}
+
+/// The lower-triangular Cholesky factor of a symmetric positive semi-definite 3 x 3 matrix.
+fn cholesky3(a: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    for (i, row) in a.iter().enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            if !v.is_finite() || (v - a[j][i]).abs() > 1e-9 * (1.0 + v.abs()) {
+                return None;
+            }
+        }
+    }
+    let mut l = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..=i {
+            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+            if i == j {
+                let d = a[i][i] - s;
+                if d < -1e-12 {
+                    return None;
+                }
+                l[i][j] = d.max(0.0).sqrt();
+            } else {
+                l[i][j] = if l[j][j] > 0.0 {
+                    (a[i][j] - s) / l[j][j]
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    Some(l)
+}
