@@ -18,17 +18,10 @@ pub fn save(img: &RgbImage, path: &Path) -> Result<(), CliError> {
     sensor_models::core::write_atomically(path, png.get_ref()).map_err(|e| CliError::io(path, e))
 }
 
-/// The map as map_saver shades it: occupied black, free white, unknown grey.
+/// The map as map_saver shades it (`maps::map_picture`: occupied black, free white, unknown
+/// grey), in colour for drawing on.
 pub fn map_image(grid: &OccupancyGrid) -> RgbImage {
-    let (w, h) = (grid.width(), grid.height());
-    RgbImage::from_fn(w as u32, h as u32, |x, y| {
-        let row = h - 1 - y as usize;
-        match grid.state(x as usize, row) {
-            CellState::Occupied => Rgb([0, 0, 0]),
-            CellState::Free => Rgb([254, 254, 254]),
-            CellState::Unknown => Rgb([205, 205, 205]),
-        }
-    })
+    image::DynamicImage::ImageLuma8(sensor_models::maps::map_picture(grid)).to_rgb8()
 }
 
 /// Writes the map picture.

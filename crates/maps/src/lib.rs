@@ -62,7 +62,7 @@ pub use occupancy::{
 };
 #[cfg(feature = "ros")]
 pub use ros::{
-    MapMode, MapYaml, YAML_KEYS, decode_map_image, grid_from_image, parse_map_yaml, read_ros_map,
-    ros_image_path, write_ros_map,
+    MapMode, MapYaml, YAML_KEYS, decode_map_image, grid_from_image, map_picture, parse_map_yaml,
+    read_ros_map, ros_image_path, write_ros_map,
 };
 pub use sensor_models_core::{Pose2, wrap_angle};

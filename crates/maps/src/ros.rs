@@ -387,6 +387,24 @@ fn saver_pixel(value: i8) -> u8 {
     }
 }
 
+/// The grid as map_saver shades it, one grey pixel a cell: occupied 0, free 254, unknown 205;
+/// the image's top row is the map's top (largest y), as a map image is stored. What `map save`,
+/// the CLI's pictures and the interactive page all draw.
+pub fn map_picture(grid: &OccupancyGrid) -> image::GrayImage {
+    let (w, h) = (grid.width(), grid.height());
+    let mut pixels = Vec::with_capacity(w * h);
+    for img_row in 0..h {
+        let row = h - 1 - img_row;
+        pixels.extend(
+            grid.data()[row * w..(row + 1) * w]
+                .iter()
+                .map(|&v| saver_pixel(v)),
+        );
+    }
+    image::GrayImage::from_raw(w as u32, h as u32, pixels)
+        .unwrap_or_else(|| unreachable!("the buffer has width x height pixels"))
+}
+
 /// Writes a grid as map_saver does: `<stem>.pgm` (binary, trinary 0 / 254 / 205) beside the
 /// YAML at `yaml_path`, both atomically (temporary files renamed into place only when both are
 /// complete, the image first), the image name quoted so that any file name reads back.
@@ -401,15 +419,7 @@ pub fn write_ros_map(grid: &OccupancyGrid, yaml_path: impl AsRef<Path>) -> Resul
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let (w, h) = (grid.width(), grid.height());
-    let mut pixels = Vec::with_capacity(w * h);
-    for img_row in 0..h {
-        let row = h - 1 - img_row;
-        pixels.extend(
-            grid.data()[row * w..(row + 1) * w]
-                .iter()
-                .map(|&v| saver_pixel(v)),
-        );
-    }
+    let pixels = map_picture(grid).into_raw();
     let mut pgm = format!(
         "P5\n# CREATOR: sensor-models {:.3} m/pix\n{w} {h}\n255\n",
         grid.geometry().resolution()

@@ -13,6 +13,7 @@ use sm::likelihood_field::{
 use crate::arrays::{self, value_error};
 use crate::maps::Map;
 use crate::models::{scan_request, score_with};
+use sm::localization::spec::defaults;
 
 /// nav2_amcl's likelihood field: `AmclLikelihoodField(map, max_range, z_hit=0.5, z_rand=0.5,
 /// sigma_hit=0.2, max_dist=2.0, aggregation="cube")`, nav2's defaults (`laser_likelihood_max_dist`
@@ -40,16 +41,16 @@ impl AmclLikelihoodField {
 #[pymethods]
 impl AmclLikelihoodField {
     #[new]
-    #[pyo3(signature = (map, max_range, z_hit = 0.5, z_rand = 0.5, sigma_hit = 0.2, max_dist = 2.0, aggregation = "cube"))]
+    #[pyo3(signature = (map, max_range, z_hit = None, z_rand = None, sigma_hit = None, max_dist = None, aggregation = "cube"))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
     fn new(
         py: Python<'_>,
         map: &Map,
         max_range: f64,
-        z_hit: f64,
-        z_rand: f64,
-        sigma_hit: f64,
-        max_dist: f64,
+        z_hit: Option<f64>,
+        z_rand: Option<f64>,
+        sigma_hit: Option<f64>,
+        max_dist: Option<f64>,
         aggregation: &str,
     ) -> PyResult<Self> {
         let aggregation = match aggregation {
@@ -62,11 +63,11 @@ impl AmclLikelihoodField {
             }
         };
         let params = LikelihoodFieldParams {
-            z_hit,
-            z_rand,
-            sigma_hit,
+            z_hit: z_hit.unwrap_or(defaults::Z_HIT),
+            z_rand: z_rand.unwrap_or(defaults::Z_RAND),
+            sigma_hit: sigma_hit.unwrap_or(defaults::SIGMA_HIT),
             max_range,
-            distance_cap: Some(max_dist),
+            distance_cap: Some(max_dist.unwrap_or(defaults::MAX_DIST)),
         };
         let field = py
             .detach(|| RustAmcl::new(&map.grid, params))
@@ -164,8 +165,9 @@ impl AmclLikelihoodField {
 /// nav2's convergence test (`pf_update_converged`): every pose within `distance` (0.5 m) of
 /// the cloud's mean in x and in y.
 #[pyfunction]
-#[pyo3(signature = (poses, distance = 0.5))]
-pub fn cloud_converged(poses: PyReadonlyArray2<'_, f64>, distance: f64) -> PyResult<bool> {
+#[pyo3(signature = (poses, distance = None))]
+pub fn cloud_converged(poses: PyReadonlyArray2<'_, f64>, distance: Option<f64>) -> PyResult<bool> {
     let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
+    let distance = distance.unwrap_or(sm::localization::NAV2_CONVERGED_DISTANCE);
     Ok(sm::localization::cloud_converged(&poses, distance))
 }

@@ -23,7 +23,7 @@ use crate::models::beams_of;
 /// `steps` the finite-difference steps (metres, radians). Returns a dict: `exponent`,
 /// `unclamped`, `inflation` (the eigenvalues of `H^-1 J`), `scans`, `beams`.
 #[pyfunction]
-#[pyo3(signature = (model, ranges, angle_min, angle_increment, poses, caster = None, beams = None, steps = (0.05, 0.01)))]
+#[pyo3(signature = (model, ranges, angle_min, angle_increment, poses, caster = None, beams = None, steps = None))]
 #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one by one
 pub fn likelihood_exponent<'py>(
     py: Python<'py>,
@@ -34,8 +34,10 @@ pub fn likelihood_exponent<'py>(
     poses: PyReadonlyArray2<'py, f64>,
     caster: Option<PyRef<'py, Caster>>,
     beams: Option<Vec<usize>>,
-    steps: (f64, f64),
+    steps: Option<(f64, f64)>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let d = ScoreSteps::default();
+    let steps = steps.unwrap_or((d.xy, d.theta));
     let poses = arrays::poses(&poses, "poses", |[x, y, t]| Pose2::new(x, y, t))?;
     let shape = ranges.shape().to_vec();
     if shape[0] != poses.len() {

@@ -57,9 +57,9 @@ fn info_and_the_map_picture() {
     let grid = office().grid;
     for (col, row) in [(0, 0), (10, 150), (200, 299), (399, 42)] {
         let want = match grid.state(col, row) {
-            sensor_models::maps::CellState::Free => 255,
+            sensor_models::maps::CellState::Free => 254,
             sensor_models::maps::CellState::Occupied => 0,
-            sensor_models::maps::CellState::Unknown => 190,
+            sensor_models::maps::CellState::Unknown => 205,
         };
         assert_eq!(image.get_pixel(col as u32, (299 - row) as u32).0[0], want);
     }
