@@ -78,6 +78,21 @@ impl BeamParams {
         }
     }
 
+    /// Typical laser parameters at `max_range` (z_hit 0.8, z_short 0.1, z_max 0.05, z_rand 0.05,
+    /// sigma_hit 0.2 m, lambda_short 0.1): the starting point `sensor-models evaluate` scores
+    /// every model's "default" column with, beside the parameters it learns.
+    pub fn typical(max_range: f64) -> Self {
+        Self {
+            z_hit: 0.8,
+            z_short: 0.1,
+            z_max: 0.05,
+            z_rand: 0.05,
+            sigma_hit: 0.2,
+            lambda_short: 0.1,
+            max_range,
+        }
+    }
+
     /// The four mixing weights in order hit, short, max, rand.
     pub fn weights(&self) -> [f64; 4] {
         [self.z_hit, self.z_short, self.z_max, self.z_rand]

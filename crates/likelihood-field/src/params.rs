@@ -53,6 +53,18 @@ fn bad(field: &'static str, value: f64, reason: &str) -> InvalidValue {
 }
 
 impl LikelihoodFieldParams {
+    /// Typical parameters at `max_range` (z_hit 0.9, z_rand 0.1, sigma_hit 0.2 m, no cap): the
+    /// starting point `sensor-models evaluate` scores the "default" column with.
+    pub fn typical(max_range: f64) -> Self {
+        Self {
+            z_hit: 0.9,
+            z_rand: 0.1,
+            sigma_hit: 0.2,
+            max_range,
+            distance_cap: None,
+        }
+    }
+
     /// Checks every field: weights finite and >= 0 with `0 < z_hit + z_rand <= 1`,
     /// `sigma_hit` from 1e-6 to 1e6 m, `max_range` from 1e-6 to 1e7 m, a cap (if any) from 0 to 1e7 m, all finite.
     ///

@@ -14,8 +14,8 @@ use sensor_models::beam::{
     BeamModel, BeamParams, BeamScanModel, BeamScorer, Evaluation, pairs_from_scans,
 };
 use sensor_models::likelihood_field::{
-    AmclAggregation, AmclLikelihoodField, FieldOptions, LearnOptions, LikelihoodField,
-    LikelihoodFieldParams, learn_from_scans,
+    AMCL_DEFAULT_DISTANCE_CAP, AmclAggregation, AmclLikelihoodField, FieldOptions, LearnOptions,
+    LikelihoodField, LikelihoodFieldParams, learn_from_scans,
 };
 use sensor_models::maps::{LoadOptions, OccupancyGrid, Pose2, load_map, save_map};
 use sensor_models::raycast::{
@@ -143,12 +143,14 @@ pub struct EvaluateArgs {
     output: JsonOutput,
 }
 
-/// Runs `evaluate`.
-pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
-    let json = args.output.json;
-    let grid: OccupancyGrid = load_map(&args.map, LoadOptions::default())?;
-    let (all, range) = log_scans(&args.carmen, args.max_range, ScanSubset::All)?;
-    let max_range = range;
+/// The held-out scans (every `every`-th of the chosen half) and the others, for learning.
+struct Split {
+    held_out: Vec<(Pose2, RangeScan)>,
+    training: Vec<(Pose2, RangeScan)>,
+    every: usize,
+}
+
+fn split_scans(args: &EvaluateArgs, all: &[(Pose2, RangeScan)]) -> Result<Split, CliError> {
     let chosen_half = (0..all.len()).filter(|&i| args.subset.keeps(i)).count();
     // Every K-th scan of the half, K raised when needed so that at most --max-scans are scored
     // (the run's time grows with them).
@@ -161,8 +163,6 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         .enumerate()
         .filter(|(i, _)| args.subset.keeps(*i))
         .map(|(_, s)| s.clone())
-        .collect::<Vec<_>>()
-        .into_iter()
         .step_by(every)
         .collect();
     let training: Vec<(Pose2, RangeScan)> = all
@@ -177,24 +177,19 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
             message: "no scan to evaluate".into(),
         });
     }
-    // Parameters: defaults, and learned by EM on the other scans.
-    let beam_default = BeamParams {
-        z_hit: 0.8,
-        z_short: 0.1,
-        z_max: 0.05,
-        z_rand: 0.05,
-        sigma_hit: 0.2,
-        lambda_short: 0.1,
-        max_range,
-    };
-    let lf_default = LikelihoodFieldParams {
-        z_hit: 0.9,
-        z_rand: 0.1,
-        sigma_hit: 0.2,
-        max_range,
-        distance_cap: None,
-    };
-    // The casters asked for; a lookup table over its budget is left out, and said so.
+    Ok(Split {
+        held_out,
+        training,
+        every,
+    })
+}
+
+/// The casters asked for; a lookup table over its budget is left out, and said so.
+fn build_casters(
+    args: &EvaluateArgs,
+    grid: &OccupancyGrid,
+    range: f64,
+) -> Result<Vec<(CasterKind, Box<dyn RangeCaster>)>, CliError> {
     let mut casters: Vec<(CasterKind, Box<dyn RangeCaster>)> = Vec::new();
     let lut_budget = args.lut_budget_mib.saturating_mul(1 << 20);
     for &kind in &args.methods {
@@ -203,7 +198,7 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
         }
         if kind == CasterKind::Lut {
             let bytes = sensor_models::raycast::LookupTableCaster::bytes_needed(
-                &grid,
+                grid,
                 sensor_models::raycast::DEFAULT_HEADING_BINS,
             );
             if bytes > lut_budget {
@@ -216,20 +211,27 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
             }
         }
         let options = CasterOptions::default().with_lut_budget(lut_budget);
-        casters.push((kind, build_caster(kind, &grid, range, options)?));
+        casters.push((kind, build_caster(kind, grid, range, options)?));
     }
-    // The exact traversal gives z* for learning: the one built for evaluation, or its own.
-    // Beam parameters learned per caster, through the z* of the caster they will be used with:
-    // a binned caster's heading error is absorbed into sigma_hit, as it is when scoring.
-    let mut beam_learned: Vec<(CasterKind, BeamParams)> = Vec::new();
-    for (kind, caster) in &casters {
-        let learned = if training.is_empty() {
+    Ok(casters)
+}
+
+/// Beam parameters learned per caster, through the z* of the caster they will be used with: a
+/// binned caster's heading error is absorbed into sigma_hit, as it is when scoring. At most
+/// [`MAX_LEARNING_PAIRS`] pairs, evenly spread over the training scans: EM's estimates are
+/// settled long before that, and six starts x six casters stay fast on long logs.
+fn learn_beam_per_caster(
+    casters: &[(CasterKind, Box<dyn RangeCaster>)],
+    training: &[(Pose2, RangeScan)],
+    beam_default: BeamParams,
+    max_range: f64,
+) -> Result<Vec<(CasterKind, BeamParams)>, CliError> {
+    let mut learned = Vec::new();
+    for (kind, caster) in casters {
+        let params = if training.is_empty() {
             beam_default
         } else {
-            // The same documented starts as `beam learn`, keeping the best final likelihood.
-            // At most 200,000 pairs, evenly spread over the training scans: EM's estimates are
-            // settled long before that, and six starts x six casters stay fast on long logs.
-            let pairs = pairs_from_scans(caster.as_ref(), &training, max_range);
+            let pairs = pairs_from_scans(caster.as_ref(), training, max_range);
             let step = pairs.len().div_ceil(MAX_LEARNING_PAIRS).max(1);
             let pairs: Vec<[f64; 2]> = pairs.into_iter().step_by(step).collect();
             sensor_models::beam::learn_from_pairs(
@@ -239,64 +241,29 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
             )?
             .params
         };
-        beam_learned.push((*kind, learned));
+        learned.push((*kind, params));
     }
-    let lf_learned = if training.is_empty() {
-        lf_default
-    } else {
-        let mut p = learn_from_scans(&grid, &training, max_range, LearnOptions::default())?.params;
-        // A floor of half a cell: on a map drawn from the same kind of scans, sigma collapses.
-        p.sigma_hit = p.sigma_hit.max(grid.geometry().resolution() / 2.0);
-        p
-    };
-    let default_scorer = BeamScorer::new(BeamModel::new(beam_default)?, Evaluation::Direct);
-    let lf_d = LikelihoodField::new(&grid, lf_default, FieldOptions::default())?;
-    let lf_l = LikelihoodField::new(&grid, lf_learned, FieldOptions::default())?;
-    let amcl_d = AmclLikelihoodField::new(
-        &grid,
-        LikelihoodFieldParams {
-            z_hit: 0.5,
-            z_rand: 0.5,
-            distance_cap: Some(2.0),
-            ..lf_default
-        },
-    )?;
-    let amcl_l = AmclLikelihoodField::new(
-        &grid,
-        LikelihoodFieldParams {
-            distance_cap: Some(2.0),
-            ..lf_learned
-        },
-    )?;
-    let mut candidates: Vec<Candidate<'_>> = Vec::new();
-    // One caster serves both scorers (BeamScanModel borrows it).
-    for ((kind, caster), (_, learned)) in casters.iter().zip(&beam_learned) {
-        let c: &dyn RangeCaster = caster.as_ref();
-        let learned_scorer = BeamScorer::new(BeamModel::new(*learned)?, Evaluation::Direct);
-        candidates.push(Candidate {
-            name: format!("beam ({kind})"),
-            default: Box::new(BeamScanModel::new(default_scorer.clone(), c)),
-            learned: Box::new(BeamScanModel::new(learned_scorer.clone(), c)),
-            counts_max_range: true,
-            beam: Some((c, default_scorer.clone(), learned_scorer)),
-        });
-    }
-    candidates.push(Candidate {
-        name: "likelihood field (book)".into(),
-        default: Box::new(&lf_d),
-        learned: Box::new(&lf_l),
-        counts_max_range: false,
-        beam: None,
-    });
-    candidates.push(Candidate {
-        name: "likelihood field (AMCL cube sum)".into(),
-        default: Box::new(amcl_d.with_aggregation(AmclAggregation::CubeSum)),
-        learned: Box::new(amcl_l.with_aggregation(AmclAggregation::CubeSum)),
-        counts_max_range: false,
-        beam: None,
-    });
+    Ok(learned)
+}
 
-    let levels = [(0.1, 2.0f64), (0.3, 5.0), (1.0, 15.0)];
+/// The likelihood field's parameters learned on the training scans, sigma floored at half a
+/// cell (on a map drawn from the same kind of scans, sigma collapses).
+fn learn_field(
+    grid: &OccupancyGrid,
+    training: &[(Pose2, RangeScan)],
+    lf_default: LikelihoodFieldParams,
+    max_range: f64,
+) -> Result<LikelihoodFieldParams, CliError> {
+    if training.is_empty() {
+        return Ok(lf_default);
+    }
+    let mut p = learn_from_scans(grid, training, max_range, LearnOptions::default())?.params;
+    p.sigma_hit = p.sigma_hit.max(grid.geometry().resolution() / 2.0);
+    Ok(p)
+}
+
+/// The grid search's offsets: +-0.5 m every 0.1 m, +-10 degrees every 2 degrees.
+fn search_offsets() -> Vec<(f64, f64, f64)> {
     let mut offsets = Vec::new();
     for dx in -5..=5 {
         for dy in -5..=5 {
@@ -309,101 +276,94 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
             }
         }
     }
-    let bar = ProgressBar::new((held_out.len() * candidates.len()) as u64);
-    if let Ok(style) = ProgressStyle::with_template("{msg:>34} [{bar:30}] {pos}/{len} {elapsed}") {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    let mut results = Vec::new();
-    for c in &candidates {
-        bar.set_message(c.name.clone());
-        let mut rng = StdRng::seed_from_u64(args.seed);
-        // [default, learned]: the same perturbed poses and grid for both parameter sets.
-        let mut wins = [[0usize; 3]; 2];
-        let mut trials = [0usize; 3];
-        let mut pos_errors: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
-        let mut heading_errors: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
-        let (mut ll, mut counted) = ([0.0f64; 2], 0usize);
-        let (mut score_time, mut scored) = (0.0f64, 0usize);
-        for (pose, scan) in &held_out {
-            let beams =
-                BeamSelection::Every(args.beam_step.get()).indices(scan.geometry().beam_count());
-            let mut poses = vec![*pose];
-            for &(d, a) in &levels {
-                for _ in 0..20 {
-                    let dir: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-                    let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-                    poses.push(Pose2::new(
-                        pose.x + d * dir.cos(),
-                        pose.y + d * dir.sin(),
-                        pose.theta + sign * a.to_radians(),
-                    ));
-                }
-            }
-            let search: Vec<Pose2> = offsets
-                .iter()
-                .map(|&(dx, dy, dt)| Pose2::new(pose.x + dx, pose.y + dy, pose.theta + dt))
-                .collect();
-            counted += beams_counted(scan, &beams, max_range, c.counts_max_range);
-            // The beam model's expected ranges do not depend on its parameters: cast them once
-            // per scan for both sets (the time per scan is measured without this cache).
-            let cached = c.beam.as_ref().map(|(caster, default, _)| {
-                let mut out = vec![0.0; poses.len()];
-                let t = Instant::now();
-                default
-                    .prepare_scan(*caster, scan, &beams)
-                    .log_likelihoods(&poses, &mut out);
-                score_time += t.elapsed().as_secs_f64();
-                scored += poses.len();
-                let all: Vec<Pose2> = poses.iter().chain(&search).copied().collect();
-                CachedCaster::new(*caster, scan.geometry(), &beams, &all)
-            });
-            for (which, model) in [&c.default, &c.learned].into_iter().enumerate() {
-                let prepared: Box<dyn PreparedScan + '_> = match (&c.beam, &cached) {
-                    (Some((_, default, learned)), Some(cached)) => {
-                        let scorer = if which == 0 { default } else { learned };
-                        Box::new(scorer.prepare_scan(cached, scan, &beams))
-                    }
-                    _ => model.prepare(scan, &beams),
-                };
-                // Discrimination: the logged pose against perturbed ones.
-                let mut out = vec![0.0; poses.len()];
-                let t = Instant::now();
-                prepared.log_likelihoods(&poses, &mut out);
-                if which == 0 && c.beam.is_none() {
-                    score_time += t.elapsed().as_secs_f64();
-                    scored += poses.len();
-                }
-                for (level, chunk) in out[1..].chunks(20).enumerate() {
-                    wins[which][level] += chunk.iter().filter(|&&v| out[0] > v).count();
-                    if which == 0 {
-                        trials[level] += chunk.len();
-                    }
-                }
-                // Predictive fit at the logged pose.
-                ll[which] += out[0];
-                // Localization by a local grid search.
-                let mut scores = vec![0.0; search.len()];
-                prepared.log_likelihoods(&search, &mut scores);
-                let best = scores
-                    .iter()
-                    .enumerate()
-                    .max_by(|a, b| a.1.total_cmp(b.1))
-                    .map_or(0, |(i, _)| i);
-                pos_errors[which].push(search[best].distance(pose));
-                heading_errors[which].push(
-                    sensor_models::maps::wrap_angle(search[best].theta - pose.theta)
-                        .abs()
-                        .to_degrees(),
-                );
-            }
-            bar.inc(1);
+    offsets
+}
+
+/// The perturbation levels of the discrimination test: metres and degrees.
+const LEVELS: [(f64, f64); 3] = [(0.1, 2.0), (0.3, 5.0), (1.0, 15.0)];
+
+/// One candidate's tallies over the held-out scans, `[default, learned]`.
+#[derive(Default)]
+struct Tally {
+    wins: [[usize; 3]; 2],
+    trials: [usize; 3],
+    pos_errors: [Vec<f64>; 2],
+    heading_errors: [Vec<f64>; 2],
+    ll: [f64; 2],
+    counted: usize,
+    score_time: f64,
+    scored: usize,
+}
+
+/// The logged pose and 20 perturbed ones per level.
+fn perturbed(pose: &Pose2, rng: &mut StdRng) -> Vec<Pose2> {
+    let mut poses = vec![*pose];
+    for &(d, a) in &LEVELS {
+        for _ in 0..20 {
+            let dir: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            poses.push(Pose2::new(
+                pose.x + d * dir.cos(),
+                pose.y + d * dir.sin(),
+                pose.theta + sign * a.to_radians(),
+            ));
         }
+    }
+    poses
+}
+
+impl Tally {
+    /// Scores one prepared scan (`which`: 0 default, 1 learned) at the perturbed poses and the
+    /// grid search's.
+    fn score(
+        &mut self,
+        which: usize,
+        prepared: &dyn PreparedScan,
+        pose: &Pose2,
+        poses: &[Pose2],
+        search: &[Pose2],
+        timed: bool,
+    ) {
+        // Discrimination: the logged pose against perturbed ones.
+        let mut out = vec![0.0; poses.len()];
+        let t = Instant::now();
+        prepared.log_likelihoods(poses, &mut out);
+        if timed {
+            self.score_time += t.elapsed().as_secs_f64();
+            self.scored += poses.len();
+        }
+        for (level, chunk) in out[1..].chunks(20).enumerate() {
+            self.wins[which][level] += chunk.iter().filter(|&&v| out[0] > v).count();
+            if which == 0 {
+                self.trials[level] += chunk.len();
+            }
+        }
+        // Predictive fit at the logged pose.
+        self.ll[which] += out[0];
+        // Localization by a local grid search.
+        let mut scores = vec![0.0; search.len()];
+        prepared.log_likelihoods(search, &mut scores);
+        let best = scores
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map_or(0, |(i, _)| i);
+        self.pos_errors[which].push(search[best].distance(pose));
+        self.heading_errors[which].push(
+            sensor_models::maps::wrap_angle(search[best].theta - pose.theta)
+                .abs()
+                .to_degrees(),
+        );
+    }
+
+    fn json(&self, name: &str) -> serde_json::Value {
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
         let median = |v: &[f64]| {
             let mut v = v.to_vec();
             v.sort_by(f64::total_cmp);
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
+        let trials = self.trials;
         let discrimination = |w: &[usize; 3]| {
             json!({
                 "0.1 m, 2 deg": w[0] as f64 / trials[0].max(1) as f64,
@@ -419,44 +379,78 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
                 "median_heading_error_deg": median(h),
             })
         };
-        results.push(json!({
-            "model": c.name,
-            "discrimination": discrimination(&wins[0]),
-            "localization": localization(&pos_errors[0], &heading_errors[0]),
-            "discrimination_learned": discrimination(&wins[1]),
-            "localization_learned": localization(&pos_errors[1], &heading_errors[1]),
+        json!({
+            "model": name,
+            "discrimination": discrimination(&self.wins[0]),
+            "localization": localization(&self.pos_errors[0], &self.heading_errors[0]),
+            "discrimination_learned": discrimination(&self.wins[1]),
+            "localization_learned": localization(&self.pos_errors[1], &self.heading_errors[1]),
             "log_likelihood_per_beam": {
-                "default": ll[0] / counted.max(1) as f64,
-                "learned": ll[1] / counted.max(1) as f64,
+                "default": self.ll[0] / self.counted.max(1) as f64,
+                "learned": self.ll[1] / self.counted.max(1) as f64,
             },
-            "us_per_scan": 1e6 * score_time / scored.max(1) as f64,
-        }));
+            "us_per_scan": 1e6 * self.score_time / self.scored.max(1) as f64,
+        })
     }
-    bar.finish_and_clear();
-    let report = json!({
-        "map": args.map.display().to_string(),
-        "log": args.carmen.display().to_string(),
-        "scans_evaluated": held_out.len(),
-        "every": every,
-        "scans_for_learning": training.len(),
-        "beam_step": args.beam_step,
-        "max_range": max_range,
-        "learned_beam_by_caster": beam_learned
+}
+
+/// One candidate over every held-out scan: its report.
+fn evaluate_candidate(
+    c: &Candidate<'_>,
+    held_out: &[(Pose2, RangeScan)],
+    args: &EvaluateArgs,
+    max_range: f64,
+    bar: &ProgressBar,
+) -> serde_json::Value {
+    let offsets = search_offsets();
+    let mut rng = StdRng::seed_from_u64(args.seed);
+    // [default, learned]: the same perturbed poses and grid for both parameter sets.
+    let mut tally = Tally::default();
+    for (pose, scan) in held_out {
+        let beams =
+            BeamSelection::Every(args.beam_step.get()).indices(scan.geometry().beam_count());
+        let poses = perturbed(pose, &mut rng);
+        let search: Vec<Pose2> = offsets
             .iter()
-            .map(|(k, p)| (k.name().to_string(), serde_json::to_value(p).unwrap_or_default()))
-            .collect::<serde_json::Map<String, serde_json::Value>>(),
-        "learned_likelihood_field": serde_json::to_value(lf_learned).unwrap_or_default(),
-        "models": results,
-    });
-    if json {
-        outln!("{report}");
-        return Ok(());
+            .map(|&(dx, dy, dt)| Pose2::new(pose.x + dx, pose.y + dy, pose.theta + dt))
+            .collect();
+        tally.counted += beams_counted(scan, &beams, max_range, c.counts_max_range);
+        // The beam model's expected ranges do not depend on its parameters: cast them once per
+        // scan for both sets (the time per scan is measured without this cache).
+        let cached = c.beam.as_ref().map(|(caster, default, _)| {
+            let mut out = vec![0.0; poses.len()];
+            let t = Instant::now();
+            default
+                .prepare_scan(*caster, scan, &beams)
+                .log_likelihoods(&poses, &mut out);
+            tally.score_time += t.elapsed().as_secs_f64();
+            tally.scored += poses.len();
+            let all: Vec<Pose2> = poses.iter().chain(&search).copied().collect();
+            CachedCaster::new(*caster, scan.geometry(), &beams, &all)
+        });
+        for (which, model) in [&c.default, &c.learned].into_iter().enumerate() {
+            let prepared: Box<dyn PreparedScan + '_> = match (&c.beam, &cached) {
+                (Some((_, default, learned)), Some(cached)) => {
+                    let scorer = if which == 0 { default } else { learned };
+                    Box::new(scorer.prepare_scan(cached, scan, &beams))
+                }
+                _ => model.prepare(scan, &beams),
+            };
+            let timed = which == 0 && c.beam.is_none();
+            tally.score(which, prepared.as_ref(), pose, &poses, &search, timed);
+        }
+        bar.inc(1);
     }
+    tally.json(&c.name)
+}
+
+/// The report for a person: one table row per model and parameter set.
+fn print_report(report: &serde_json::Value, split: &Split, args: &EvaluateArgs, max_range: f64) {
     outln!(
         "{} scans evaluated (every {} of the chosen half), {} scans for learning, every {} beam(s), max range {} m",
-        held_out.len(),
-        every,
-        training.len(),
+        split.held_out.len(),
+        split.every,
+        split.training.len(),
         args.beam_step,
         max_range
     );
@@ -493,6 +487,103 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
                 r["us_per_scan"].as_f64().unwrap_or(f64::NAN),
             );
         }
+    }
+}
+
+/// Runs `evaluate`: every model with the typical parameters (`BeamParams::typical`,
+/// `LikelihoodFieldParams::typical`; nav2's for AMCL's cube sum) and with parameters learned by
+/// EM on the other half of the scans.
+pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
+    let grid: OccupancyGrid = load_map(&args.map, LoadOptions::default())?;
+    let (all, max_range) = log_scans(&args.carmen, args.max_range, ScanSubset::All)?;
+    let split = split_scans(args, &all)?;
+    let beam_default = BeamParams::typical(max_range);
+    let lf_default = LikelihoodFieldParams::typical(max_range);
+    let casters = build_casters(args, &grid, max_range)?;
+    let beam_learned = learn_beam_per_caster(&casters, &split.training, beam_default, max_range)?;
+    let lf_learned = learn_field(&grid, &split.training, lf_default, max_range)?;
+    let default_scorer = BeamScorer::new(BeamModel::new(beam_default)?, Evaluation::Direct);
+    let lf_d = LikelihoodField::new(&grid, lf_default, FieldOptions::default())?;
+    let lf_l = LikelihoodField::new(&grid, lf_learned, FieldOptions::default())?;
+    let nav2 = LikelihoodFieldParams::default();
+    let amcl_d = AmclLikelihoodField::new(
+        &grid,
+        LikelihoodFieldParams {
+            z_hit: nav2.z_hit,
+            z_rand: nav2.z_rand,
+            distance_cap: Some(AMCL_DEFAULT_DISTANCE_CAP),
+            ..lf_default
+        },
+    )?;
+    let amcl_l = AmclLikelihoodField::new(
+        &grid,
+        LikelihoodFieldParams {
+            distance_cap: Some(AMCL_DEFAULT_DISTANCE_CAP),
+            ..lf_learned
+        },
+    )?;
+    let mut candidates: Vec<Candidate<'_>> = Vec::new();
+    // One caster serves both scorers (BeamScanModel borrows it).
+    for ((kind, caster), (_, learned)) in casters.iter().zip(&beam_learned) {
+        let c: &dyn RangeCaster = caster.as_ref();
+        let learned_scorer = BeamScorer::new(BeamModel::new(*learned)?, Evaluation::Direct);
+        candidates.push(Candidate {
+            name: format!("beam ({kind})"),
+            default: Box::new(BeamScanModel::new(default_scorer.clone(), c)),
+            learned: Box::new(BeamScanModel::new(learned_scorer.clone(), c)),
+            counts_max_range: true,
+            beam: Some((c, default_scorer.clone(), learned_scorer)),
+        });
+    }
+    candidates.push(Candidate {
+        name: "likelihood field (book)".into(),
+        default: Box::new(&lf_d),
+        learned: Box::new(&lf_l),
+        counts_max_range: false,
+        beam: None,
+    });
+    candidates.push(Candidate {
+        name: "likelihood field (AMCL cube sum)".into(),
+        default: Box::new(amcl_d.with_aggregation(AmclAggregation::CubeSum)),
+        learned: Box::new(amcl_l.with_aggregation(AmclAggregation::CubeSum)),
+        counts_max_range: false,
+        beam: None,
+    });
+    let bar = ProgressBar::new((split.held_out.len() * candidates.len()) as u64);
+    if let Ok(style) = ProgressStyle::with_template("{msg:>34} [{bar:30}] {pos}/{len} {elapsed}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    let mut results = Vec::new();
+    for c in &candidates {
+        bar.set_message(c.name.clone());
+        results.push(evaluate_candidate(
+            c,
+            &split.held_out,
+            args,
+            max_range,
+            &bar,
+        ));
+    }
+    bar.finish_and_clear();
+    let report = json!({
+        "map": args.map.display().to_string(),
+        "log": args.carmen.display().to_string(),
+        "scans_evaluated": split.held_out.len(),
+        "every": split.every,
+        "scans_for_learning": split.training.len(),
+        "beam_step": args.beam_step,
+        "max_range": max_range,
+        "learned_beam_by_caster": beam_learned
+            .iter()
+            .map(|(k, p)| (k.name().to_string(), serde_json::to_value(p).unwrap_or_default()))
+            .collect::<serde_json::Map<String, serde_json::Value>>(),
+        "learned_likelihood_field": serde_json::to_value(lf_learned).unwrap_or_default(),
+        "models": results,
+    });
+    if args.output.json {
+        outln!("{report}");
+    } else {
+        print_report(&report, &split, args, max_range);
     }
     Ok(())
 }
