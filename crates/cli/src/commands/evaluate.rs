@@ -184,13 +184,16 @@ fn split_scans(args: &EvaluateArgs, all: &[(Pose2, RangeScan)]) -> Result<Split,
     })
 }
 
+/// Casters by kind.
+type Casters = Vec<(CasterKind, Box<dyn RangeCaster>)>;
+
 /// The casters asked for; a lookup table over its budget is left out, and said so.
 fn build_casters(
     args: &EvaluateArgs,
     grid: &OccupancyGrid,
     range: f64,
-) -> Result<Vec<(CasterKind, Box<dyn RangeCaster>)>, CliError> {
-    let mut casters: Vec<(CasterKind, Box<dyn RangeCaster>)> = Vec::new();
+) -> Result<Casters, CliError> {
+    let mut casters: Casters = Vec::new();
     let lut_budget = args.lut_budget_mib.saturating_mul(1 << 20);
     for &kind in &args.methods {
         if casters.iter().any(|(k, _)| *k == kind) {
@@ -221,7 +224,7 @@ fn build_casters(
 /// [`MAX_LEARNING_PAIRS`] pairs, evenly spread over the training scans: EM's estimates are
 /// settled long before that, and six starts x six casters stay fast on long logs.
 fn learn_beam_per_caster(
-    casters: &[(CasterKind, Box<dyn RangeCaster>)],
+    casters: &Casters,
     training: &[(Pose2, RangeScan)],
     beam_default: BeamParams,
     max_range: f64,
