@@ -14,6 +14,7 @@ use std::time::Instant;
 use image::{Rgb, RgbImage};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
+use rand::rngs::StdRng;
 use serde_json::json;
 
 use sensor_models::beam::{
@@ -21,9 +22,12 @@ use sensor_models::beam::{
 };
 use sensor_models::features::{FeatureModel, LandmarkParams, Measurement};
 use sensor_models::likelihood_field::{FieldOptions, LikelihoodField, LikelihoodFieldParams};
-use sensor_models::maps::{CellState, DistanceField, OccupancyGrid, Pose2, office, save_map};
+use sensor_models::maps::{
+    CellState, DistanceField, OccupancyGrid, OfficeMap, Pose2, office, save_map,
+};
 use sensor_models::raycast::{
-    BeamSelection, CasterKind, CasterOptions, RangeScan, ScanGeometry, ScanLayout, build_caster,
+    BeamSelection, CasterKind, CasterOptions, RangeCaster, RangeScan, ScanGeometry, ScanLayout,
+    build_caster,
 };
 use sensor_models::{BeamScanModel, ScanModel};
 
@@ -197,61 +201,28 @@ pub struct DemoArgs {
     output: crate::args::JsonOutput,
 }
 
-/// Runs the demo, writing into `--out`.
-pub fn run(args: &DemoArgs) -> Result<(), CliError> {
-    let (out, json) = (args.out.as_path(), args.output.json);
-    if out.is_file() {
-        return Err(CliError::Argument {
-            flag: "--out".into(),
-            message: format!("{} is a file, not a folder", out.display()),
-        });
-    }
-    let total = Instant::now();
-    std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
-    let office = office();
-    let grid = &office.grid;
-    let started = Instant::now();
-    let field = DistanceField::new(grid);
-    let edt_time = started.elapsed();
-    let mut files: Vec<PathBuf> = Vec::new();
-    let mut file = |name: &str| {
-        let p = out.join(name);
-        files.push(p.clone());
-        p
-    };
-    save_map_png(grid, &file("office_map.png"))?;
-    save_distance_png(&field, &file("office_distance.png"))?;
-    write_text(
-        &file("office_pillars.json"),
-        &office.pillars.to_json_string(),
-    )?;
-    save_map(grid, file("office.json"))?;
-    save_map(grid, file("office.yaml"))?;
-    let _ = file("office.pgm"); // written beside office.yaml
+/// The simulated sensor: the beam model's true parameters (typical laser weights, people in
+/// front of walls), and the pillars' range-bearing sensor.
+const TRUTH_PARAMS: BeamParams = BeamParams {
+    z_hit: 0.75,
+    z_short: 0.12,
+    z_max: 0.05,
+    z_rand: 0.08,
+    sigma_hit: 0.1,
+    lambda_short: 0.6,
+    max_range: 10.0,
+};
 
-    // 1. The beam model's density at typical laser weights.
-    let truth_params = BeamParams {
-        z_hit: 0.75,
-        z_short: 0.12,
-        z_max: 0.05,
-        z_rand: 0.08,
-        sigma_hit: 0.1,
-        lambda_short: 0.6,
-        max_range: 10.0,
-    };
-    let model = BeamModel::new(truth_params)?;
-    plot_beam_density(
-        &BeamModel::new(BeamParams {
-            sigma_hit: 0.3,
-            ..truth_params
-        })?,
-        6.0,
-        &file("beam_density.svg"),
-    )?;
+/// What the robot sensed at [`TRUTH`]: a 360-beam scan sampled from the beam model and the
+/// pillars in line of sight.
+struct Sensed {
+    scan: RangeScan,
+    seen: Vec<(u32, Measurement)>,
+    features: FeatureModel,
+}
 
-    // 2. The robot's scan and pillar observations.
-    let mut rng = rand::rngs::StdRng::seed_from_u64(2026);
-    let geometry = ScanGeometry::new(ScanLayout {
+fn scan_geometry() -> Result<ScanGeometry, CliError> {
+    ScanGeometry::new(ScanLayout {
         angle_min: -std::f64::consts::PI,
         angle_increment: std::f64::consts::TAU / 360.0,
         beam_count: 360,
@@ -259,10 +230,17 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         range_max: 10.0,
         sensor_pose: Pose2::IDENTITY,
     })
-    .map_err(crate::error::invalid_in("the demo scan"))?;
-    let exact = build_caster(CasterKind::Dda, grid, 10.0, CasterOptions::default())?;
-    let scan = model.sample_scan(exact.as_ref(), &geometry, &TRUTH, &mut rng);
-    write_text(&file("scan.json"), &scan.to_json_string())?;
+    .map_err(crate::error::invalid_in("the demo scan"))
+}
+
+fn sense(
+    office: &OfficeMap,
+    model: &BeamModel,
+    exact: &dyn RangeCaster,
+    geometry: &ScanGeometry,
+    rng: &mut StdRng,
+) -> Result<Sensed, CliError> {
+    let scan = model.sample_scan(exact, geometry, &TRUTH, rng);
     let landmark_params = LandmarkParams {
         sigma_range: 0.05,
         sigma_bearing: 0.02,
@@ -280,16 +258,28 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
             let toward = Pose2::new(sensor.x, sensor.y, (l.y - sensor.y).atan2(l.x - sensor.x));
             f64::from(exact.cast(&toward)) >= d - l.signature / 2.0 - 0.1
         },
-        &mut rng,
+        rng,
     );
-    let beams = BeamSelection::Every(6).indices(360);
+    Ok(Sensed {
+        scan,
+        seen,
+        features,
+    })
+}
 
-    // 3. Score the grid with each model.
+/// The grid scored with the beam model (over the pruned CDDT), the likelihood field (typical
+/// parameters) and the landmark model.
+fn score_models(
+    office: &OfficeMap,
+    sensed: &Sensed,
+    beams: &[usize],
+) -> Result<[Scores; 3], CliError> {
+    let grid = &office.grid;
     let beam_model = BeamScanModel {
         scorer: BeamScorer::new(
             BeamModel::new(BeamParams {
                 sigma_hit: 0.2,
-                ..truth_params
+                ..TRUTH_PARAMS
             })?,
             Evaluation::Direct,
         ),
@@ -297,40 +287,46 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     };
     let lf = LikelihoodField::new(
         grid,
-        LikelihoodFieldParams {
-            z_hit: 0.9,
-            z_rand: 0.1,
-            sigma_hit: 0.2,
-            max_range: 10.0,
-            distance_cap: None,
-        },
+        LikelihoodFieldParams::typical(10.0),
         FieldOptions::default(),
     )?;
+    let scan = &sensed.scan;
     let beam_scores = score_grid(grid, "beam model", |poses, out| {
-        beam_model.scan_log_likelihoods(&scan, &beams, poses, out)
+        beam_model.scan_log_likelihoods(scan, beams, poses, out)
     });
     let lf_scores = score_grid(grid, "likelihood field", |poses, out| {
-        lf.scan_log_likelihoods(&scan, &beams, poses, out)
+        lf.scan_log_likelihoods(scan, beams, poses, out)
     });
     let landmark_scores = score_grid(grid, "landmark model", |poses, out| {
         for (o, p) in out.iter_mut().zip(poses) {
-            *o = seen
+            *o = sensed
+                .seen
                 .iter()
-                .map(|(id, z): &(u32, Measurement)| {
+                .map(|(id, z)| {
                     office
                         .pillars
                         .get(*id)
-                        .map_or(0.0, |l| features.log_likelihood(z, p, l))
+                        .map_or(0.0, |l| sensed.features.log_likelihood(z, p, l))
                 })
                 .sum();
         }
     });
-    save_heat_map(&beam_scores, grid, &file("heat_beam.png"))?;
-    save_heat_map(&lf_scores, grid, &file("heat_likelihood_field.png"))?;
-    save_heat_map(&landmark_scores, grid, &file("heat_landmarks.png"))?;
-    let files = files;
+    Ok([beam_scores, lf_scores, landmark_scores])
+}
 
-    // 5. EM from scans along a path.
+/// EM (Table 6.2) from 60 scans simulated along a path, from a deliberately poor start.
+struct Learned {
+    scans: usize,
+    result: sensor_models::beam::Learned,
+    seconds: f64,
+}
+
+fn learn_along_path(
+    model: &BeamModel,
+    exact: &dyn RangeCaster,
+    geometry: &ScanGeometry,
+    rng: &mut StdRng,
+) -> Result<Learned, CliError> {
     let path: Vec<Pose2> = (0..60)
         .map(|i| {
             Pose2::new(
@@ -340,17 +336,12 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
             )
         })
         .collect();
-    let learn_started = Instant::now();
+    let started = Instant::now();
     let scans: Vec<(Pose2, RangeScan)> = path
         .iter()
-        .map(|p| {
-            (
-                *p,
-                model.sample_scan(exact.as_ref(), &geometry, p, &mut rng),
-            )
-        })
+        .map(|p| (*p, model.sample_scan(exact, geometry, p, rng)))
         .collect();
-    let pairs = pairs_from_scans(exact.as_ref(), &scans, 10.0);
+    let pairs = pairs_from_scans(exact, &scans, 10.0);
     let start = BeamParams {
         z_hit: 0.4,
         z_short: 0.2,
@@ -360,47 +351,63 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         lambda_short: 2.0,
         max_range: 10.0,
     };
-    let learned = learn(&pairs, 10.0, start, LearnOptions::default())?;
-    let learn_time = learn_started.elapsed().as_secs_f64();
+    let result = learn(&pairs, 10.0, start, LearnOptions::default())?;
+    Ok(Learned {
+        scans: scans.len(),
+        result,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
 
-    let rows: Vec<(&str, &Scores, usize)> = vec![
-        ("beam model (pruned CDDT)", &beam_scores, beams.len()),
-        ("likelihood field", &lf_scores, beams.len()),
-        ("landmark model", &landmark_scores, seen.len()),
-    ];
-    if json {
-        let mut s = summary(grid);
-        s["truth"] = json!([TRUTH.x, TRUTH.y, TRUTH.theta]);
-        s["models"] = json!(
-            rows.iter()
-                .map(|(name, sc, n)| {
-                    let (p, e, he) = best_pose(sc);
-                    json!({
-                        "model": name, "best_pose": [p.x, p.y, p.theta], "position_error": e,
-                        "heading_error": he, "ns_per_pose": sc.seconds * 1e9 / sc.poses as f64,
-                        "measurements_per_second": (sc.poses * n) as f64 / sc.seconds,
-                    })
+/// Everything the demo reports.
+struct Outcome<'a> {
+    grid: &'a OccupancyGrid,
+    pillars: usize,
+    edt_seconds: f64,
+    max_distance: f32,
+    seen: usize,
+    beams: usize,
+    rows: Vec<(&'static str, &'a Scores, usize)>,
+    learned: Learned,
+    seconds: f64,
+    files: Vec<PathBuf>,
+}
+
+fn report_json(o: &Outcome<'_>) {
+    let mut s = summary(o.grid);
+    s["truth"] = json!([TRUTH.x, TRUTH.y, TRUTH.theta]);
+    s["models"] = json!(
+        o.rows
+            .iter()
+            .map(|(name, sc, n)| {
+                let (p, e, he) = best_pose(sc);
+                json!({
+                    "model": name, "best_pose": [p.x, p.y, p.theta], "position_error": e,
+                    "heading_error": he, "ns_per_pose": sc.seconds * 1e9 / sc.poses as f64,
+                    "measurements_per_second": (sc.poses * n) as f64 / sc.seconds,
                 })
-                .collect::<Vec<_>>()
-        );
-        s["learned"] = serde_json::to_value(learned.params).unwrap_or_default();
-        s["truth_params"] = serde_json::to_value(truth_params).unwrap_or_default();
-        s["seconds"] = json!(total.elapsed().as_secs_f64());
-        s["files"] = json!(
-            files
-                .iter()
-                .map(|f| f.display().to_string())
-                .collect::<Vec<_>>()
-        );
-        outln!("{s}");
-        return Ok(());
-    }
-    print_summary("built-in office map", grid);
-    outln!("  pillars     {}", office.pillars.len());
+            })
+            .collect::<Vec<_>>()
+    );
+    s["learned"] = serde_json::to_value(o.learned.result.params).unwrap_or_default();
+    s["truth_params"] = serde_json::to_value(TRUTH_PARAMS).unwrap_or_default();
+    s["seconds"] = json!(o.seconds);
+    s["files"] = json!(
+        o.files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+    );
+    outln!("{s}");
+}
+
+fn report_text(o: &Outcome<'_>) {
+    print_summary("built-in office map", o.grid);
+    outln!("  pillars     {}", o.pillars);
     outln!(
         "  distance    exact EDT in {:.2} ms, farthest free cell {:.2} m from a wall",
-        edt_time.as_secs_f64() * 1e3,
-        field.max_finite()
+        o.edt_seconds * 1e3,
+        o.max_distance
     );
     outln!();
     outln!(
@@ -408,14 +415,15 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         TRUTH.x,
         TRUTH.y,
         TRUTH.theta,
-        seen.len()
+        o.seen
     );
+    let first = o.rows[0].1;
     outln!(
         "{} x {} positions every {STEP} m x {HEADINGS} headings = {} poses, {} of the beams:",
-        beam_scores.cols,
-        beam_scores.rows,
-        beam_scores.poses,
-        beams.len()
+        first.cols,
+        first.rows,
+        first.poses,
+        o.beams
     );
     outln!(
         "{:<26} {:>22} {:>10} {:>10} {:>12} {:>16}",
@@ -426,7 +434,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         "ns per pose",
         "per second"
     );
-    for (name, sc, n) in &rows {
+    for (name, sc, n) in &o.rows {
         let (p, e, he) = best_pose(sc);
         outln!(
             "{name:<26} {:>22} {e:>10.3} {:>10.1} {:>12.1} {:>16}",
@@ -436,21 +444,18 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
             format!(
                 "{:.3e} {}",
                 (sc.poses * n) as f64 / sc.seconds,
-                if *n == beams.len() {
-                    "beams"
-                } else {
-                    "landmarks"
-                }
+                if *n == o.beams { "beams" } else { "landmarks" }
             )
         );
     }
     outln!();
+    let l = &o.learned;
     outln!(
         "beam parameters learned by EM from {} scans along a path ({} pairs, {} iterations, {:.2} s):",
-        scans.len(),
-        learned.pairs,
-        learned.iterations,
-        learn_time
+        l.scans,
+        l.result.pairs,
+        l.result.iterations,
+        l.seconds
     );
     outln!(
         "{:<10} {:>8} {:>8} {:>8} {:>8} {:>10} {:>13}",
@@ -462,7 +467,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         "sigma_hit",
         "lambda_short"
     );
-    for (name, p) in [("truth", truth_params), ("learned", learned.params)] {
+    for (name, p) in [("truth", TRUTH_PARAMS), ("learned", l.result.params)] {
         outln!(
             "{name:<10} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>10.4} {:>13.4}",
             p.z_hit,
@@ -474,12 +479,89 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         );
     }
     outln!();
-    outln!(
-        "finished in {:.1} s; files written:",
-        total.elapsed().as_secs_f64()
-    );
-    for f in &files {
+    outln!("finished in {:.1} s; files written:", o.seconds);
+    for f in &o.files {
         outln!("  {}", f.display());
+    }
+}
+
+/// Runs the demo, writing into `--out`: the map's files, the beam density, the scan, the three
+/// heat maps; then the report.
+pub fn run(args: &DemoArgs) -> Result<(), CliError> {
+    let out = args.out.as_path();
+    if out.is_file() {
+        return Err(CliError::Argument {
+            flag: "--out".into(),
+            message: format!("{} is a file, not a folder", out.display()),
+        });
+    }
+    let total = Instant::now();
+    std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
+    let office = office();
+    let grid = &office.grid;
+    let started = Instant::now();
+    let field = DistanceField::new(grid);
+    let edt_seconds = started.elapsed().as_secs_f64();
+    let mut files: Vec<PathBuf> = Vec::new();
+    let mut file = |name: &str| {
+        let p = out.join(name);
+        files.push(p.clone());
+        p
+    };
+    save_map_png(grid, &file("office_map.png"))?;
+    save_distance_png(&field, &file("office_distance.png"))?;
+    write_text(
+        &file("office_pillars.json"),
+        &office.pillars.to_json_string(),
+    )?;
+    save_map(grid, file("office.json"))?;
+    save_map(grid, file("office.yaml"))?;
+    let _ = file("office.pgm"); // written beside office.yaml
+
+    // 1. The beam model's density at typical laser weights.
+    let model = BeamModel::new(TRUTH_PARAMS)?;
+    let wide = BeamParams {
+        sigma_hit: 0.3,
+        ..TRUTH_PARAMS
+    };
+    plot_beam_density(&BeamModel::new(wide)?, 6.0, &file("beam_density.svg"))?;
+
+    // 2. The robot's scan and pillar observations.
+    let mut rng = StdRng::seed_from_u64(2026);
+    let geometry = scan_geometry()?;
+    let exact = build_caster(CasterKind::Dda, grid, 10.0, CasterOptions::default())?;
+    let sensed = sense(&office, &model, exact.as_ref(), &geometry, &mut rng)?;
+    write_text(&file("scan.json"), &sensed.scan.to_json_string())?;
+    let beams = BeamSelection::Every(6).indices(360);
+
+    // 3. Score the grid with each model.
+    let scores = score_models(&office, &sensed, &beams)?;
+    save_heat_map(&scores[0], grid, &file("heat_beam.png"))?;
+    save_heat_map(&scores[1], grid, &file("heat_likelihood_field.png"))?;
+    save_heat_map(&scores[2], grid, &file("heat_landmarks.png"))?;
+
+    // 5. EM from scans along a path.
+    let learned = learn_along_path(&model, exact.as_ref(), &geometry, &mut rng)?;
+    let outcome = Outcome {
+        grid,
+        pillars: office.pillars.len(),
+        edt_seconds,
+        max_distance: field.max_finite(),
+        seen: sensed.seen.len(),
+        beams: beams.len(),
+        rows: vec![
+            ("beam model (pruned CDDT)", &scores[0], beams.len()),
+            ("likelihood field", &scores[1], beams.len()),
+            ("landmark model", &scores[2], sensed.seen.len()),
+        ],
+        learned,
+        seconds: total.elapsed().as_secs_f64(),
+        files,
+    };
+    if args.output.json {
+        report_json(&outcome);
+    } else {
+        report_text(&outcome);
     }
     Ok(())
 }
