@@ -118,40 +118,191 @@ pub struct Nav2Amcl {
     pub warnings: Vec<String>,
 }
 
-fn bad(path: &Path, key: &str, value: &Value, reason: &str) -> LocalizationError {
-    LocalizationError::Nav2Parameter {
-        path: path.into(),
-        key: key.into(),
-        value: value.to_string(),
-        reason: reason.into(),
-    }
+/// The `amcl.ros__parameters` mapping of a file, read a parameter at a time; every error names
+/// the file and the parameter.
+struct Params<'a> {
+    path: &'a Path,
+    map: &'a Map<String, Value>,
 }
 
-fn number(
-    path: &Path,
-    map: &Map<String, Value>,
-    key: &str,
-) -> Result<Option<f64>, LocalizationError> {
-    match map.get(key) {
-        None => Ok(None),
-        Some(v) => match v.as_f64() {
-            Some(x) if x.is_finite() => Ok(Some(x)),
-            _ => Err(bad(path, key, v, "is not a finite number")),
-        },
+impl Params<'_> {
+    fn bad(&self, key: &str, value: &Value, reason: &str) -> LocalizationError {
+        LocalizationError::Nav2Parameter {
+            path: self.path.into(),
+            key: key.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
     }
-}
 
-fn count(
-    path: &Path,
-    map: &Map<String, Value>,
-    key: &str,
-) -> Result<Option<usize>, LocalizationError> {
-    match map.get(key) {
-        None => Ok(None),
-        Some(v) => match v.as_u64() {
-            Some(n) if (1..=10_000_000).contains(&n) => Ok(Some(n as usize)),
-            _ => Err(bad(path, key, v, "is not a whole number from 1 to 1e7")),
-        },
+    /// A finite number, when given.
+    fn number(&self, key: &str) -> Result<Option<f64>, LocalizationError> {
+        match self.map.get(key) {
+            None => Ok(None),
+            Some(v) => match v.as_f64() {
+                Some(x) if x.is_finite() => Ok(Some(x)),
+                _ => Err(self.bad(key, v, "is not a finite number")),
+            },
+        }
+    }
+
+    /// A finite number, or `default` when not given.
+    fn number_or(&self, key: &str, default: f64) -> Result<f64, LocalizationError> {
+        Ok(self.number(key)?.unwrap_or(default))
+    }
+
+    /// A whole number from 1 to 1e7, when given.
+    fn count(&self, key: &str) -> Result<Option<usize>, LocalizationError> {
+        match self.map.get(key) {
+            None => Ok(None),
+            Some(v) => match v.as_u64() {
+                Some(n) if (1..=10_000_000).contains(&n) => Ok(Some(n as usize)),
+                _ => Err(self.bad(key, v, "is not a whole number from 1 to 1e7")),
+            },
+        }
+    }
+
+    /// The parameters this crate does not know, in a warning.
+    fn unknown_warning(&self) -> Option<String> {
+        let unknown: Vec<&str> = self
+            .map
+            .keys()
+            .map(String::as_str)
+            .filter(|k| !KNOWN.contains(k) && !IGNORED.contains(k))
+            .collect();
+        (!unknown.is_empty()).then(|| {
+            format!(
+                "{}: unknown amcl parameters ignored: {}",
+                self.path.display(),
+                unknown.join(", ")
+            )
+        })
+    }
+
+    /// `robot_model_type` and alpha1..5.
+    fn motion(&self) -> Result<OdometryMotionModel, LocalizationError> {
+        let m = OdometryMotionModel::default();
+        let kind = match self.map.get("robot_model_type").map(|v| (v, v.as_str())) {
+            None => MotionKind::Differential,
+            Some((_, Some(s))) if s.ends_with("DifferentialMotionModel") || s == "differential" => {
+                MotionKind::Differential
+            }
+            Some((_, Some(s))) if s.ends_with("OmniMotionModel") || s == "omnidirectional" => {
+                MotionKind::Omni
+            }
+            Some((v, _)) => {
+                return Err(self.bad(
+                    "robot_model_type",
+                    v,
+                    "is not nav2_amcl::DifferentialMotionModel or nav2_amcl::OmniMotionModel",
+                ));
+            }
+        };
+        Ok(OdometryMotionModel {
+            alpha1: self.number_or("alpha1", m.alpha1)?,
+            alpha2: self.number_or("alpha2", m.alpha2)?,
+            alpha3: self.number_or("alpha3", m.alpha3)?,
+            alpha4: self.number_or("alpha4", m.alpha4)?,
+            alpha5: self.number_or("alpha5", m.alpha5)?,
+            kind,
+        })
+    }
+
+    /// The filter's settings: particles, KLD, recovery, resampling, update gates, motion.
+    fn filter(&self) -> Result<FilterConfig, LocalizationError> {
+        let d = FilterConfig::default();
+        let count_or = |key: &str, default: usize| -> Result<usize, LocalizationError> {
+            Ok(self.count(key)?.unwrap_or(default))
+        };
+        let filter = d
+            .with_motion(self.motion()?)
+            .with_min_particles(count_or("min_particles", d.min_particles)?)
+            .with_max_particles(count_or("max_particles", d.max_particles)?)
+            .with_kld_err(self.number_or("pf_err", d.kld_err)?)
+            .with_kld_z(self.number_or("pf_z", d.kld_z)?)
+            .with_recovery_alpha_slow(self.number_or("recovery_alpha_slow", d.recovery_alpha_slow)?)
+            .with_recovery_alpha_fast(self.number_or("recovery_alpha_fast", d.recovery_alpha_fast)?)
+            .with_resample(ResamplePolicy::Every(count_or("resample_interval", 1)?))
+            .with_update_min_d(self.number_or("update_min_d", d.update_min_d)?)
+            .with_update_min_a(self.number_or("update_min_a", d.update_min_a)?);
+        filter.validate().map_err(|source| {
+            LocalizationError::invalid(
+                format!("{}: amcl.ros__parameters", self.path.display()),
+                source,
+            )
+        })?;
+        Ok(filter)
+    }
+
+    /// The laser model's weights and scales (nav2's defaults where not given).
+    fn beam(&self) -> Result<BeamParams, LocalizationError> {
+        let nav2 = BeamParams::nav2_defaults(1.0);
+        Ok(BeamParams {
+            z_hit: self.number_or("z_hit", nav2.z_hit)?,
+            z_short: self.number_or("z_short", nav2.z_short)?,
+            z_max: self.number_or("z_max", nav2.z_max)?,
+            z_rand: self.number_or("z_rand", nav2.z_rand)?,
+            sigma_hit: self.number_or("sigma_hit", nav2.sigma_hit)?,
+            lambda_short: self.number_or("lambda_short", nav2.lambda_short)?,
+            ..nav2
+        })
+    }
+
+    /// `laser_model_type`, when given.
+    fn laser_model(&self) -> Result<Option<String>, LocalizationError> {
+        match self.map.get("laser_model_type") {
+            None => Ok(None),
+            Some(Value::String(s)) if ModelKind::from_nav2(s).is_some() => Ok(Some(s.clone())),
+            Some(v) => Err(self.bad(
+                "laser_model_type",
+                v,
+                "is not beam, likelihood_field or likelihood_field_prob",
+            )),
+        }
+    }
+
+    /// `initial_pose` when `set_initial_pose` is true.
+    fn initial_pose(&self) -> Option<Pose2> {
+        if self.map.get("set_initial_pose").and_then(Value::as_bool) != Some(true) {
+            return None;
+        }
+        let p = self.map.get("initial_pose").and_then(Value::as_object);
+        let f = |k: &str| {
+            p.and_then(|p| p.get(k))
+                .and_then(Value::as_f64)
+                .unwrap_or(0.0)
+        };
+        Some(Pose2::new(f("x"), f("y"), f("yaw")))
+    }
+
+    /// `do_beamskip` and its three thresholds.
+    fn beam_skip(&self) -> Result<Option<BeamSkipSpec>, LocalizationError> {
+        match self.map.get("do_beamskip") {
+            None | Some(Value::Bool(false)) => Ok(None),
+            Some(Value::Bool(true)) => {
+                let d = BeamSkipSpec::default();
+                let skip = BeamSkipSpec {
+                    distance: self.number_or("beam_skip_distance", d.distance)?,
+                    threshold: self.number_or("beam_skip_threshold", d.threshold)?,
+                    error_threshold: self
+                        .number_or("beam_skip_error_threshold", d.error_threshold)?,
+                };
+                if skip.distance <= 0.0 {
+                    let v = Value::from(skip.distance);
+                    return Err(self.bad("beam_skip_distance", &v, "must be positive"));
+                }
+                for (key, v) in [
+                    ("beam_skip_threshold", skip.threshold),
+                    ("beam_skip_error_threshold", skip.error_threshold),
+                ] {
+                    if !(0.0..=1.0).contains(&v) {
+                        return Err(self.bad(key, &Value::from(v), "must be in [0, 1]"));
+                    }
+                }
+                Ok(Some(skip))
+            }
+            Some(v) => Err(self.bad("do_beamskip", v, "is not true or false")),
+        }
     }
 }
 
@@ -228,135 +379,12 @@ fn parse(doc: &Value, path: &Path) -> Result<Nav2Amcl, LocalizationError> {
                 .into(),
         });
     };
-    let mut warnings = Vec::new();
-    let unknown: Vec<&str> = map
-        .keys()
-        .map(String::as_str)
-        .filter(|k| !KNOWN.contains(k) && !IGNORED.contains(k))
-        .collect();
-    if !unknown.is_empty() {
-        warnings.push(format!(
-            "{}: unknown amcl parameters ignored: {}",
-            path.display(),
-            unknown.join(", ")
-        ));
-    }
-    let d = FilterConfig::default();
-    let m = OdometryMotionModel::default();
-    let kind = match map.get("robot_model_type").map(|v| (v, v.as_str())) {
-        None => MotionKind::Differential,
-        Some((_, Some(s))) if s.ends_with("DifferentialMotionModel") || s == "differential" => {
-            MotionKind::Differential
-        }
-        Some((_, Some(s))) if s.ends_with("OmniMotionModel") || s == "omnidirectional" => {
-            MotionKind::Omni
-        }
-        Some((v, _)) => {
-            return Err(bad(
-                path,
-                "robot_model_type",
-                v,
-                "is not nav2_amcl::DifferentialMotionModel or nav2_amcl::OmniMotionModel",
-            ));
-        }
-    };
-    let motion = OdometryMotionModel {
-        alpha1: number(path, map, "alpha1")?.unwrap_or(m.alpha1),
-        alpha2: number(path, map, "alpha2")?.unwrap_or(m.alpha2),
-        alpha3: number(path, map, "alpha3")?.unwrap_or(m.alpha3),
-        alpha4: number(path, map, "alpha4")?.unwrap_or(m.alpha4),
-        alpha5: number(path, map, "alpha5")?.unwrap_or(m.alpha5),
-        kind,
-    };
-    let filter = FilterConfig::default()
-        .with_motion(motion)
-        .with_min_particles(count(path, map, "min_particles")?.unwrap_or(d.min_particles))
-        .with_max_particles(count(path, map, "max_particles")?.unwrap_or(d.max_particles))
-        .with_kld_err(number(path, map, "pf_err")?.unwrap_or(d.kld_err))
-        .with_kld_z(number(path, map, "pf_z")?.unwrap_or(d.kld_z))
-        .with_recovery_alpha_slow(
-            number(path, map, "recovery_alpha_slow")?.unwrap_or(d.recovery_alpha_slow),
-        )
-        .with_recovery_alpha_fast(
-            number(path, map, "recovery_alpha_fast")?.unwrap_or(d.recovery_alpha_fast),
-        )
-        .with_resample(ResamplePolicy::Every(
-            count(path, map, "resample_interval")?.unwrap_or(1),
-        ))
-        .with_update_min_d(number(path, map, "update_min_d")?.unwrap_or(d.update_min_d))
-        .with_update_min_a(number(path, map, "update_min_a")?.unwrap_or(d.update_min_a));
-    filter.validate().map_err(|source| {
-        LocalizationError::invalid(format!("{}: amcl.ros__parameters", path.display()), source)
-    })?;
-    let get = |key: &str, default: f64| -> Result<f64, LocalizationError> {
-        Ok(number(path, map, key)?.unwrap_or(default))
-    };
-    let nav2 = BeamParams::nav2_defaults(1.0);
-    let beam = BeamParams {
-        z_hit: get("z_hit", nav2.z_hit)?,
-        z_short: get("z_short", nav2.z_short)?,
-        z_max: get("z_max", nav2.z_max)?,
-        z_rand: get("z_rand", nav2.z_rand)?,
-        sigma_hit: get("sigma_hit", nav2.sigma_hit)?,
-        lambda_short: get("lambda_short", nav2.lambda_short)?,
-        ..nav2
-    };
-    let laser_model = match map.get("laser_model_type") {
-        None => None,
-        Some(Value::String(s))
-            if ["beam", "likelihood_field", "likelihood_field_prob"].contains(&s.as_str()) =>
-        {
-            Some(s.clone())
-        }
-        Some(v) => {
-            return Err(bad(
-                path,
-                "laser_model_type",
-                v,
-                "is not beam, likelihood_field or likelihood_field_prob",
-            ));
-        }
-    };
-    let initial_pose = if map.get("set_initial_pose").and_then(Value::as_bool) == Some(true) {
-        let p = map.get("initial_pose").and_then(Value::as_object);
-        let f = |k: &str| {
-            p.and_then(|p| p.get(k))
-                .and_then(Value::as_f64)
-                .unwrap_or(0.0)
-        };
-        Some(Pose2::new(f("x"), f("y"), f("yaw")))
-    } else {
-        None
-    };
-    let beam_skip = match map.get("do_beamskip") {
-        None | Some(Value::Bool(false)) => None,
-        Some(Value::Bool(true)) => {
-            let d = BeamSkipSpec::default();
-            let skip = BeamSkipSpec {
-                distance: get("beam_skip_distance", d.distance)?,
-                threshold: get("beam_skip_threshold", d.threshold)?,
-                error_threshold: get("beam_skip_error_threshold", d.error_threshold)?,
-            };
-            if skip.distance <= 0.0 {
-                return Err(bad(
-                    path,
-                    "beam_skip_distance",
-                    &Value::from(skip.distance),
-                    "must be positive",
-                ));
-            }
-            for (key, v) in [
-                ("beam_skip_threshold", skip.threshold),
-                ("beam_skip_error_threshold", skip.error_threshold),
-            ] {
-                if !(0.0..=1.0).contains(&v) {
-                    return Err(bad(path, key, &Value::from(v), "must be in [0, 1]"));
-                }
-            }
-            Some(skip)
-        }
-        Some(v) => return Err(bad(path, "do_beamskip", v, "is not true or false")),
-    };
+    let params = Params { path, map };
+    // In the order the errors are reported: the filter, the laser model, beam skipping.
+    let filter = params.filter()?;
+    let beam = params.beam()?;
+    let laser_model = params.laser_model()?;
+    let beam_skip = params.beam_skip()?;
     Ok(Nav2Amcl {
         filter,
         beam_skip,
@@ -366,10 +394,10 @@ fn parse(doc: &Value, path: &Path) -> Result<Nav2Amcl, LocalizationError> {
             z_rand: beam.z_rand,
             sigma_hit: beam.sigma_hit,
         },
-        max_dist: get("laser_likelihood_max_dist", defaults::MAX_DIST)?,
+        max_dist: params.number_or("laser_likelihood_max_dist", defaults::MAX_DIST)?,
         laser_model,
-        max_beams: count(path, map, "max_beams")?,
-        initial_pose,
-        warnings,
+        max_beams: params.count("max_beams")?,
+        initial_pose: params.initial_pose(),
+        warnings: params.unknown_warning().into_iter().collect(),
     })
 }
