@@ -2,25 +2,27 @@
 //! log's corrected poses.
 
 use std::num::NonZeroUsize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
 use sensor_models::localization::nav2::{Nav2Amcl, nav2_beams, read_nav2_params};
 use sensor_models::localization::replay::{
-    LaserOffset, OdometryNoise, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry,
+    LaserOffset, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry,
 };
 use sensor_models::localization::spec::defaults;
 use sensor_models::localization::{
-    FilterConfig, FilterModel, FreeSpace, GLOBAL_ANNEAL_ESS, ModelKind, ModelSpec,
-    OdometryMotionModel, ParticleFilter, Refinement,
+    FilterConfig, FilterModel, FreeSpace, ModelKind, ModelSpec, ParticleFilter,
 };
 use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map};
 use sensor_models::raycast::LoggedScan;
 
-use crate::args::{self, JsonOutput};
+use crate::args::JsonOutput;
 use crate::commands::filter_model::ModelArgs;
 use crate::commands::localize_output::{RunFacts, report, write_log, write_trajectory};
+use crate::commands::localize_settings::{
+    AnnealEnd, Init, filter_config, odometry_noise_of, parse_init,
+};
 use crate::commands::shared::{ScanSubset, log_records_noted};
 use crate::error::CliError;
 
@@ -29,10 +31,10 @@ use crate::error::CliError;
 pub struct LocalizeArgs {
     /// The map (ROS YAML or map JSON).
     #[arg(long)]
-    map: PathBuf,
+    pub(super) map: PathBuf,
     /// The CARMEN log (its corrected poses are the ground truth).
     #[arg(long)]
-    carmen: PathBuf,
+    pub(super) carmen: PathBuf,
     /// The measurement model and its parameters.
     #[command(flatten)]
     pub model_args: ModelArgs,
@@ -42,284 +44,92 @@ pub struct LocalizeArgs {
     nav2_params: Option<PathBuf>,
     /// A fixed number of particles (default: KLD-sampling between nav2's 500 and 2000).
     #[arg(long)]
-    particles: Option<NonZeroUsize>,
+    pub(super) particles: Option<NonZeroUsize>,
     /// KLD-sampling's MIN,MAX particles (nav2's min_particles, max_particles).
     #[arg(long, conflicts_with = "particles")]
-    kld: Option<String>,
+    pub(super) kld: Option<String>,
     /// Initial belief: `truth` (a Gaussian around the first logged pose), `x,y,theta` or
     /// `x,y,theta,sxy,stheta` (standard deviations; default 0.5 m and 0.26 rad, nav2's
     /// initial_cov 0.25 and 0.068), or `global` (uniform over the free cells).
     #[arg(long, allow_hyphen_values = true)]
-    init: Option<String>,
+    pub(super) init: Option<String>,
     /// The exponent on each scan's likelihood, in (0, 1]: 1 is the Bayes filter as written;
     /// smaller tempers a likelihood made too sure by scoring correlated beams as independent.
     /// A number, or the JSON `likelihood-exponent --json` wrote (its `likelihood_exponent`).
     #[arg(long, default_value = "1")]
-    likelihood_exponent: String,
+    pub(super) likelihood_exponent: String,
     /// Adaptive annealing: each update's likelihood tempered to keep this share of the
     /// particles effective, until an update keeps it untempered (docs/cli.md). `auto` (default):
     /// 0.05 for `--init global`, off for a start from a pose; a share in (0, 1); or `off`.
     #[arg(long, default_value = "auto")]
-    anneal: String,
+    pub(super) anneal: String,
     /// When annealing ends: `untempered` (default: at the first update that needs no
     /// tempering) or `converged` (also once every particle lies within 0.5 m of the cloud's
     /// mean, nav2's test of a converged cloud).
     #[arg(long, value_enum, default_value = "untempered")]
-    anneal_end: AnnealEnd,
+    pub(super) anneal_end: AnnealEnd,
     /// nav2's beam skipping for `--model amcl-prob` (do_beamskip with beam_skip_distance 0.5,
     /// beam_skip_threshold 0.3, beam_skip_error_threshold 0.9, or the nav2 YAML's): once the
     /// cloud has converged, beams on which fewer than 30% of the particles agree with the map
     /// are left out of every particle's weight.
     #[arg(long)]
-    beam_skip: bool,
+    pub(super) beam_skip: bool,
     /// A second stage of draws in each update around the best particles of the first
     /// (`localization::Refinement`, adaptive importance sampling): `SHARE[,CENTRES[,SPREAD]]`,
     /// SHARE more draws per particle around the CENTRES best (default 16), SPREAD motion-noise
     /// standard deviations wide (default 0.1); `--refine` alone is `1,16,0.1`. Each update then
     /// scores (1 + SHARE) times the particles.
     #[arg(long, num_args = 0..=1, default_missing_value = "1")]
-    refine: Option<String>,
+    pub(super) refine: Option<String>,
     /// The laser's distance ahead of the robot's rotation centre, metres, for the odometry and
     /// the motion model (the laser's pose in the world stays the logged one): a number, or
     /// `auto` to learn it from the corrected poses' sideways motion on turns
     /// (`localization::estimate_rotation_centre`). Default: the log's own
     /// (robot_frontlaser_offset), with a warning when the poses turn about another point.
     #[arg(long, allow_hyphen_values = true)]
-    laser_offset: Option<String>,
+    pub(super) laser_offset: Option<String>,
     /// Random seed (the filter's; the odometry noise uses seed + 1).
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub(super) seed: u64,
     /// Use every K-th scan of the log.
     #[arg(long, default_value = "1")]
-    every: NonZeroUsize,
+    pub(super) every: NonZeroUsize,
     /// Beams per scan (nav2's max_beams, default 60), spaced by nav2's rule: every
     /// `(n - 1) / (max_beams - 1)`-th beam from beam 0 (61 of 361).
     #[arg(long)]
-    max_beams: Option<NonZeroUsize>,
+    pub(super) max_beams: Option<NonZeroUsize>,
     /// The filter's odometry noise alpha1..alpha4 (nav2's, default 0.2 each).
     #[arg(long, allow_hyphen_values = true)]
-    alphas: Option<String>,
+    pub(super) alphas: Option<String>,
     /// The noise added to the odometry derived from the logged poses (Table 5.6's alpha1..4).
     #[arg(
         long,
         default_value = "0.01,0.005,0.01,0.005",
         allow_hyphen_values = true
     )]
-    odometry_noise: String,
+    pub(super) odometry_noise: String,
     /// Systematic odometry error: translation scale, rotation scale.
     #[arg(long, default_value = "1.02,0.98", allow_hyphen_values = true)]
-    odometry_drift: String,
+    pub(super) odometry_drift: String,
     /// Independent runs (seeds seed, seed + 7919, seed + 2 x 7919, ...), for global
     /// localization's convergence rate.
     #[arg(long, default_value = "1")]
-    runs: NonZeroUsize,
+    pub(super) runs: NonZeroUsize,
     /// Write the estimated path as CSV (update, t, x, y, theta, truth x, y, theta, error m).
     #[arg(long)]
-    trajectory: Option<PathBuf>,
+    pub(super) trajectory: Option<PathBuf>,
     /// Write the log the filter ran on (CARMEN FLASER lines, `.gz` compressed by name): the
     /// corrected poses kept, the odometry fields replaced by the odometry the filter saw, so
     /// that another localizer can run on exactly the same input.
     #[arg(long)]
-    write_log: Option<PathBuf>,
+    pub(super) write_log: Option<PathBuf>,
     /// Draw the map, the true path (green), the estimated path (red) and five particle clouds
     /// along the way (blue), as a PNG or (named .svg) an SVG with the paths as vectors (the
     /// first run).
     #[arg(long)]
-    plot: Option<PathBuf>,
+    pub(super) plot: Option<PathBuf>,
     #[command(flatten)]
-    output: JsonOutput,
-}
-
-fn numbers(flag: &str, text: &str, n: usize) -> Result<Vec<f64>, CliError> {
-    args::finite_numbers(text, Some(n)).map_err(|message| CliError::Argument {
-        flag: flag.into(),
-        message,
-    })
-}
-
-enum Init {
-    Gaussian(Pose2, f64, f64),
-    Truth,
-    Global,
-}
-
-/// `--anneal`: `auto` anneals a global start to 5%, `off` never, a share in (0, 1) any start.
-fn parse_anneal(text: &str, global: bool) -> Result<Option<f64>, CliError> {
-    match text {
-        "auto" => Ok(global.then_some(GLOBAL_ANNEAL_ESS)),
-        "off" => Ok(None),
-        _ => match text.parse::<f64>() {
-            Ok(t) if t > 0.0 && t < 1.0 => Ok(Some(t)),
-            _ => Err(CliError::Argument {
-                flag: "--anneal".into(),
-                message: format!("{text:?}: expected auto, off or a share in (0, 1)"),
-            }),
-        },
-    }
-}
-
-/// `--anneal-end`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum AnnealEnd {
-    /// At the first update that needs no tempering.
-    Untempered,
-    /// Also once the cloud has converged (nav2's test).
-    Converged,
-}
-
-/// `--refine SHARE[,CENTRES[,SPREAD]]`; the ranges are the filter's to check.
-fn parse_refine(text: &str) -> Result<Refinement, CliError> {
-    let v = args::finite_numbers(text, None).map_err(|message| CliError::Argument {
-        flag: "--refine".into(),
-        message,
-    })?;
-    let d = Refinement::default();
-    let centres = v.get(1).copied().unwrap_or(d.centres as f64);
-    if v.is_empty() || v.len() > 3 || !((1.0..=1e6).contains(&centres) && centres.fract() == 0.0) {
-        return Err(CliError::Argument {
-            flag: "--refine".into(),
-            message: format!("`{text}`: SHARE[,CENTRES[,SPREAD]], CENTRES a whole number from 1"),
-        });
-    }
-    Ok(Refinement {
-        share: v[0],
-        centres: centres as usize,
-        spread: v.get(2).copied().unwrap_or(d.spread),
-    })
-}
-
-fn parse_init(text: &str) -> Result<Init, CliError> {
-    match text {
-        "truth" => Ok(Init::Truth),
-        "global" => Ok(Init::Global),
-        _ => {
-            let v = args::finite_numbers(text, None).map_err(|message| CliError::Argument {
-                flag: "--init".into(),
-                message,
-            })?;
-            match v.as_slice() {
-                [x, y, t] => Ok(Init::Gaussian(Pose2::new(*x, *y, *t), 0.5, 0.26)),
-                [x, y, t, sxy, st] if *sxy >= 0.0 && *st >= 0.0 => {
-                    Ok(Init::Gaussian(Pose2::new(*x, *y, *t), *sxy, *st))
-                }
-                _ => Err(CliError::Argument {
-                    flag: "--init".into(),
-                    message: format!(
-                        "`{text}` is not truth, global, x,y,theta or x,y,theta,sxy,stheta (standard deviations >= 0)"
-                    ),
-                }),
-            }
-        }
-    }
-}
-
-/// `--likelihood-exponent`: a number, or a file with `{"likelihood_exponent": E, ...}` (what
-/// `likelihood-exponent --json` prints). Its range is the filter's to check.
-fn likelihood_exponent_of(text: &str) -> Result<f64, CliError> {
-    if let Ok(v) = args::finite(text) {
-        return Ok(v);
-    }
-    let path = Path::new(text);
-    let body = std::fs::read_to_string(path).map_err(|source| CliError::Io {
-        path: path.into(),
-        source,
-    })?;
-    let value: serde_json::Value = serde_json::from_str(&body).map_err(|e| CliError::Json {
-        path: path.into(),
-        message: e.to_string(),
-    })?;
-    value["likelihood_exponent"]
-        .as_f64()
-        .ok_or_else(|| CliError::Json {
-            path: path.into(),
-            message: "no number `likelihood_exponent` (write it with `sensor-models likelihood-exponent --json`)".into(),
-        })
-}
-
-/// Four alphas as a motion model of `kind`'s kind, checked (`flag` names it in errors).
-fn alphas_model(
-    flag: &str,
-    a: &[f64],
-    base: OdometryMotionModel,
-) -> Result<OdometryMotionModel, CliError> {
-    let m = OdometryMotionModel {
-        alpha1: a[0],
-        alpha2: a[1],
-        alpha3: a[2],
-        alpha4: a[3],
-        ..base
-    };
-    m.validate().map_err(|source| CliError::Invalid {
-        context: flag.into(),
-        source,
-    })?;
-    Ok(m)
-}
-
-/// `--odometry-noise` and `--odometry-drift`.
-fn odometry_noise_of(args: &LocalizeArgs) -> Result<OdometryNoise, CliError> {
-    let n = numbers("--odometry-noise", &args.odometry_noise, 4)?;
-    let d = numbers("--odometry-drift", &args.odometry_drift, 2)?;
-    let noise = alphas_model("--odometry-noise", &n, OdometryMotionModel::default())?;
-    if !(d[0] > 0.0 && d[1] > 0.0) {
-        return Err(CliError::Argument {
-            flag: "--odometry-drift".into(),
-            message: format!("scales must be positive, got {},{}", d[0], d[1]),
-        });
-    }
-    Ok(OdometryNoise {
-        noise,
-        drift: (d[0], d[1]),
-    })
-}
-
-/// The filter's settings from the nav2 file (if any) and the flags over it.
-fn filter_config(
-    args: &LocalizeArgs,
-    nav2: Option<&Nav2Amcl>,
-    global: bool,
-) -> Result<(FilterConfig, f64), CliError> {
-    let nav2_motion = nav2.map(|n| n.filter.motion);
-    let base = nav2_motion.unwrap_or_default();
-    let motion = match &args.alphas {
-        Some(text) => alphas_model("--alphas", &numbers("--alphas", text, 4)?, base)?,
-        None => base,
-    };
-    let exponent = likelihood_exponent_of(&args.likelihood_exponent)?;
-    let mut config = nav2
-        .map_or_else(FilterConfig::default, |n| n.filter)
-        .with_motion(motion)
-        .with_refine(args.refine.as_deref().map(parse_refine).transpose()?)
-        .with_likelihood_exponent(exponent)
-        .with_anneal_ess(parse_anneal(&args.anneal, global)?)
-        .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged);
-    if let Some(p) = args.particles {
-        config = config.with_particles(p.get());
-    }
-    if let Some(k) = &args.kld {
-        let v = numbers("--kld", k, 2)?;
-        if !(v[0] >= 1.0
-            && v[1] >= v[0]
-            && v[1] <= 1e7
-            && v[0].fract() == 0.0
-            && v[1].fract() == 0.0)
-        {
-            return Err(CliError::Argument {
-                flag: "--kld".into(),
-                message: format!(
-                    "`{k}` is not MIN,MAX with 1 <= MIN <= MAX <= 1e7 (whole numbers)"
-                ),
-            });
-        }
-        config = config
-            .with_min_particles(v[0] as usize)
-            .with_max_particles(v[1] as usize);
-    }
-    config.validate().map_err(|source| CliError::Invalid {
-        context: "filter".into(),
-        source,
-    })?;
-    Ok((config, exponent))
+    pub(super) output: JsonOutput,
 }
 
 /// The output flags: none may name an input, and the picture is a PNG or an SVG.
@@ -560,6 +370,56 @@ fn progress_bar(show: bool, len: usize, model: ModelKind, run: usize) -> Progres
     b
 }
 
+/// What every run starts from.
+struct RunSetup<'a> {
+    init: &'a Init,
+    config: FilterConfig,
+    free: &'a FreeSpace,
+    model: ModelKind,
+    show_bar: bool,
+}
+
+/// Each run's update records, and the particle clouds kept for the picture.
+type Runs = (Vec<Vec<UpdateRecord>>, Vec<Vec<Pose2>>);
+
+/// `--runs` runs (seeds seed, seed + 7919, ...): each run's records, and the first run's clouds
+/// for the picture.
+fn run_all(
+    args: &LocalizeArgs,
+    setup: &RunSetup<'_>,
+    replay: &Replay,
+    filter_model: &FilterModel<'_>,
+    beams: &[usize],
+) -> Result<Runs, CliError> {
+    let len = replay.records.len();
+    // Five clouds along the first run, for the picture.
+    let snapshots: Vec<usize> = match args.plot {
+        Some(_) => (1..=5).map(|k| k * (len - 1) / 5).collect(),
+        None => Vec::new(),
+    };
+    let mut runs = Vec::new();
+    let mut clouds = Vec::new();
+    for run in 0..args.runs.get() {
+        let seed = args.seed.wrapping_add(run as u64 * 7919);
+        let first = replay.records[0].pose;
+        let filter = initial_filter(setup.init, setup.config, first, setup.free, seed)?;
+        let bar = progress_bar(setup.show_bar, len, setup.model, run);
+        let runner = Run {
+            replay,
+            model: filter_model,
+            beams,
+            snapshots: if run == 0 { &snapshots } else { &[] },
+        };
+        let (steps, kept) = runner.go(filter, &bar);
+        bar.finish_and_clear();
+        if run == 0 {
+            clouds = kept;
+        }
+        runs.push(steps);
+    }
+    Ok((runs, clouds))
+}
+
 /// `localize`.
 pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     let nav2 = args
@@ -607,32 +467,14 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         FreeSpace::empty()
     };
 
-    let show_bar = !args.output.json && std::io::IsTerminal::is_terminal(&std::io::stdout());
-    let len = replay.records.len();
-    // Five clouds along the first run, for the picture.
-    let snapshots: Vec<usize> = match args.plot {
-        Some(_) => (1..=5).map(|k| k * (len - 1) / 5).collect(),
-        None => Vec::new(),
+    let setup = RunSetup {
+        init: &init,
+        config,
+        free: &free,
+        model,
+        show_bar: !args.output.json && std::io::IsTerminal::is_terminal(&std::io::stdout()),
     };
-    let mut runs = Vec::new();
-    let mut clouds = Vec::new();
-    for run in 0..args.runs.get() {
-        let seed = args.seed.wrapping_add(run as u64 * 7919);
-        let filter = initial_filter(&init, config, replay.records[0].pose, &free, seed)?;
-        let bar = progress_bar(show_bar, len, model, run);
-        let runner = Run {
-            replay: &replay,
-            model: &filter_model,
-            beams: &beams,
-            snapshots: if run == 0 { &snapshots } else { &[] },
-        };
-        let (steps, kept) = runner.go(filter, &bar);
-        bar.finish_and_clear();
-        if run == 0 {
-            clouds = kept;
-        }
-        runs.push(steps);
-    }
+    let (runs, clouds) = run_all(args, &setup, &replay, &filter_model, &beams)?;
     if let Some(path) = &args.trajectory {
         write_trajectory(path, &runs[0])?;
     }

@@ -10,6 +10,7 @@ pub mod filter_model;
 pub mod likelihood_field;
 pub mod localize;
 mod localize_output;
+mod localize_settings;
 pub mod map;
 pub mod raycast;
 pub mod serve;

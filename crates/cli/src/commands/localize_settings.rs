@@ -1,0 +1,207 @@
+//! `localize`'s settings from its flags: the initial belief, annealing, the refinement, the
+//! likelihood exponent, the motion model and the odometry noise, over a nav2 file's.
+
+use std::path::Path;
+
+use sensor_models::localization::nav2::Nav2Amcl;
+use sensor_models::localization::replay::OdometryNoise;
+use sensor_models::localization::{
+    FilterConfig, GLOBAL_ANNEAL_ESS, OdometryMotionModel, Refinement,
+};
+use sensor_models::maps::Pose2;
+
+use crate::args;
+use crate::commands::localize::LocalizeArgs;
+use crate::error::CliError;
+
+fn numbers(flag: &str, text: &str, n: usize) -> Result<Vec<f64>, CliError> {
+    args::finite_numbers(text, Some(n)).map_err(|message| CliError::Argument {
+        flag: flag.into(),
+        message,
+    })
+}
+
+pub(super) enum Init {
+    Gaussian(Pose2, f64, f64),
+    Truth,
+    Global,
+}
+
+/// `--anneal`: `auto` anneals a global start to 5%, `off` never, a share in (0, 1) any start.
+fn parse_anneal(text: &str, global: bool) -> Result<Option<f64>, CliError> {
+    match text {
+        "auto" => Ok(global.then_some(GLOBAL_ANNEAL_ESS)),
+        "off" => Ok(None),
+        _ => match text.parse::<f64>() {
+            Ok(t) if t > 0.0 && t < 1.0 => Ok(Some(t)),
+            _ => Err(CliError::Argument {
+                flag: "--anneal".into(),
+                message: format!("{text:?}: expected auto, off or a share in (0, 1)"),
+            }),
+        },
+    }
+}
+
+/// `--anneal-end`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(super) enum AnnealEnd {
+    /// At the first update that needs no tempering.
+    Untempered,
+    /// Also once the cloud has converged (nav2's test).
+    Converged,
+}
+
+/// `--refine SHARE[,CENTRES[,SPREAD]]`; the ranges are the filter's to check.
+fn parse_refine(text: &str) -> Result<Refinement, CliError> {
+    let v = args::finite_numbers(text, None).map_err(|message| CliError::Argument {
+        flag: "--refine".into(),
+        message,
+    })?;
+    let d = Refinement::default();
+    let centres = v.get(1).copied().unwrap_or(d.centres as f64);
+    if v.is_empty() || v.len() > 3 || !((1.0..=1e6).contains(&centres) && centres.fract() == 0.0) {
+        return Err(CliError::Argument {
+            flag: "--refine".into(),
+            message: format!("`{text}`: SHARE[,CENTRES[,SPREAD]], CENTRES a whole number from 1"),
+        });
+    }
+    Ok(Refinement {
+        share: v[0],
+        centres: centres as usize,
+        spread: v.get(2).copied().unwrap_or(d.spread),
+    })
+}
+
+pub(super) fn parse_init(text: &str) -> Result<Init, CliError> {
+    match text {
+        "truth" => Ok(Init::Truth),
+        "global" => Ok(Init::Global),
+        _ => {
+            let v = args::finite_numbers(text, None).map_err(|message| CliError::Argument {
+                flag: "--init".into(),
+                message,
+            })?;
+            match v.as_slice() {
+                [x, y, t] => Ok(Init::Gaussian(Pose2::new(*x, *y, *t), 0.5, 0.26)),
+                [x, y, t, sxy, st] if *sxy >= 0.0 && *st >= 0.0 => {
+                    Ok(Init::Gaussian(Pose2::new(*x, *y, *t), *sxy, *st))
+                }
+                _ => Err(CliError::Argument {
+                    flag: "--init".into(),
+                    message: format!(
+                        "`{text}` is not truth, global, x,y,theta or x,y,theta,sxy,stheta (standard deviations >= 0)"
+                    ),
+                }),
+            }
+        }
+    }
+}
+
+/// `--likelihood-exponent`: a number, or a file with `{"likelihood_exponent": E, ...}` (what
+/// `likelihood-exponent --json` prints). Its range is the filter's to check.
+fn likelihood_exponent_of(text: &str) -> Result<f64, CliError> {
+    if let Ok(v) = args::finite(text) {
+        return Ok(v);
+    }
+    let path = Path::new(text);
+    let body = std::fs::read_to_string(path).map_err(|source| CliError::Io {
+        path: path.into(),
+        source,
+    })?;
+    let value: serde_json::Value = serde_json::from_str(&body).map_err(|e| CliError::Json {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
+    value["likelihood_exponent"]
+        .as_f64()
+        .ok_or_else(|| CliError::Json {
+            path: path.into(),
+            message: "no number `likelihood_exponent` (write it with `sensor-models likelihood-exponent --json`)".into(),
+        })
+}
+
+/// Four alphas as a motion model of `kind`'s kind, checked (`flag` names it in errors).
+fn alphas_model(
+    flag: &str,
+    a: &[f64],
+    base: OdometryMotionModel,
+) -> Result<OdometryMotionModel, CliError> {
+    let m = OdometryMotionModel {
+        alpha1: a[0],
+        alpha2: a[1],
+        alpha3: a[2],
+        alpha4: a[3],
+        ..base
+    };
+    m.validate().map_err(|source| CliError::Invalid {
+        context: flag.into(),
+        source,
+    })?;
+    Ok(m)
+}
+
+/// `--odometry-noise` and `--odometry-drift`.
+pub(super) fn odometry_noise_of(args: &LocalizeArgs) -> Result<OdometryNoise, CliError> {
+    let n = numbers("--odometry-noise", &args.odometry_noise, 4)?;
+    let d = numbers("--odometry-drift", &args.odometry_drift, 2)?;
+    let noise = alphas_model("--odometry-noise", &n, OdometryMotionModel::default())?;
+    if !(d[0] > 0.0 && d[1] > 0.0) {
+        return Err(CliError::Argument {
+            flag: "--odometry-drift".into(),
+            message: format!("scales must be positive, got {},{}", d[0], d[1]),
+        });
+    }
+    Ok(OdometryNoise {
+        noise,
+        drift: (d[0], d[1]),
+    })
+}
+
+/// The filter's settings from the nav2 file (if any) and the flags over it.
+pub(super) fn filter_config(
+    args: &LocalizeArgs,
+    nav2: Option<&Nav2Amcl>,
+    global: bool,
+) -> Result<(FilterConfig, f64), CliError> {
+    let nav2_motion = nav2.map(|n| n.filter.motion);
+    let base = nav2_motion.unwrap_or_default();
+    let motion = match &args.alphas {
+        Some(text) => alphas_model("--alphas", &numbers("--alphas", text, 4)?, base)?,
+        None => base,
+    };
+    let exponent = likelihood_exponent_of(&args.likelihood_exponent)?;
+    let mut config = nav2
+        .map_or_else(FilterConfig::default, |n| n.filter)
+        .with_motion(motion)
+        .with_refine(args.refine.as_deref().map(parse_refine).transpose()?)
+        .with_likelihood_exponent(exponent)
+        .with_anneal_ess(parse_anneal(&args.anneal, global)?)
+        .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged);
+    if let Some(p) = args.particles {
+        config = config.with_particles(p.get());
+    }
+    if let Some(k) = &args.kld {
+        let v = numbers("--kld", k, 2)?;
+        if !(v[0] >= 1.0
+            && v[1] >= v[0]
+            && v[1] <= 1e7
+            && v[0].fract() == 0.0
+            && v[1].fract() == 0.0)
+        {
+            return Err(CliError::Argument {
+                flag: "--kld".into(),
+                message: format!(
+                    "`{k}` is not MIN,MAX with 1 <= MIN <= MAX <= 1e7 (whole numbers)"
+                ),
+            });
+        }
+        config = config
+            .with_min_particles(v[0] as usize)
+            .with_max_particles(v[1] as usize);
+    }
+    config.validate().map_err(|source| CliError::Invalid {
+        context: "filter".into(),
+        source,
+    })?;
+    Ok((config, exponent))
+}
