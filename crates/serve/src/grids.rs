@@ -285,15 +285,49 @@ fn heatmap_model<'a>(app: &'a App, r: &HeatmapRequest) -> Result<FilterModel<'a>
 pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Value>, ApiError> {
     let r: HeatmapRequest = parse(&body)?;
     blocking(move || {
-        let mut grid = Grid::over(&app, r.cell, limits::GRID_CELLS)?;
+        let cloud = HeatmapPoses::over(&app, &r)?;
+        let step = check_count("beam_step", r.beam_step, 1, limits::SCAN_BEAMS)?;
+        let mut scores = vec![f64::NEG_INFINITY; cloud.poses.len()];
+        if r.model == "landmarks" {
+            score_landmarks(&app, &r, &cloud.poses, &mut scores)?;
+        } else {
+            let scan = scan_of(required(r.scan.as_ref(), "scan", &r.model)?)?;
+            let beams = BeamSelection::Every(step).indices(scan.geometry().beam_count());
+            check_count(
+                "positions x headings x beams",
+                cloud.poses.len() * beams.len(),
+                0,
+                limits::HEATMAP_BEAM_EVALUATIONS,
+            )?;
+            let model = heatmap_model(&app, &r)?;
+            model.score_cloud(&scan, &beams, &cloud.poses, &mut scores);
+        }
+        let mut out = cloud.answer(&scores);
+        out["model"] = json!(r.model);
+        Ok(Json(out))
+    })
+    .await
+}
+
+/// The poses a heatmap scores: `headings` headings at each free cell centre of the grid.
+struct HeatmapPoses {
+    grid: Grid,
+    /// The grid cells on free space.
+    free: Vec<usize>,
+    headings: usize,
+    poses: Vec<Pose2>,
+}
+
+impl HeatmapPoses {
+    fn over(app: &App, r: &HeatmapRequest) -> Result<Self, ApiError> {
+        let mut grid = Grid::over(app, r.cell, limits::GRID_CELLS)?;
         let mut heading0 = 0.0;
         if let Some(a) = r.anchor {
-            let p = crate::api::pose_on_map(&app, "anchor", a)?;
+            let p = crate::api::pose_on_map(app, "anchor", a)?;
             grid = grid.anchored(p.x, p.y);
             heading0 = p.theta;
         }
         let headings = check_count("headings", r.headings, 1, limits::HEADINGS)?;
-        let step = check_count("beam_step", r.beam_step, 1, limits::SCAN_BEAMS)?;
         let free: Vec<usize> = (0..grid.cols * grid.rows)
             .filter(|&i| {
                 let (x, y) = grid.centre(i);
@@ -311,72 +345,28 @@ pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Va
             .flat_map(|&i| {
                 let (x, y) = grid.centre(i);
                 (0..headings).map(move |h| {
-                    Pose2::new(
-                        x,
-                        y,
-                        sensor_models::core::wrap_angle(
-                            heading0 + h as f64 * std::f64::consts::TAU / headings as f64,
-                        ),
-                    )
+                    let theta = heading0 + h as f64 * std::f64::consts::TAU / headings as f64;
+                    Pose2::new(x, y, sensor_models::core::wrap_angle(theta))
                 })
             })
             .collect();
-        let mut scores = vec![f64::NEG_INFINITY; poses.len()];
-        if r.model == "landmarks" {
-            let params = required(r.landmark_params, "landmark_params", &r.model)?;
-            check_count(
-                "measurements",
-                r.measurements.len(),
-                0,
-                limits::MEASUREMENTS,
-            )?;
-            let model = FeatureModel::new(params, Pose2::IDENTITY)
-                .map_err(|e| ApiError::bad(format!("landmark_params: {e}")))?;
-            let mut seen = Vec::new();
-            for (i, m) in r.measurements.iter().enumerate() {
-                let l = app.landmarks.get(m.id).ok_or_else(|| {
-                    ApiError::bad(format!("measurements[{i}].id = {}: no such landmark", m.id))
-                })?;
-                let z = Measurement {
-                    range: check_range(&format!("measurements[{i}].range"), m.range, 0.0, 1e6)?,
-                    bearing: check_range(
-                        &format!("measurements[{i}].bearing"),
-                        m.bearing,
-                        -10.0,
-                        10.0,
-                    )?,
-                    signature: check_range(
-                        &format!("measurements[{i}].signature"),
-                        m.signature,
-                        -1e6,
-                        1e6,
-                    )?,
-                };
-                seen.push((z, *l));
-            }
-            for (s, p) in scores.iter_mut().zip(&poses) {
-                *s = seen
-                    .iter()
-                    .map(|(z, l)| model.log_likelihood(z, p, l))
-                    .sum();
-            }
-        } else {
-            let scan = scan_of(required(r.scan.as_ref(), "scan", &r.model)?)?;
-            let beams = BeamSelection::Every(step).indices(scan.geometry().beam_count());
-            check_count(
-                "positions x headings x beams",
-                poses.len() * beams.len(),
-                0,
-                limits::HEATMAP_BEAM_EVALUATIONS,
-            )?;
-            let model = heatmap_model(&app, &r)?;
-            model.score_cloud(&scan, &beams, &poses, &mut scores);
-        }
-        let mut values = vec![None; grid.cols * grid.rows];
-        let mut best_heading = vec![None; grid.cols * grid.rows];
+        Ok(Self {
+            grid,
+            free,
+            headings,
+            poses,
+        })
+    }
+
+    /// The best score over headings at each position, its heading, and the best pose.
+    fn answer(&self, scores: &[f64]) -> Value {
+        let cells = self.grid.cols * self.grid.rows;
+        let mut values = vec![None; cells];
+        let mut best_heading = vec![None; cells];
         let mut best: Option<(f64, Pose2)> = None;
-        for (k, &i) in free.iter().enumerate() {
-            let row = &scores[k * headings..(k + 1) * headings];
+        let n = self.headings;
+        for (k, &i) in self.free.iter().enumerate() {
+            let row = &scores[k * n..(k + 1) * n];
             let (h, s) = row
                 .iter()
                 .enumerate()
@@ -386,21 +376,58 @@ pub async fn heatmap(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<Va
                 );
             if s.is_finite() {
                 values[i] = Some(s);
-                let pose = poses[k * headings + h];
+                let pose = self.poses[k * n + h];
                 best_heading[i] = Some(pose.theta);
                 if best.is_none_or(|(b, _)| s > b) {
                     best = Some((s, pose));
                 }
             }
         }
-        let mut out = grid.json(&values);
+        let mut out = self.grid.json(&values);
         out["best_heading"] = json!(best_heading);
         out["best"] = match best {
             Some((s, p)) => json!({"pose": [p.x, p.y, p.theta], "log_likelihood": s}),
             None => Value::Null,
         };
-        out["model"] = json!(r.model);
-        Ok(Json(out))
-    })
-    .await
+        out
+    }
+}
+
+/// The landmark model's log-likelihood of the request's measurements (with their ids) at each
+/// pose.
+fn score_landmarks(
+    app: &App,
+    r: &HeatmapRequest,
+    poses: &[Pose2],
+    scores: &mut [f64],
+) -> Result<(), ApiError> {
+    let params = required(r.landmark_params, "landmark_params", &r.model)?;
+    check_count(
+        "measurements",
+        r.measurements.len(),
+        0,
+        limits::MEASUREMENTS,
+    )?;
+    let model = FeatureModel::new(params, Pose2::IDENTITY)
+        .map_err(|e| ApiError::bad(format!("landmark_params: {e}")))?;
+    let mut seen = Vec::new();
+    for (i, m) in r.measurements.iter().enumerate() {
+        let l = app.landmarks.get(m.id).ok_or_else(|| {
+            ApiError::bad(format!("measurements[{i}].id = {}: no such landmark", m.id))
+        })?;
+        let field = |name: &str| format!("measurements[{i}].{name}");
+        let z = Measurement {
+            range: check_range(&field("range"), m.range, 0.0, 1e6)?,
+            bearing: check_range(&field("bearing"), m.bearing, -10.0, 10.0)?,
+            signature: check_range(&field("signature"), m.signature, -1e6, 1e6)?,
+        };
+        seen.push((z, *l));
+    }
+    for (s, p) in scores.iter_mut().zip(poses) {
+        *s = seen
+            .iter()
+            .map(|(z, l)| model.log_likelihood(z, p, l))
+            .sum();
+    }
+    Ok(())
 }

@@ -17,7 +17,8 @@ use sensor_models::beam::{BeamModel, BeamParams};
 use sensor_models::core::{Pose2, ScanGeometry, ScanLayout};
 use sensor_models::localization::replay::{OdometryNoise, UpdateRecord};
 use sensor_models::localization::{
-    FilterConfig, FreeSpace, GLOBAL_ANNEAL_ESS, ModelKind, ModelSpec, OdometryDelta, ParticleFilter,
+    FilterConfig, FilterModel, FreeSpace, GLOBAL_ANNEAL_ESS, ModelKind, ModelSpec, OdometryDelta,
+    ParticleFilter,
 };
 use sensor_models::raycast::{BeamSelection, CasterKind};
 
@@ -97,9 +98,87 @@ pub async fn localize(State(app): State<Arc<App>>, body: Bytes) -> Result<Json<V
     blocking(move || run(&app, &r)).await
 }
 
-fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
-    let particles = check_count("particles", r.particles, 10, limits::PARTICLES)?;
+/// The filter's model: the spec's defaults (nav2's) at the simulated sensor's range, the beam
+/// model over the app's cached caster.
+fn filter_model<'a>(app: &'a App, name: &str) -> Result<FilterModel<'a>, ApiError> {
+    let refuse = || {
+        ApiError::bad(format!(
+            "model = {name:?}: expected likelihood-field, amcl-prob or beam"
+        ))
+    };
+    let kind = ModelKind::from_name(name).map_err(|_| refuse())?;
+    let spec = ModelSpec::new(kind, TRUE_BEAM.max_range);
     let grid = app.grid();
+    match kind {
+        ModelKind::Beam => {
+            spec.build_with_caster(grid, Box::new(app.caster(spec.caster, spec.max_range)?))
+        }
+        ModelKind::LikelihoodField | ModelKind::AmclProb => spec.build(grid),
+        _ => return Err(refuse()),
+    }
+    .map_err(|e| ApiError::bad(e.to_string()))
+}
+
+/// The filter at the drive's start: `tracking` (a Gaussian around it) or `global` (uniform
+/// over the free cells, annealed).
+fn initial_filter(
+    app: &App,
+    r: &LocalizeRequest,
+    start: Pose2,
+) -> Result<ParticleFilter, ApiError> {
+    let particles = check_count("particles", r.particles, 10, limits::PARTICLES)?;
+    let config = FilterConfig::default()
+        .with_particles(particles)
+        .with_update_min_d(0.2)
+        .with_update_min_a(0.2);
+    match r.init.as_str() {
+        "tracking" => ParticleFilter::gaussian(
+            config,
+            start,
+            [[0.04, 0.0, 0.0], [0.0, 0.04, 0.0], [0.0, 0.0, 0.01]],
+            r.seed,
+        ),
+        "global" => ParticleFilter::uniform(
+            config.with_anneal_ess(Some(GLOBAL_ANNEAL_ESS)),
+            FreeSpace::new(app.grid()),
+            r.seed,
+        ),
+        other => {
+            return Err(ApiError::bad(format!(
+                "init = {other:?}: expected tracking or global"
+            )));
+        }
+    }
+    .map_err(|e| ApiError::bad(e.to_string()))
+}
+
+/// One frame of the answer: the poses, and a subsample of the particles.
+fn frame(
+    truth: &Pose2,
+    odometry: &Pose2,
+    record: &UpdateRecord,
+    updated: bool,
+    poses: &[Pose2],
+) -> Value {
+    let stride = poses.len().div_ceil(limits::PARTICLES_PER_FRAME).max(1);
+    let cloud: Vec<[f64; 3]> = poses
+        .iter()
+        .step_by(stride)
+        .map(|p| [p.x, p.y, p.theta])
+        .collect();
+    let e = record.estimate;
+    json!({
+        "truth": [truth.x, truth.y, truth.theta],
+        "odometry": [odometry.x, odometry.y, odometry.theta],
+        "estimate": [e.x, e.y, e.theta],
+        "error_m": record.error,
+        "updated": updated,
+        "particles": cloud,
+        "particle_count": poses.len(),
+    })
+}
+
+fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
     let exact = app.caster(CasterKind::Dda, 10.0)?;
     let geometry = ScanGeometry::new(ScanLayout {
         angle_min: -135f64.to_radians(),
@@ -111,51 +190,9 @@ fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
     })
     .map_err(|e| ApiError::bad(e.to_string()))?;
     let truth_model = BeamModel::new(TRUE_BEAM).map_err(|e| ApiError::bad(e.to_string()))?;
-    let kind = ModelKind::from_name(&r.model).map_err(|_| {
-        ApiError::bad(format!(
-            "model = {:?}: expected likelihood-field, amcl-prob or beam",
-            r.model
-        ))
-    })?;
-    // The filter's model: the spec's defaults (nav2's), at the simulated sensor's range.
-    let spec = ModelSpec::new(kind, TRUE_BEAM.max_range);
-    let model = match kind {
-        ModelKind::Beam => {
-            spec.build_with_caster(grid, Box::new(app.caster(spec.caster, spec.max_range)?))
-        }
-        ModelKind::LikelihoodField | ModelKind::AmclProb => spec.build(grid),
-        _ => {
-            return Err(ApiError::bad(format!(
-                "model = {:?}: expected likelihood-field, amcl-prob or beam",
-                r.model
-            )));
-        }
-    }
-    .map_err(|e| ApiError::bad(e.to_string()))?;
-    let config = FilterConfig::default()
-        .with_particles(particles)
-        .with_update_min_d(0.2)
-        .with_update_min_a(0.2);
+    let model = filter_model(app, &r.model)?;
     let path = office_drive();
-    let mut filter = match r.init.as_str() {
-        "tracking" => ParticleFilter::gaussian(
-            config,
-            path[0],
-            [[0.04, 0.0, 0.0], [0.0, 0.04, 0.0], [0.0, 0.0, 0.01]],
-            r.seed,
-        ),
-        "global" => ParticleFilter::uniform(
-            config.with_anneal_ess(Some(GLOBAL_ANNEAL_ESS)),
-            FreeSpace::new(grid),
-            r.seed,
-        ),
-        other => {
-            return Err(ApiError::bad(format!(
-                "init = {other:?}: expected tracking or global"
-            )));
-        }
-    }
-    .map_err(|e| ApiError::bad(e.to_string()))?;
+    let mut filter = initial_filter(app, r, path[0])?;
     // The simulated odometry's noise: the replay's default, without its drift.
     let noise = OdometryNoise::default().noise;
     let mut rng = rand::rngs::StdRng::seed_from_u64(r.seed.wrapping_add(17));
@@ -170,23 +207,13 @@ fn run(app: &App, r: &LocalizeRequest) -> Result<Json<Value>, ApiError> {
         let scan = truth_model.sample_scan(exact.as_ref(), &geometry, truth, &mut rng);
         let report = filter.update_with(&odometry, &scan, &beams, &model);
         let record = UpdateRecord::new(k, k as f64, &filter, &report, *truth, 0.0);
-        let poses = filter.poses();
-        let stride = poses.len().div_ceil(limits::PARTICLES_PER_FRAME).max(1);
-        let cloud: Vec<[f64; 3]> = poses
-            .iter()
-            .step_by(stride)
-            .map(|p| [p.x, p.y, p.theta])
-            .collect();
-        let e = record.estimate;
-        frames.push(json!({
-            "truth": [truth.x, truth.y, truth.theta],
-            "odometry": [odometry.x, odometry.y, odometry.theta],
-            "estimate": [e.x, e.y, e.theta],
-            "error_m": record.error,
-            "updated": report.updated,
-            "particles": cloud,
-            "particle_count": poses.len(),
-        }));
+        frames.push(frame(
+            truth,
+            &odometry,
+            &record,
+            report.updated,
+            filter.poses(),
+        ));
     }
     Ok(Json(json!({
         "model": r.model,
