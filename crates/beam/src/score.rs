@@ -1,8 +1,8 @@
 //! The scan log-likelihood of the beam model: [`BeamScorer`].
 
 use sensor_models_core::{
-    PreparedScan, RangeScan, Reading, ScanGeometry, ScanModel, assert_beams_in_scan,
-    assert_one_output_per_pose,
+    PoseChunks, PreparedScan, RangeScan, Reading, ScanGeometry, ScanModel, assert_beams_in_scan,
+    assert_one_output_per_pose, in_pose_chunks,
 };
 use sensor_models_maps::Pose2;
 use sensor_models_raycast::RangeCaster;
@@ -368,22 +368,22 @@ impl<C: RangeCaster + ?Sized> PreparedScan for BeamScan<'_, C> {
             return;
         }
         let per_block = (BLOCK_RANGES / n).max(1);
+        // Two tasks a thread at most, each no larger than a block; threads from 256 poses.
         #[cfg(feature = "parallel")]
-        {
-            use rayon::prelude::*;
-            if poses.len() >= 256 {
-                let per_task =
-                    per_block.min(poses.len().div_ceil(2 * rayon::current_num_threads()));
-                out.par_chunks_mut(per_task.max(1))
-                    .zip(poses.par_chunks(per_task.max(1)))
-                    .for_each_init(Vec::new, |buffer, (o, p)| self.score_block(p, o, buffer));
-                return;
-            }
-        }
-        let mut buffer = Vec::with_capacity(per_block * n);
-        for (o, p) in out.chunks_mut(per_block).zip(poses.chunks(per_block)) {
-            self.score_block(p, o, &mut buffer);
-        }
+        let per_task = per_block.min(poses.len().div_ceil(2 * rayon::current_num_threads()));
+        #[cfg(not(feature = "parallel"))]
+        let per_task = per_block;
+        let chunks = PoseChunks {
+            serial_chunk: per_block,
+            ..PoseChunks::per_pose(per_task.max(1), 256)
+        };
+        in_pose_chunks(
+            poses,
+            out,
+            chunks,
+            || Vec::with_capacity(per_block * n),
+            |buffer, p, o| self.score_block(p, o, buffer),
+        );
     }
 }
 

@@ -41,6 +41,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod batch;
 mod contract;
 mod error;
 mod files;
@@ -52,6 +53,7 @@ mod selection;
 mod sincos;
 mod weights;
 
+pub use batch::{PoseChunks, in_pose_chunks};
 pub use contract::{ContractViolation, check_scan_model};
 pub use error::{FileError, FileErrorKind, InvalidValue, JsonError};
 pub use files::{AtomicFile, same_file, write_all_atomically, write_atomically};

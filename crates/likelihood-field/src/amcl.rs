@@ -13,12 +13,12 @@
 
 use sensor_models_core::{
     PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan, assert_one_output_per_pose,
-    sin_cos,
+    in_pose_chunks, sin_cos,
 };
 use sensor_models_maps::{DistanceField, OccupancyGrid, Pose2};
 
 use crate::error::LikelihoodFieldError;
-use crate::field::AMCL_DEFAULT_DISTANCE_CAP;
+use crate::field::{AMCL_DEFAULT_DISTANCE_CAP, endpoint_chunks};
 use crate::lanes::{LaneEndpoints, sum_nearest};
 use crate::params::LikelihoodFieldParams;
 
@@ -327,24 +327,17 @@ impl PreparedScan for AmclScan<'_> {
     /// Each pose in turn; in parallel with the `parallel` feature.
     fn log_likelihoods(&self, poses: &[Pose2], out: &mut [f64]) {
         assert_one_output_per_pose(poses, out);
-        #[cfg(feature = "parallel")]
-        {
-            use rayon::prelude::*;
-            // Endpoints of work (about 1.5 ns each), not poses: the threads pay from ~65,000.
-            if poses.len() * self.endpoints.all().len() >= 65_536 {
-                out.par_chunks_mut(128)
-                    .zip(poses.par_chunks(128))
-                    .for_each(|(o, p)| {
-                        for (o, p) in o.iter_mut().zip(p) {
-                            *o = self.log_likelihood(p);
-                        }
-                    });
-                return;
-            }
-        }
-        for (o, p) in out.iter_mut().zip(poses) {
-            *o = self.log_likelihood(p);
-        }
+        in_pose_chunks(
+            poses,
+            out,
+            endpoint_chunks(self.endpoints.all().len()),
+            || (),
+            |(), p, o| {
+                for (o, p) in o.iter_mut().zip(p) {
+                    *o = self.log_likelihood(p);
+                }
+            },
+        );
     }
 }
 

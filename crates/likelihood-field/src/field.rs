@@ -1,8 +1,8 @@
 //! Table 6.3 of *Probabilistic Robotics* with a precomputed per-cell table: [`LikelihoodField`].
 
 use sensor_models_core::{
-    PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan, assert_one_output_per_pose,
-    sin_cos,
+    PoseChunks, PreparedScan, RangeScan, Reading, ScanModel, assert_beams_in_scan,
+    assert_one_output_per_pose, in_pose_chunks, sin_cos,
 };
 use sensor_models_maps::{
     CellState, DistanceField, DistanceOptions, GridGeometry, OccupancyGrid, Pose2,
@@ -334,24 +334,26 @@ impl PreparedScan for FieldScan<'_> {
 
     fn log_likelihoods(&self, poses: &[Pose2], out: &mut [f64]) {
         assert_one_output_per_pose(poses, out);
-        #[cfg(feature = "parallel")]
-        {
-            use rayon::prelude::*;
-            // Endpoints of work (about 1.5 ns each), not poses: the threads pay from ~65,000.
-            if poses.len() * self.endpoints.all().len() >= 65_536 {
-                out.par_chunks_mut(128)
-                    .zip(poses.par_chunks(128))
-                    .for_each(|(o, p)| {
-                        for (o, p) in o.iter_mut().zip(p) {
-                            *o = self.field.score(&self.endpoints, p);
-                        }
-                    });
-                return;
-            }
-        }
-        for (o, p) in out.iter_mut().zip(poses) {
-            *o = self.field.score(&self.endpoints, p);
-        }
+        in_pose_chunks(
+            poses,
+            out,
+            endpoint_chunks(self.endpoints.all().len()),
+            || (),
+            |(), p, o| {
+                for (o, p) in o.iter_mut().zip(p) {
+                    *o = self.field.score(&self.endpoints, p);
+                }
+            },
+        );
+    }
+}
+
+/// How the fields' batch scores are cut: endpoints of work (about 1.5 ns each), not poses; the
+/// threads pay from about 65,000 of them, 128 poses a task.
+pub(crate) fn endpoint_chunks(endpoints: usize) -> PoseChunks {
+    PoseChunks {
+        work_per_pose: endpoints,
+        ..PoseChunks::per_pose(128, 65_536)
     }
 }
 

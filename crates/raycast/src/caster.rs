@@ -4,8 +4,8 @@ use sensor_models_maps::{CellState, GridGeometry, OccupancyGrid, Pose2, wrap_ang
 
 use crate::batch::{Start, StartFrame};
 use crate::error::{RaycastError, invalid};
-use sensor_models_core::ScanGeometry;
 use sensor_models_core::sin_cos;
+use sensor_models_core::{PoseChunks, ScanGeometry, in_pose_chunks};
 
 /// How a caster treats unknown cells (-1). Named `free` and `occupied` (the CLI's `--unknown`,
 /// JSON).
@@ -281,26 +281,22 @@ impl CastGrid {
     }
 }
 
-/// Runs a batched cast `serial` over `poses` and `out`, in parallel chunks with the `parallel`
-/// feature when the batch is large enough to pay for the threads.
+/// Runs a batched cast `serial` over `poses` and `out`, in parallel chunks of 1024 poses with
+/// the `parallel` feature from 4096 poses (core's `in_pose_chunks`).
 #[inline]
 pub(crate) fn batch_in_chunks(
     poses: &[Pose2],
     out: &mut [f32],
-    serial: impl Fn(&[Pose2], &mut [f32]) + Sync,
+    serial: impl Fn(&[Pose2], &mut [f32]) + Sync + Send,
 ) {
     assert_eq!(poses.len(), out.len(), "one output per pose");
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        if poses.len() >= 4096 {
-            out.par_chunks_mut(1024)
-                .zip(poses.par_chunks(1024))
-                .for_each(|(o, p)| serial(p, o));
-            return;
-        }
-    }
-    serial(poses, out);
+    in_pose_chunks(
+        poses,
+        out,
+        PoseChunks::per_pose(1024, 4096),
+        || (),
+        |(), p, o| serial(p, o),
+    );
 }
 
 /// Runs a batched expected-scan `serial` over `robots` (`beams` ranges each, pose after pose, in
@@ -317,29 +313,21 @@ pub(crate) fn scans_in_chunks(
     out: &mut [f32],
     min_beams: usize,
     poses_per_chunk: usize,
-    serial: impl Fn(&[Pose2], &mut [f32]) + Sync,
+    serial: impl Fn(&[Pose2], &mut [f32]) + Sync + Send,
 ) {
     assert_eq!(
         out.len(),
         robots.len() * beams,
         "beams.len() outputs per pose"
     );
-    if beams == 0 {
-        return;
-    }
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        if robots.len() * beams >= min_beams {
-            out.par_chunks_mut(beams * poses_per_chunk)
-                .zip(robots.par_chunks(poses_per_chunk))
-                .for_each(|(o, r)| serial(r, o));
-            return;
-        }
-    }
-    #[cfg(not(feature = "parallel"))]
-    let _ = (min_beams, poses_per_chunk);
-    serial(robots, out);
+    let chunks = PoseChunks {
+        per_pose: beams,
+        serial_chunk: usize::MAX,
+        parallel_chunk: poses_per_chunk,
+        work_per_pose: beams,
+        parallel_from: min_beams,
+    };
+    in_pose_chunks(robots, out, chunks, || (), |(), r, o| serial(r, o));
 }
 
 /// A range caster: given a world pose, the distance along its heading to the first obstacle.
