@@ -299,6 +299,52 @@ pub(crate) fn batch_in_chunks(
     );
 }
 
+/// The three batched methods of a caster with its own `cast_batch_serial(&self, poses, out)`
+/// and `scans_serial(&self, robots, scan, beams, out)`: the batch in chunks, one scan as a batch
+/// of one, and many scans in chunks of `$poses_per_chunk` poses on the threads once the work
+/// reaches `$min_beams` beams (measured per caster: the hand-off costs what it saves below).
+macro_rules! batched_caster_methods {
+    ($min_beams:expr, $poses_per_chunk:expr) => {
+        /// Chunks of the caster's serial batch, in parallel with the `parallel` feature.
+        fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
+            crate::caster::batch_in_chunks(poses, out, |p, o| self.cast_batch_serial(p, o));
+        }
+
+        /// The caster's scan path for one pose: the scan's constants and the start computed
+        /// once for every beam.
+        fn expected_scan(
+            &self,
+            robot: &Pose2,
+            scan: &ScanGeometry,
+            beams: &[usize],
+            out: &mut [f32],
+        ) {
+            assert_eq!(beams.len(), out.len(), "one output per beam");
+            self.scans_serial(std::slice::from_ref(robot), scan, beams, out);
+        }
+
+        /// As [`RangeCaster::expected_scan`] for each pose, the scan's constants computed once;
+        /// in parallel with the `parallel` feature.
+        fn expected_scans(
+            &self,
+            robots: &[Pose2],
+            scan: &ScanGeometry,
+            beams: &[usize],
+            out: &mut [f32],
+        ) {
+            crate::caster::scans_in_chunks(
+                robots,
+                beams.len(),
+                out,
+                $min_beams,
+                $poses_per_chunk,
+                |r, o| self.scans_serial(r, scan, beams, o),
+            );
+        }
+    };
+}
+pub(crate) use batched_caster_methods;
+
 /// Runs a batched expected-scan `serial` over `robots` (`beams` ranges each, pose after pose, in
 /// `out`), in parallel chunks of `poses_per_chunk` poses with the `parallel` feature once the
 /// work reaches `min_beams` beams: casters whose beams cost a few ns need thousands before the

@@ -23,9 +23,7 @@ use std::f64::consts::TAU;
 use sensor_models_maps::{OccupancyGrid, Pose2};
 
 use crate::batch::{HeadingBins, ScanFrame};
-use crate::caster::{
-    CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster, batch_in_chunks, scans_in_chunks,
-};
+use crate::caster::{CastGrid, FREE_CELL, GridRay, OBSTACLE_CELL, RangeCaster};
 use crate::error::{RaycastError, invalid};
 use crate::method::CasterOptions;
 use crate::prefetch::prefetch;
@@ -501,34 +499,12 @@ impl RangeCaster for CddtCaster {
         self.answer(&q, self.lane_bounds(q.lane))
     }
 
-    /// Chunks of [`Self::cast_batch_serial`], in parallel with the `parallel` feature.
-    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
-        batch_in_chunks(poses, out, |p, o| self.cast_batch_serial(p, o));
-    }
-
-    /// All beams share the sensor's start: its obstacle test runs once, and the beams go in two
-    /// passes (find every lane and its bounds, prefetching the search's first probe, then
-    /// search), so that the processor overlaps the memory reads of different beams.
-    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
-        assert_eq!(beams.len(), out.len(), "one output per beam");
-        self.scans_serial(std::slice::from_ref(robot), scan, beams, out);
-    }
-
-    /// As [`RangeCaster::expected_scan`] for each pose, the scan's constants computed once; in
-    /// parallel with the `parallel` feature.
-    fn expected_scans(
-        &self,
-        robots: &[Pose2],
-        scan: &ScanGeometry,
-        beams: &[usize],
-        out: &mut [f32],
-    ) {
-        // Beams of work, not poses: below ~16,000 beams (10-20 ns each) the threads' hand-off
-        // costs about what it saves (measured at 100 particles x 61 beams).
-        scans_in_chunks(robots, beams.len(), out, 16_384, 32, |r, o| {
-            self.scans_serial(r, scan, beams, o)
-        });
-    }
+    // All beams share the sensor's start: its obstacle test runs once, and the beams go in two
+    // passes (find every lane and its bounds, prefetching the search's first probe, then
+    // search), so that the processor overlaps the memory reads of different beams. Beams of
+    // work, not poses: below ~16,000 beams (10-20 ns each) the threads' hand-off costs about
+    // what it saves (measured at 100 particles x 61 beams).
+    crate::caster::batched_caster_methods!(16_384, 32);
 
     fn name(&self) -> &'static str {
         if self.pruned { "pcddt" } else { "cddt" }

@@ -6,7 +6,7 @@ use sensor_models_core::ScanGeometry;
 use sensor_models_maps::{OccupancyGrid, Pose2};
 
 use crate::batch::{HeadingBins, ScanFrame};
-use crate::caster::{CastGrid, GridRay, RangeCaster, batch_in_chunks, scans_in_chunks};
+use crate::caster::{CastGrid, GridRay, RangeCaster};
 use crate::error::{RaycastError, invalid};
 use crate::marching::MarchingCaster;
 use crate::method::CasterOptions;
@@ -213,34 +213,12 @@ impl RangeCaster for LookupTableCaster {
         (f32::from(self.table[cell * self.bins + b]) * self.quantum).min(self.grid.max_range())
     }
 
-    /// Chunks of [`Self::cast_batch_serial`], in parallel with the `parallel` feature.
-    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
-        batch_in_chunks(poses, out, |p, o| self.cast_batch_serial(p, o));
-    }
-
-    /// One cell for the whole scan; each beam is then a bin and a read from the cell's row of
-    /// the table (heading-fastest: the scan's reads fall in a few cache lines).
-    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
-        assert_eq!(beams.len(), out.len(), "one output per beam");
-        self.scans_serial(std::slice::from_ref(robot), scan, beams, out);
-    }
-
-    /// As [`RangeCaster::expected_scan`] for each pose, with the next poses' table rows
-    /// prefetched while the current ones are read; in parallel with the `parallel` feature.
-    fn expected_scans(
-        &self,
-        robots: &[Pose2],
-        scan: &ScanGeometry,
-        beams: &[usize],
-        out: &mut [f32],
-    ) {
-        // Beams of work, not poses: a LUT beam is a few ns, and below ~30,000 of them the threads'
-        // hand-off costs more than it saves (measured: 100 particles x 61 beams took twice as long
-        // on two threads).
-        scans_in_chunks(robots, beams.len(), out, 32_768, 64, |r, o| {
-            self.scans_serial(r, scan, beams, o)
-        });
-    }
+    // One cell for the whole scan; each beam is then a bin and a read from the cell's row of
+    // the table (heading-fastest: the scan's reads fall in a few cache lines), the next poses'
+    // rows prefetched while the current ones are read. Beams of work, not poses: a LUT beam is
+    // a few ns, and below ~30,000 of them the threads' hand-off costs more than it saves
+    // (measured: 100 particles x 61 beams took twice as long on two threads).
+    crate::caster::batched_caster_methods!(32_768, 64);
 
     fn name(&self) -> &'static str {
         "lut"
