@@ -44,6 +44,7 @@
 #![deny(missing_docs)]
 
 mod association;
+mod bayes;
 mod bearing_only;
 mod chi2;
 mod error;
@@ -58,6 +59,7 @@ mod sample;
 pub use association::{
     Association, AssociationMethod, AssociationOptions, DEFAULT_JOINT_GATE, JointTest, associate,
 };
+pub use bayes::{Clutter, Posterior, bayes_association};
 pub use bearing_only::BearingOnlyModel;
 pub use chi2::{chi_square_cdf, chi_square_quantile};
 pub use error::FeatureError;

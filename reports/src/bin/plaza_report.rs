@@ -3,7 +3,7 @@
 //! true pose; the robust fit (`learn_range_only`: a Gaussian with a bias plus uniform outliers)
 //! learned on the first half in time and scored on the second, against a plain Gaussian (mean
 //! and standard deviation) learned on the same half:
-//! `cargo run --release -p sensor-models-benches --bin plaza_report [DIR]`.
+//! `cargo run --release -p sensor-models-reports --bin plaza_report [DIR]`.
 
 use std::collections::HashMap;
 use std::path::PathBuf;

@@ -1,5 +1,5 @@
 //! Wrong-pairing rates of the association methods on simulated landmark fields, as the tables
-//! of docs/models.md: `cargo run --release -p sensor-models-benches --bin association_report`.
+//! of docs/models.md: `cargo run --release -p sensor-models-reports --bin association_report`.
 //!
 //! 1. Fields of 10 x 10 landmarks at 4 m and 6 m spacing (jittered 0.5 m), a 360-degree sensor
 //!    of 8 m range (sigma 0.1 m, 0.02 rad; no signatures), pose estimates drawn from the

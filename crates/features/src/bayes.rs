@@ -1,29 +1,51 @@
-//! The best any association of one time's measurements can do under the model: the Bayes
-//! (minimum-error) choice, each measurement paired with the landmark of highest posterior
-//! probability, the posterior summed over every joint hypothesis (distinct landmarks, or
-//! clutter) with the pose integrated out by Laplace's approximation. No method that sees only one
-//! time's measurements, the pose prior and the same model can expect to pair more right.
+//! The best any association of one time's measurements can do under the model:
+//! [`bayes_association`], the Bayes (minimum-error) choice, each measurement paired with the
+//! landmark of highest posterior probability, the posterior summed over every joint hypothesis
+//! (distinct landmarks, or clutter) with the pose integrated out by Laplace's approximation. No
+//! method that sees only one time's measurements, the pose prior and the same model can expect
+//! to pair more right: it is the bound an association method is measured against.
+//!
+//! The enumeration is exponential in the measurements: it is meant for a scene's handful of
+//! measurements (a camera's view), not for a laser's hundreds.
 
 use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
-use sensor_models::features::{FeatureModel, Measurement};
-use sensor_models::maps::{Landmark, LandmarkMap, Pose2, wrap_angle};
+use sensor_models_maps::{Landmark, LandmarkMap, Pose2, wrap_angle};
+
+use crate::error::FeatureError;
+use crate::model::{FeatureModel, Measurement};
 
 /// The posterior of one time's joint hypotheses.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Posterior {
     /// Per measurement, the landmark id (or `None`: clutter) of highest marginal posterior.
     pub best: Vec<Option<u32>>,
+}
+
+/// What a measurement that is no landmark's looks like.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clutter {
+    /// The prior share of measurements that are clutter, in (0, 1).
+    pub share: f64,
+    /// The clutter's density over (range, bearing): for clutter uniform over a sensor's
+    /// range and field of view, `1 / (max_range * field_of_view)`.
+    pub density: f64,
+}
+
+impl Clutter {
+    /// Clutter uniform over `max_range` metres and `field_of_view` radians, `share` of the
+    /// measurements.
+    pub fn uniform(share: f64, max_range: f64, field_of_view: f64) -> Self {
+        Self {
+            share,
+            density: 1.0 / (max_range * field_of_view),
+        }
+    }
 }
 
 /// How far a candidate may lie from a measurement (squared Mahalanobis distance with the pose
 /// uncertainty propagated): far wider than any gate, so that the enumeration misses nothing of
 /// weight.
 const CANDIDATE_D2: f64 = 40.0;
-
-/// The clutter density: uniform over 0-6 m and the camera's 60 degrees, times the prior share
-/// of clutter `clutter_share`.
-fn clutter_log_density(clutter_share: f64) -> f64 {
-    clutter_share.ln() - (6.0 * 60f64.to_radians()).ln()
-}
 
 /// `min_x J(x)` for the pairings and the Laplace log-marginal `ln p(z_paired | hypothesis)`:
 /// `-J/2 - ln det(P A)/2 - k ln(2 pi)  - k ln(sigma_r sigma_b)` with `A` the Gauss-Newton
@@ -100,19 +122,45 @@ fn laplace(
         - k * (sr * sb).ln()
 }
 
-/// The Bayes choice for the measurements `zs` seen from a pose believed `N(prior, cov)`.
-pub fn posterior(
+/// The Bayes choice for the measurements `zs` seen from a pose believed `N(prior, cov)`, each
+/// measurement a landmark's (distinct landmarks) or `clutter`.
+///
+/// # Errors
+/// A pose covariance that is not positive definite, or a clutter share outside (0, 1) or a
+/// density that is not positive.
+pub fn bayes_association(
     model: &FeatureModel,
     map: &LandmarkMap,
     prior: &Pose2,
     cov: &Matrix3<f64>,
     zs: &[Measurement],
-    clutter_share: f64,
-) -> Posterior {
+    clutter: Clutter,
+) -> Result<Posterior, FeatureError> {
+    let p_det = cov.determinant();
     let p_inv = cov
         .try_inverse()
-        .expect("a positive definite pose covariance");
-    let p_det = cov.determinant();
+        .filter(|_| p_det > 0.0 && p_det.is_finite())
+        .ok_or(FeatureError::NotPositiveDefinite {
+            what: "pose covariance",
+        })?;
+    if !(clutter.share > 0.0 && clutter.share < 1.0) {
+        return Err(FeatureError::Invalid(
+            sensor_models_core::InvalidValue::new(
+                "clutter.share",
+                clutter.share,
+                "must be in (0, 1)",
+            ),
+        ));
+    }
+    if !(clutter.density > 0.0 && clutter.density.is_finite()) {
+        return Err(FeatureError::Invalid(
+            sensor_models_core::InvalidValue::new(
+                "clutter.density",
+                clutter.density,
+                "must be positive and finite",
+            ),
+        ));
+    }
     // Candidates per measurement: every landmark within CANDIDATE_D2 (None = clutter).
     let candidates: Vec<Vec<Option<&Landmark>>> = zs
         .iter()
@@ -144,8 +192,8 @@ pub fn posterior(
         .map(|c| vec![f64::NEG_INFINITY; c.len()])
         .collect();
     let mut choice = vec![0usize; zs.len()];
-    let clutter = clutter_log_density(clutter_share);
-    let pair_prior = (1.0 - clutter_share).ln();
+    let clutter_log = clutter.share.ln() + clutter.density.ln();
+    let pair_prior = (1.0 - clutter.share).ln();
     #[allow(clippy::too_many_arguments)] // the enumeration's state, passed down
     fn enumerate(
         i: usize,
@@ -181,7 +229,7 @@ pub fn posterior(
                     pairs.push((&zs[i], l));
                     extra += pair_prior;
                 }
-                None => extra += clutter,
+                None => extra += clutter_log,
             }
         }
         extra + laplace(model, prior, &p_inv, p_det, &pairs)
@@ -197,7 +245,7 @@ pub fn posterior(
             c[k].map(|l| l.id)
         })
         .collect();
-    Posterior { best }
+    Ok(Posterior { best })
 }
 
 fn log_add(a: f64, b: f64) -> f64 {
@@ -217,7 +265,8 @@ mod tests {
     use rand::SeedableRng;
     use rand::rngs::StdRng;
     use rand_distr::{Distribution, Normal};
-    use sensor_models::features::LandmarkParams;
+
+    use crate::model::LandmarkParams;
 
     fn model() -> FeatureModel {
         FeatureModel::new(
@@ -310,7 +359,10 @@ mod tests {
                 signature: 0.0,
             },
         ];
-        let post = posterior(&m, &map, &Pose2::IDENTITY, &cov, &zs, 0.01);
+        let clutter = Clutter::uniform(0.01, 6.0, 60f64.to_radians());
+        let post = bayes_association(&m, &map, &Pose2::IDENTITY, &cov, &zs, clutter).unwrap();
         assert_eq!(post.best, vec![Some(2), None]);
+        let singular = Matrix3::zeros();
+        assert!(bayes_association(&m, &map, &Pose2::IDENTITY, &singular, &zs, clutter).is_err());
     }
 }

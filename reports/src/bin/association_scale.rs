@@ -1,5 +1,5 @@
 //! How long each association method takes as the problem grows: `cargo run --release -p
-//! sensor-models-benches --bin association_scale`. One core, seeded.
+//! sensor-models-reports --bin association_scale`. One core, seeded.
 //!
 //! - `n x n`: n landmarks on a jittered grid (2 m spacing), every one measured once from the
 //!   field's centre (range and bearing noise 0.05 m, 0.01 rad), the pose known to 0.1 m and 1

@@ -1,5 +1,5 @@
 //! How cost grows with the work, as the markdown tables of docs/benchmarks.md:
-//! `cargo run --release -p sensor-models-benches --bin scaling_report` (one thread; add
+//! `cargo run --release -p sensor-models-reports --bin scaling_report` (one thread; add
 //! `--features parallel` for two). Three tables:
 //! 1. map size (250^2 .. 4000^2 cells of seeded random boxes): the exact EDT and each caster's
 //!    build (the lookup table up to 1000^2: beyond, its build takes minutes and 2000^2 x 108

@@ -2,9 +2,7 @@
 //! (`shared/data/landmarks/mrclam/`). Learns sigma_range and sigma_bearing from the residuals
 //! against Vicon ground truth, measures how often each association method pairs correctly, and
 //! how well the model's likelihood is calibrated:
-//! `cargo run --release -p sensor-models-benches --bin mrclam_report [DIR]`.
-
-mod bayes;
+//! `cargo run --release -p sensor-models-reports --bin mrclam_report [DIR]`.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -14,10 +12,15 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 use sensor_models::features::{
-    AssociationMethod, AssociationOptions, FeatureModel, LandmarkParams, Measurement, associate,
-    chi_square_quantile, mahalanobis_squared,
+    AssociationMethod, AssociationOptions, Clutter, FeatureModel, LandmarkParams, Measurement,
+    associate, bayes_association, chi_square_quantile, mahalanobis_squared,
 };
 use sensor_models::maps::{Landmark, LandmarkMap, Pose2, wrap_angle};
+
+/// The camera's clutter: uniform over 0-6 m and its 60 degrees, `share` of the measurements.
+fn camera_clutter(share: f64) -> Clutter {
+    Clutter::uniform(share, 6.0, 60f64.to_radians())
+}
 
 /// The measurements taken at one time: the robot's true pose, and (subject or clutter, z).
 type Group = (Pose2, Vec<(Option<u32>, Measurement)>);
@@ -419,7 +422,9 @@ fn split_in_time(map: &LandmarkMap, groups: &[Group], unit: &FeatureModel) {
     for (name, model) in [("+ bias", &biased), ("+ bias, sigmas x 1.10", &calibrated)] {
         let mut rng = StdRng::seed_from_u64(5);
         let (right, total) = count_right(test, (sxy, st), &mut rng, |estimate, z| {
-            bayes::posterior(model, map, estimate, &cov, z, clutter_share).best
+            bayes_association(model, map, estimate, &cov, z, camera_clutter(clutter_share))
+                .map(|p| p.best)
+                .unwrap_or_else(|e| panic!("the report's pose covariance: {e}"))
         });
         println!(
             "- {name}: {:.1}% of {total} measurements right at best",
