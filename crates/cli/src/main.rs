@@ -45,6 +45,9 @@ enum Command {
     /// The likelihood field model (Table 6.3): score scans, learn parameters.
     #[command(subcommand)]
     LikelihoodField(commands::likelihood_field::LikelihoodFieldCommand),
+    /// The odometry motion model (Tables 5.5, 5.6): learn alpha1..alpha4 and a scale.
+    #[command(subcommand)]
+    Motion(commands::motion::MotionCommand),
     /// Every model scored on real scans: discrimination, localization, predictive fit, time.
     Evaluate(commands::evaluate::EvaluateArgs),
     /// Monte Carlo localization over a CARMEN log with any model, against its corrected poses.
@@ -65,6 +68,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Beam(c) => c.run(),
         Command::Features(c) => c.run(),
         Command::LikelihoodField(c) => c.run(),
+        Command::Motion(c) => c.run(),
         Command::Evaluate(a) => commands::evaluate::evaluate(&a),
         Command::Localize(a) => commands::localize::localize(&a),
         Command::LikelihoodExponent(a) => commands::exponent::run(&a),

@@ -636,3 +636,65 @@ fn the_laser_offset_is_learned_from_where_the_poses_turn() {
         "--laser-offset",
     );
 }
+
+/// `motion learn` learns from odometry derived with the noise asked for, writes the JSON that
+/// `localize --motion-params` reads, and localize reports the alphas it ran with.
+#[test]
+fn motion_learn_feeds_localize() {
+    let (dir, log, map) = setup("motion_learn");
+    let out = run(&[
+        "motion",
+        "learn",
+        "--carmen",
+        log.to_str().unwrap(),
+        "--odometry-noise",
+        "0.02,0.01,0.02,0.01",
+        "--odometry-drift",
+        "1.05,0.95",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    assert_eq!(v["odometry"], "derived");
+    assert_eq!(v["alphas"].as_array().unwrap().len(), 4);
+    // 82 steps cannot pin the alphas down, but a 5% drift shows.
+    let scale = v["scale"][0].as_f64().unwrap();
+    assert!((scale - 1.05).abs() < 0.03, "{v}");
+    let params = dir.join("motion.json");
+    std::fs::write(&params, v.to_string()).unwrap();
+    let out = localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "likelihood-field",
+            "--particles",
+            "300",
+            "--motion-params",
+            params.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json_of(&out);
+    assert_eq!(r["alphas"], v["alphas"]);
+    assert_eq!(r["odometry_scale_removed"], v["scale"]);
+    assert_eq!(r["divergences"], 0, "{r}");
+    // A file that is not a motion model is refused with its name.
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, r#"{"alphas": [1, 2]}"#).unwrap();
+    let out = localize(
+        &map,
+        &log,
+        &["--model", "amcl", "--motion-params", bad.to_str().unwrap()],
+    );
+    assert_bad_input(&out, "bad.json");
+}

@@ -46,6 +46,7 @@ mod exponent;
 mod filter;
 mod free_space;
 mod motion;
+pub mod motion_learn;
 pub mod nav2;
 mod refine;
 pub mod replay;

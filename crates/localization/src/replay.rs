@@ -121,6 +121,28 @@ pub fn replay_odometry(
     (out, OdometrySource::Derived)
 }
 
+/// The odometry with a learned systematic scale taken out: each step's translation divided by
+/// `scale.0`, its rotations by `scale.1`, re-integrated from the first pose (what a filter with
+/// [`learn_motion`](crate::motion_learn::learn_motion)'s alphas should see).
+pub fn unscale_odometry(odometry: &[Pose2], scale: (f64, f64)) -> Vec<Pose2> {
+    let mut out = Vec::with_capacity(odometry.len());
+    let Some(first) = odometry.first() else {
+        return out;
+    };
+    out.push(*first);
+    for w in odometry.windows(2) {
+        let u = OdometryDelta::between(&w[0], &w[1]);
+        let corrected = OdometryDelta {
+            rot1: u.rot1 / scale.1,
+            trans: u.trans / scale.0,
+            rot2: u.rot2 / scale.1,
+        };
+        let prev = out[out.len() - 1];
+        out.push(corrected.apply(&prev));
+    }
+    out
+}
+
 /// [`replay_odometry`] over a log's records (their corrected poses and raw odometry).
 pub fn replay_log_odometry(
     records: &[LoggedScan],
@@ -320,6 +342,32 @@ mod tests {
         );
         for bad in ["nan", "11", "x", ""] {
             assert!(bad.parse::<LaserOffset>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn unscaling_takes_a_drift_out() {
+        let truth: Vec<Pose2> = (0..40)
+            .map(|i| {
+                let a = 0.1 * i as f64;
+                Pose2::new(2.0 * a.sin(), 2.0 * (1.0 - a.cos()), a)
+            })
+            .collect();
+        let quiet = OdometryMotionModel {
+            alpha1: 0.0,
+            alpha2: 0.0,
+            alpha3: 0.0,
+            alpha4: 0.0,
+            ..OdometryMotionModel::default()
+        };
+        let drift = OdometryNoise {
+            noise: quiet,
+            drift: (1.05, 0.9),
+        };
+        let (odometry, _) = replay_odometry(&truth, None, &drift, 1);
+        let back = unscale_odometry(&odometry, drift.drift);
+        for (b, t) in back.iter().zip(&truth) {
+            assert!(b.distance(t) < 1e-9 && wrap_angle(b.theta - t.theta).abs() < 1e-9);
         }
     }
 

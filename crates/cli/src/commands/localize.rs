@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use sensor_models::localization::nav2::{Nav2Amcl, nav2_beams, read_nav2_params};
 use sensor_models::localization::replay::{
-    LaserOffset, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry,
+    LaserOffset, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry, unscale_odometry,
 };
 use sensor_models::localization::spec::defaults;
 use sensor_models::localization::{
@@ -21,7 +21,7 @@ use crate::args::JsonOutput;
 use crate::commands::filter_model::ModelArgs;
 use crate::commands::localize_output::{RunFacts, report, write_log, write_trajectory};
 use crate::commands::localize_settings::{
-    AnnealEnd, Init, filter_config, odometry_noise_of, parse_init,
+    AnnealEnd, Init, filter_config, motion_params_of, odometry_noise_of, parse_init,
 };
 use crate::commands::shared::{ScanSubset, log_records_noted};
 use crate::error::CliError;
@@ -99,8 +99,13 @@ pub struct LocalizeArgs {
     #[arg(long)]
     pub(super) max_beams: Option<NonZeroUsize>,
     /// The filter's odometry noise alpha1..alpha4 (nav2's, default 0.2 each).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "motion_params")]
     pub(super) alphas: Option<String>,
+    /// The motion model learned by `motion learn --json`: its `alphas` become the filter's, and
+    /// its `scale` (translation, rotation) is taken out of the odometry before the filter sees
+    /// it.
+    #[arg(long)]
+    pub(super) motion_params: Option<PathBuf>,
     /// The noise added to the odometry derived from the logged poses (Table 5.6's alpha1..4).
     #[arg(
         long,
@@ -192,6 +197,10 @@ fn replay_of(args: &LocalizeArgs, notes: &mut Vec<String>) -> Result<Replay, Cli
         });
     }
     let (odometry, source) = replay_log_odometry(&records, &noise, args.seed.wrapping_add(1));
+    let odometry = match motion_params_of(args)? {
+        Some((_, scale)) => unscale_odometry(&odometry, scale),
+        None => odometry,
+    };
     notes.push(match source {
         OdometrySource::Logged => format!(
             "sensor-models: {name}: the log's own odometry is used (it differs from the corrected poses)"
@@ -490,6 +499,11 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         laser_offset: replay.laser_offset,
         offset_estimate: replay.offset_estimate,
         beams_per_scan: beams.len(),
+        alphas: {
+            let m = config.motion;
+            [m.alpha1, m.alpha2, m.alpha3, m.alpha4]
+        },
+        motion_scale: motion_params_of(args)?.map(|(_, scale)| scale),
         global,
         json: args.output.json,
     };

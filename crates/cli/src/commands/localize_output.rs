@@ -101,6 +101,10 @@ pub(super) struct RunFacts {
     pub(super) offset_estimate: Option<(f64, f64)>,
     /// Beams scored of each scan (nav2's max_beams rule).
     pub(super) beams_per_scan: usize,
+    /// The filter's alpha1..alpha4.
+    pub(super) alphas: [f64; 4],
+    /// The odometry scale taken out (`--motion-params`), translation and rotation.
+    pub(super) motion_scale: Option<(f64, f64)>,
     pub(super) global: bool,
     pub(super) json: bool,
 }
@@ -114,6 +118,8 @@ pub(super) fn report(facts: &RunFacts, runs: &[Vec<UpdateRecord>]) {
         laser_offset,
         offset_estimate,
         beams_per_scan,
+        alphas,
+        motion_scale,
         global,
         json: as_json,
     } = *facts;
@@ -125,6 +131,8 @@ pub(super) fn report(facts: &RunFacts, runs: &[Vec<UpdateRecord>]) {
         "method": method,
         "updates": s.updates,
         "beams_per_scan": beams_per_scan,
+        "alphas": alphas,
+        "odometry_scale_removed": motion_scale.map(|(t, r)| [t, r]),
         "position_rmse_m": s.position_rmse_m,
         "position_median_m": s.position_median_m,
         "heading_rmse_deg": s.heading_rmse_deg,

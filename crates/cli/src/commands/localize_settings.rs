@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use sensor_models::localization::motion_learn::MotionFit;
 use sensor_models::localization::nav2::Nav2Amcl;
 use sensor_models::localization::replay::OdometryNoise;
 use sensor_models::localization::{
@@ -140,10 +141,36 @@ fn alphas_model(
     Ok(m)
 }
 
+/// A learned motion model: the alphas, and the odometry's (translation, rotation) scale.
+pub(super) type MotionParams = (OdometryMotionModel, (f64, f64));
+
+/// `--motion-params`: the learned alphas and scale, when given.
+pub(super) fn motion_params_of(args: &LocalizeArgs) -> Result<Option<MotionParams>, CliError> {
+    let Some(path) = &args.motion_params else {
+        return Ok(None);
+    };
+    let body = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+    let value: serde_json::Value = serde_json::from_str(&body).map_err(|e| CliError::Json {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    let parsed = MotionFit::from_json(&value).map_err(|e| CliError::Argument {
+        flag: path.display().to_string(),
+        message: crate::error::one_line(&e),
+    })?;
+    Ok(Some(parsed))
+}
+
 /// `--odometry-noise` and `--odometry-drift`.
 pub(super) fn odometry_noise_of(args: &LocalizeArgs) -> Result<OdometryNoise, CliError> {
-    let n = numbers("--odometry-noise", &args.odometry_noise, 4)?;
-    let d = numbers("--odometry-drift", &args.odometry_drift, 2)?;
+    noise_from_text(&args.odometry_noise, &args.odometry_drift)
+}
+
+/// The noise of derived odometry from the texts of `--odometry-noise` (four alphas) and
+/// `--odometry-drift` (two positive scales).
+pub(super) fn noise_from_text(noise: &str, drift: &str) -> Result<OdometryNoise, CliError> {
+    let n = numbers("--odometry-noise", noise, 4)?;
+    let d = numbers("--odometry-drift", drift, 2)?;
     let noise = alphas_model("--odometry-noise", &n, OdometryMotionModel::default())?;
     if !(d[0] > 0.0 && d[1] > 0.0) {
         return Err(CliError::Argument {
@@ -165,9 +192,14 @@ pub(super) fn filter_config(
 ) -> Result<(FilterConfig, f64), CliError> {
     let nav2_motion = nav2.map(|n| n.filter.motion);
     let base = nav2_motion.unwrap_or_default();
-    let motion = match &args.alphas {
-        Some(text) => alphas_model("--alphas", &numbers("--alphas", text, 4)?, base)?,
-        None => base,
+    let motion = match (&args.alphas, motion_params_of(args)?) {
+        (Some(text), _) => alphas_model("--alphas", &numbers("--alphas", text, 4)?, base)?,
+        (None, Some((learned, _))) => OdometryMotionModel {
+            kind: base.kind,
+            alpha5: base.alpha5,
+            ..learned
+        },
+        (None, None) => base,
     };
     let exponent = likelihood_exponent_of(&args.likelihood_exponent)?;
     let mut config = nav2

@@ -12,6 +12,7 @@ pub mod localize;
 mod localize_output;
 mod localize_settings;
 pub mod map;
+pub mod motion;
 pub mod raycast;
 pub mod serve;
 pub mod shared;
