@@ -399,7 +399,7 @@ impl ModelSpec {
     /// # Errors
     /// A bad setting, or a model or caster that cannot be built on the map (a lookup table over
     /// the memory budget).
-    pub fn build<'g>(&self, grid: &'g OccupancyGrid) -> Result<FilterModel<'g>, LocalizationError> {
+    pub fn build(&self, grid: &OccupancyGrid) -> Result<FilterModel<'static>, LocalizationError> {
         self.build_inner(grid, None)
     }
 
@@ -408,11 +408,11 @@ impl ModelSpec {
     ///
     /// # Errors
     /// As [`ModelSpec::build`].
-    pub fn build_with_caster<'g>(
+    pub fn build_with_caster<'c>(
         &self,
-        grid: &'g OccupancyGrid,
-        caster: Box<dyn RangeCaster + 'g>,
-    ) -> Result<FilterModel<'g>, LocalizationError> {
+        grid: &OccupancyGrid,
+        caster: Box<dyn RangeCaster + 'c>,
+    ) -> Result<FilterModel<'c>, LocalizationError> {
         self.build_inner(grid, Some(caster))
     }
 
@@ -421,11 +421,11 @@ impl ModelSpec {
         CasterOptions::default().with_unknown(self.ray_unknown)
     }
 
-    fn build_inner<'g>(
+    fn build_inner<'c>(
         &self,
-        grid: &'g OccupancyGrid,
-        caster: Option<Box<dyn RangeCaster + 'g>>,
-    ) -> Result<FilterModel<'g>, LocalizationError> {
+        grid: &OccupancyGrid,
+        caster: Option<Box<dyn RangeCaster + 'c>>,
+    ) -> Result<FilterModel<'c>, LocalizationError> {
         self.validate()?;
         let scorer = match self.model {
             ModelKind::Beam => {

@@ -25,6 +25,7 @@ mod maps;
 mod models;
 mod motion;
 mod range_libc;
+mod spec;
 mod weights;
 
 use pyo3::prelude::*;
@@ -49,6 +50,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(weights::low_variance_resample, m)?)?;
     m.add_class::<motion::OdometryMotionModel>()?;
     m.add_class::<localization::ParticleFilter>()?;
+    m.add_class::<spec::FilterModel>()?;
     m.add_function(wrap_pyfunction!(exponent::likelihood_exponent, m)?)?;
     m.add_function(wrap_pyfunction!(localization::rotation_centre, m)?)?;
     let compat = PyModule::new(m.py(), "range_libc")?;

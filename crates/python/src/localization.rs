@@ -23,6 +23,7 @@ use crate::arrays::value_error;
 use crate::casters::Caster;
 use crate::maps::Map;
 use crate::models::{BeamModel, LikelihoodField, beams_of, scan_of};
+use crate::spec::FilterModel;
 
 /// The filter's settings from keyword arguments: each one not given is the library's default
 /// (`FilterConfig::default()`, nav2's values).
@@ -87,7 +88,9 @@ pub(crate) fn with_scan_model<'py, R>(
     call: &str,
     f: impl FnOnce(&dyn ScanModel, f64) -> PyResult<R>,
 ) -> PyResult<R> {
-    if let Ok(field) = model.extract::<PyRef<'py, LikelihoodField>>() {
+    if let Ok(spec_model) = model.extract::<PyRef<'py, FilterModel>>() {
+        f(spec_model.inner().scan_model(), spec_model.max_range())
+    } else if let Ok(field) = model.extract::<PyRef<'py, LikelihoodField>>() {
         f(field.inner(), field.max_range())
     } else if let Ok(field) = model.extract::<PyRef<'py, AmclLikelihoodField>>() {
         f(field.inner(), field.max_range())
@@ -104,7 +107,7 @@ pub(crate) fn with_scan_model<'py, R>(
         f(&scorer, beam.inner().params().max_range)
     } else {
         Err(PyTypeError::new_err(
-            "model must be a sensor_models.LikelihoodField, AmclLikelihoodField or BeamModel",
+            "model must be a sensor_models.FilterModel, LikelihoodField, AmclLikelihoodField or BeamModel",
         ))
     }
 }
@@ -211,7 +214,7 @@ impl ParticleFilter {
     }
 
     /// One step: the odometry pose (x, y, theta) and the scan taken there (`ranges` (B,)
-    /// float32 at `angle_min + k * angle_increment`), scored by `model` (a `LikelihoodField`,
+    /// float32 at `angle_min + k * angle_increment`), scored by `model` (a `FilterModel` built from a spec, a `LikelihoodField`,
     /// an `AmclLikelihoodField`, or a `BeamModel` with its `caster`) on `beams` (default all).
     /// `beam_skip`: nav2's beam skipping, for an `AmclLikelihoodField` with
     /// `aggregation="product"` (nav2's thresholds). `sensor_pose`: where the sensor sits on the
@@ -240,7 +243,26 @@ impl ParticleFilter {
             ));
         }
         let filter = &mut self.filter;
-        let report = if beam_skip {
+        let report = if let Ok(spec_model) = model.extract::<PyRef<'py, FilterModel>>() {
+            if beam_skip {
+                return Err(PyValueError::new_err(
+                    "a FilterModel's beam skipping is its spec's: {\"model\": \"amcl-prob\", \"beam_skip\": {...}}",
+                ));
+            }
+            let scan = mounted(
+                scan_of(
+                    &ranges,
+                    angle_min,
+                    angle_increment,
+                    spec_model.max_range(),
+                    0.0,
+                )?,
+                mount,
+            )?;
+            let beams = beams_of(beams, scan.geometry().beam_count())?;
+            let built = spec_model.inner();
+            py.detach(|| filter.update_with(&odom, &scan, &beams, built))
+        } else if beam_skip {
             let field = model.extract::<PyRef<'py, AmclLikelihoodField>>()?;
             let amcl = field.inner();
             if amcl.aggregation() != AmclAggregation::Product {

@@ -301,6 +301,41 @@ def test_the_particle_filter_tracks_the_office_drive(kind):
     assert pf.poses().shape == (500, 3) and pf.log_weights().shape == (500,)
 
 
+@pytest.mark.parametrize("spec", [
+    {"model": "likelihood-field", "max_range": 30.0},
+    {"model": "amcl-prob", "max_range": 30.0, "beam_skip": {"distance": 0.5, "threshold": 0.3, "error_threshold": 0.9}},
+    '{"model": "beam", "max_range": 30.0, "caster": "pcddt"}',
+])
+def test_a_model_from_a_spec_tracks_the_office_drive(spec):
+    m = sm.office()
+    path = corridor_drive()
+    scans = simulated_scans(m, path)
+    model = sm.FilterModel(m, spec)
+    assert model.model == (json.loads(spec) if isinstance(spec, str) else spec)["model"]
+    # Every default is written out: nav2's field parameters, the pruned CDDT, rays stopped at unknown cells.
+    full = json.loads(model.spec)
+    assert full["field"] == {"z_hit": 0.5, "z_rand": 0.5, "sigma_hit": 0.2}
+    assert full["caster"] == "pcddt" and full["ray_unknown"] == "occupied"
+    pf = sm.ParticleFilter.gaussian(tuple(path[0]), np.diag([0.01, 0.01, 0.003]), seed=2, particles=500)
+    errors = tracking_errors(pf, path, scans, model)
+    assert len(errors) >= 40
+    assert np.sqrt(np.mean(np.square(errors))) < 0.15, errors
+    scores = model.score(scans[0], -np.pi / 2, np.pi / 180, np.array([path[0], path[0] + [1.0, 0.0, 0.0]]))
+    assert scores.shape == (2,) and scores[0] > scores[1]
+
+
+def test_a_bad_spec_is_refused_with_its_field():
+    m = sm.office()
+    for bad, word in [
+        ({"model": "amcl-cube", "max_range": 10.0}, "amcl-cube"),
+        ({"model": "beam"}, "max_range"),
+        ({"model": "beam", "max_range": 10.0, "colour": 1}, "colour"),
+        ({"model": "likelihood-field", "max_range": 10.0, "beam_skip": {"distance": 0.5, "threshold": 0.3, "error_threshold": 0.9}}, "beam_skip"),
+    ]:
+        with pytest.raises(ValueError, match=word):
+            sm.FilterModel(m, bad)
+
+
 def test_global_localization_from_python_finds_the_robot():
     m = sm.office()
     path = corridor_drive()

@@ -119,10 +119,10 @@ class AmclLikelihoodField:
         self,
         map: Map,
         max_range: float,
-        z_hit: float = ...,
-        z_rand: float = ...,
-        sigma_hit: float = ...,
-        max_dist: float = ...,
+        z_hit: Optional[float] = ...,
+        z_rand: Optional[float] = ...,
+        sigma_hit: Optional[float] = ...,
+        max_dist: Optional[float] = ...,
         aggregation: str = ...,
     ) -> None: ...
     @property
@@ -252,6 +252,23 @@ class OdometryMotionModel:
         odometry_to: Tuple[float, float, float],
     ) -> npt.NDArray[np.float64]: ...
 
+class FilterModel:
+    def __init__(self, map: Map, spec: Union[dict, str]) -> None: ...
+    @property
+    def model(self) -> str: ...
+    @property
+    def spec(self) -> str: ...
+    @property
+    def beam_skipping(self) -> bool: ...
+    def score(
+        self,
+        ranges: npt.NDArray[np.float32],
+        angle_min: float,
+        angle_increment: float,
+        poses: npt.NDArray[np.float64],
+        beams: Optional[Sequence[int]] = ...,
+    ) -> npt.NDArray[np.float64]: ...
+
 class ParticleFilter:
     @staticmethod
     def gaussian(
@@ -259,14 +276,14 @@ class ParticleFilter:
         covariance: npt.NDArray[np.float64],
         seed: int = ...,
         particles: Optional[int] = ...,
-        min_particles: int = ...,
-        max_particles: int = ...,
-        alphas: Tuple[float, float, float, float] = ...,
-        update_min_d: float = ...,
-        update_min_a: float = ...,
-        recovery_alphas: Tuple[float, float] = ...,
+        min_particles: Optional[int] = ...,
+        max_particles: Optional[int] = ...,
+        alphas: Optional[Tuple[float, float, float, float]] = ...,
+        update_min_d: Optional[float] = ...,
+        update_min_a: Optional[float] = ...,
+        recovery_alphas: Optional[Tuple[float, float]] = ...,
         anneal_ess: Optional[float] = ...,
-        likelihood_exponent: float = ...,
+        likelihood_exponent: Optional[float] = ...,
         refine: Optional[Tuple[float, int, float]] = ...,
     ) -> "ParticleFilter": ...
     @staticmethod
@@ -274,14 +291,14 @@ class ParticleFilter:
         map: Map,
         seed: int = ...,
         particles: Optional[int] = ...,
-        min_particles: int = ...,
-        max_particles: int = ...,
-        alphas: Tuple[float, float, float, float] = ...,
-        update_min_d: float = ...,
-        update_min_a: float = ...,
-        recovery_alphas: Tuple[float, float] = ...,
+        min_particles: Optional[int] = ...,
+        max_particles: Optional[int] = ...,
+        alphas: Optional[Tuple[float, float, float, float]] = ...,
+        update_min_d: Optional[float] = ...,
+        update_min_a: Optional[float] = ...,
+        recovery_alphas: Optional[Tuple[float, float]] = ...,
         anneal_ess: Optional[float] = ...,
-        likelihood_exponent: float = ...,
+        likelihood_exponent: Optional[float] = ...,
         refine: Optional[Tuple[float, int, float]] = ...,
     ) -> "ParticleFilter": ...
     def update(
@@ -290,7 +307,7 @@ class ParticleFilter:
         ranges: npt.NDArray[np.float32],
         angle_min: float,
         angle_increment: float,
-        model: Union[LikelihoodField, AmclLikelihoodField, BeamModel],
+        model: Union[FilterModel, LikelihoodField, AmclLikelihoodField, BeamModel],
         caster: Optional[Caster] = ...,
         beams: Optional[Sequence[int]] = ...,
         beam_skip: bool = ...,
