@@ -698,3 +698,47 @@ fn motion_learn_feeds_localize() {
     );
     assert_bad_input(&out, "bad.json");
 }
+
+/// `--motion-noise learn`: the filter's alphas learned from the log without its corrected
+/// poses, two rounds reported, the last one run; refused beside `--alphas`.
+#[test]
+fn localize_learns_its_motion_noise_without_ground_truth() {
+    let (_dir, log, map) = setup("motion_noise_learn");
+    let out = localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "likelihood-field",
+            "--particles",
+            "300",
+            "--motion-noise",
+            "learn",
+            "--json",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json_of(&out);
+    let rounds = r["motion_noise_learned"].as_array().unwrap();
+    assert_eq!(rounds.len(), 2);
+    assert_eq!(r["alphas"], rounds[1]["alphas"]);
+    assert_eq!(r["odometry_scale_removed"], rounds[1]["scale"]);
+    assert_eq!(r["divergences"], 0, "{r}");
+    let out = localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "amcl",
+            "--motion-noise",
+            "learn",
+            "--alphas",
+            "0.1,0.1,0.1,0.1",
+        ],
+    );
+    assert_bad_input(&out, "--alphas");
+}

@@ -38,9 +38,13 @@
 use sensor_models_core::{InvalidValue, Pose2, wrap_angle};
 
 use crate::error::LocalizationError;
+use crate::filter::ParticleFilter;
 use crate::motion::{OdometryDelta, OdometryMotionModel};
+use crate::replay::{LogRun, unscale_odometry};
+use crate::spec::FilterModel;
 
-/// Steps shorter than this (metres, on either side) are scored by their whole turn.
+/// Steps shorter than this (metres, on either side) are scored by their whole turn, by
+/// default.
 const SHORT_STEP: f64 = 0.05;
 
 /// Settings of [`learn_motion`].
@@ -52,6 +56,10 @@ pub struct MotionLearnOptions {
     pub max_iterations: usize,
     /// Stop once the simplex's objective values agree within this (nats).
     pub tolerance: f64,
+    /// Steps shorter than this (metres, on either side) are scored by their whole turn: their
+    /// direction of travel is not known well enough to split the turn into rot1 and rot2 (5 cm
+    /// against true poses; against a filter's estimates, a few times the estimate's error).
+    pub short_step: f64,
 }
 
 impl Default for MotionLearnOptions {
@@ -60,6 +68,7 @@ impl Default for MotionLearnOptions {
             learn_scale: true,
             max_iterations: 4000,
             tolerance: 1e-9,
+            short_step: SHORT_STEP,
         }
     }
 }
@@ -306,7 +315,8 @@ pub fn learn_motion(
         .map(|(t, o)| {
             let truth = OdometryDelta::between(&t[0], &t[1]);
             let odometry = unfolded(OdometryDelta::between(&o[0], &o[1]), &truth);
-            let short = truth.trans < SHORT_STEP || odometry.trans.abs() < SHORT_STEP;
+            let short =
+                truth.trans < options.short_step || odometry.trans.abs() < options.short_step;
             Step {
                 truth,
                 odometry,
@@ -360,6 +370,86 @@ pub fn learn_motion(
         steps: steps.len(),
         log_likelihood_per_step: -value / steps.len() as f64,
     })
+}
+
+/// How [`learn_motion_from_filter`] learns the motion model from a log without its true poses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SelfTuning {
+    /// The motion model of the first round (alphas 0.05: wide enough to keep sparse logs, whose
+    /// steps are metres long, without a prior on the robot).
+    pub start: OdometryMotionModel,
+    /// Rounds of filter-then-fit.
+    pub rounds: usize,
+    /// Learn the odometry's scale too.
+    pub learn_scale: bool,
+    /// Steps shorter than this are scored by their whole turn ([`MotionLearnOptions`]): the
+    /// estimates' position error (several centimetres) makes a short step's direction noise.
+    pub short_step: f64,
+}
+
+impl Default for SelfTuning {
+    fn default() -> Self {
+        Self {
+            start: OdometryMotionModel {
+                alpha1: 0.05,
+                alpha2: 0.05,
+                alpha3: 0.05,
+                alpha4: 0.05,
+                ..OdometryMotionModel::default()
+            },
+            rounds: 2,
+            learn_scale: true,
+            short_step: 1.0,
+        }
+    }
+}
+
+/// The motion model learned from a log's scans and odometry alone, its true poses unused: each
+/// round runs the filter with the motion model so far and fits [`learn_motion`] to the
+/// odometry against the filter's own estimates at its updates (the steps between updates);
+/// the next round sees the odometry with the learned scale taken out. The estimates' own
+/// errors enter the fit, so the alphas come out wider than the odometry's true noise: by the
+/// noise of the estimate over a step, which is the uncertainty the filter has to bridge.
+/// Returns each round's fit (the last is the one to use).
+///
+/// # Errors
+/// A filter that cannot be made with a round's motion model, or a round with too few updates
+/// to fit.
+pub fn learn_motion_from_filter(
+    log: &LogRun<'_>,
+    model: &FilterModel<'_>,
+    make_filter: &dyn Fn(OdometryMotionModel) -> Result<ParticleFilter, InvalidValue>,
+    settings: &SelfTuning,
+) -> Result<Vec<MotionFit>, LocalizationError> {
+    let mut motion = settings.start;
+    let mut scale = (1.0, 1.0);
+    let mut fits = Vec::with_capacity(settings.rounds);
+    let options = MotionLearnOptions {
+        learn_scale: settings.learn_scale,
+        short_step: settings.short_step,
+        ..MotionLearnOptions::default()
+    };
+    for _ in 0..settings.rounds.max(1) {
+        let odometry = unscale_odometry(log.odometry, scale);
+        let round = LogRun {
+            odometry: &odometry,
+            ..*log
+        };
+        let mut filter = make_filter(motion)
+            .map_err(|source| LocalizationError::invalid("self-tuned motion", source))?;
+        let steps = round.run(&mut filter, model, &mut |_, _, _| {});
+        let estimates: Vec<Pose2> = steps.iter().map(|s| s.estimate).collect();
+        let seen: Vec<Pose2> = steps.iter().map(|s| log.odometry[s.index]).collect();
+        let fit = learn_motion(&estimates, &seen, &options)?;
+        motion = OdometryMotionModel {
+            kind: motion.kind,
+            alpha5: motion.alpha5,
+            ..fit.motion
+        };
+        scale = fit.scale;
+        fits.push(fit);
+    }
+    Ok(fits)
 }
 
 #[cfg(test)]

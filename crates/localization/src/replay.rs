@@ -278,6 +278,58 @@ pub fn mount_laser(
     })
 }
 
+/// A log to run a filter over: its records (scans and true poses), the odometry the filter sees
+/// (one pose per record) and the beams it scores.
+#[derive(Clone, Copy, Debug)]
+pub struct LogRun<'a> {
+    /// The records.
+    pub records: &'a [LoggedScan],
+    /// The odometry, one pose per record.
+    pub odometry: &'a [Pose2],
+    /// The beams scored of each scan.
+    pub beams: &'a [usize],
+}
+
+impl LogRun<'_> {
+    /// Runs `filter` over the log with `model`: a record per sensor update. `on_scan(i,
+    /// filter, report)` is called after every scan (progress bars, pictures).
+    ///
+    /// # Panics
+    /// If the odometry does not have one pose per record.
+    pub fn run(
+        &self,
+        filter: &mut ParticleFilter,
+        model: &crate::FilterModel<'_>,
+        on_scan: &mut dyn FnMut(usize, &ParticleFilter, &UpdateReport),
+    ) -> Vec<UpdateRecord> {
+        assert_eq!(
+            self.records.len(),
+            self.odometry.len(),
+            "one odometry pose per record"
+        );
+        let mut steps = Vec::new();
+        let mut travelled = 0.0;
+        for (i, (r, odom)) in self.records.iter().zip(self.odometry).enumerate() {
+            if i > 0 {
+                travelled += r.pose.distance(&self.records[i - 1].pose);
+            }
+            let report = filter.update_with(odom, &r.scan, self.beams, model);
+            on_scan(i, filter, &report);
+            if report.updated {
+                steps.push(UpdateRecord::new(
+                    i,
+                    r.timestamp,
+                    filter,
+                    &report,
+                    r.pose,
+                    travelled,
+                ));
+            }
+        }
+        steps
+    }
+}
+
 /// One sensor update of a run, as every front-end reports it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct UpdateRecord {

@@ -6,13 +6,15 @@ use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use sensor_models::localization::motion_learn::{SelfTuning, learn_motion_from_filter};
 use sensor_models::localization::nav2::{Nav2Amcl, nav2_beams, read_nav2_params};
 use sensor_models::localization::replay::{
-    LaserOffset, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry, unscale_odometry,
+    LaserOffset, LogRun, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry,
+    unscale_odometry,
 };
 use sensor_models::localization::spec::defaults;
 use sensor_models::localization::{
-    FilterConfig, FilterModel, FreeSpace, ModelKind, ModelSpec, ParticleFilter,
+    FilterConfig, FilterModel, FreeSpace, ModelKind, ModelSpec, OdometryMotionModel, ParticleFilter,
 };
 use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map};
 use sensor_models::raycast::LoggedScan;
@@ -106,6 +108,12 @@ pub struct LocalizeArgs {
     /// it.
     #[arg(long)]
     pub(super) motion_params: Option<PathBuf>,
+    /// `learn`: the filter's odometry noise (and the odometry's scale) learned from the log's
+    /// scans and odometry alone, the corrected poses unused (`localization::motion_learn::
+    /// learn_motion_from_filter`: rounds of filter-then-fit from alphas 0.05); the runs then use
+    /// it.
+    #[arg(long, value_enum, conflicts_with_all = ["alphas", "motion_params"])]
+    pub(super) motion_noise: Option<MotionNoise>,
     /// The noise added to the odometry derived from the logged poses (Table 5.6's alpha1..4).
     #[arg(
         long,
@@ -304,32 +312,22 @@ impl Run<'_> {
         mut filter: ParticleFilter,
         bar: &ProgressBar,
     ) -> (Vec<UpdateRecord>, Vec<Vec<Pose2>>) {
-        let records = &self.replay.records;
-        let mut steps = Vec::new();
-        let mut clouds = Vec::new();
-        let mut travelled = 0.0;
-        for (i, (r, odom)) in records.iter().zip(&self.replay.odometry).enumerate() {
-            if i > 0 {
-                travelled += r.pose.distance(&records[i - 1].pose);
-            }
-            let report = filter.update_with(odom, &r.scan, self.beams, self.model);
+        let log = LogRun {
+            records: &self.replay.records,
+            odometry: &self.replay.odometry,
+            beams: self.beams,
+        };
+        let mut clouds: Vec<Vec<Pose2>> = Vec::new();
+        let steps = log.run(&mut filter, self.model, &mut |i, filter, report| {
             bar.inc(1);
-            if !report.updated {
-                continue;
-            }
-            if clouds.len() < self.snapshots.len() && i >= self.snapshots[clouds.len()] {
+            if report.updated
+                && clouds.len() < self.snapshots.len()
+                && i >= self.snapshots[clouds.len()]
+            {
                 let stride = filter.poses().len().div_ceil(400).max(1);
                 clouds.push(filter.poses().iter().step_by(stride).copied().collect());
             }
-            steps.push(UpdateRecord::new(
-                i,
-                r.timestamp,
-                &filter,
-                &report,
-                r.pose,
-                travelled,
-            ));
-        }
+        });
         (steps, clouds)
     }
 }
@@ -377,6 +375,13 @@ fn progress_bar(show: bool, len: usize, model: ModelKind, run: usize) -> Progres
     }
     b.set_message(format!("localize {} run {}", model.name(), run + 1));
     b
+}
+
+/// `--motion-noise`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(super) enum MotionNoise {
+    /// Learned from the log without its corrected poses.
+    Learn,
 }
 
 /// What every run starts from.
@@ -476,6 +481,43 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         FreeSpace::empty()
     };
 
+    // Learned without the corrected poses: the filter's motion model and the odometry's scale.
+    let (config, replay, tuned) = match args.motion_noise {
+        Some(MotionNoise::Learn) => {
+            let log = LogRun {
+                records: &replay.records,
+                odometry: &replay.odometry,
+                beams: &beams,
+            };
+            let first = replay.records[0].pose;
+            let make = |motion| {
+                initial_filter(&init, config.with_motion(motion), first, &free, args.seed).map_err(
+                    |e| {
+                        sensor_models::core::InvalidValue::new(
+                            "motion",
+                            "learned",
+                            crate::error::one_line(&e),
+                        )
+                    },
+                )
+            };
+            let fits =
+                learn_motion_from_filter(&log, &filter_model, &make, &SelfTuning::default())?;
+            let last = fits[fits.len() - 1];
+            let motion = OdometryMotionModel {
+                kind: config.motion.kind,
+                alpha5: config.motion.alpha5,
+                ..last.motion
+            };
+            let odometry = unscale_odometry(&replay.odometry, last.scale);
+            (
+                config.with_motion(motion),
+                Replay { odometry, ..replay },
+                fits,
+            )
+        }
+        None => (config, replay, Vec::new()),
+    };
     let setup = RunSetup {
         init: &init,
         config,
@@ -503,7 +545,11 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             let m = config.motion;
             [m.alpha1, m.alpha2, m.alpha3, m.alpha4]
         },
-        motion_scale: motion_params_of(args)?.map(|(_, scale)| scale),
+        motion_scale: match tuned.last() {
+            Some(fit) => Some(fit.scale),
+            None => motion_params_of(args)?.map(|(_, scale)| scale),
+        },
+        learned_rounds: &tuned,
         global,
         json: args.output.json,
     };

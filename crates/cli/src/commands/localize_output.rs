@@ -7,6 +7,7 @@ use std::path::Path;
 use serde_json::json;
 
 use sensor_models::localization::ModelKind;
+use sensor_models::localization::motion_learn::MotionFit;
 use sensor_models::localization::replay::UpdateRecord;
 use sensor_models::localization::summary::{RunSummary, converged_at, median};
 use sensor_models::maps::Pose2;
@@ -91,7 +92,7 @@ pub(super) fn write_trajectory(
 }
 
 /// What a `localize` run was, for its report.
-pub(super) struct RunFacts {
+pub(super) struct RunFacts<'a> {
     pub(super) model: ModelKind,
     /// The beam model's caster.
     pub(super) method: Option<&'static str>,
@@ -105,12 +106,14 @@ pub(super) struct RunFacts {
     pub(super) alphas: [f64; 4],
     /// The odometry scale taken out (`--motion-params`), translation and rotation.
     pub(super) motion_scale: Option<(f64, f64)>,
+    /// `--motion-noise learn`'s rounds.
+    pub(super) learned_rounds: &'a [MotionFit],
     pub(super) global: bool,
     pub(super) json: bool,
 }
 
 /// The report on stdout: one JSON object with `--json`, else three lines.
-pub(super) fn report(facts: &RunFacts, runs: &[Vec<UpdateRecord>]) {
+pub(super) fn report(facts: &RunFacts<'_>, runs: &[Vec<UpdateRecord>]) {
     let RunFacts {
         model,
         method,
@@ -120,6 +123,7 @@ pub(super) fn report(facts: &RunFacts, runs: &[Vec<UpdateRecord>]) {
         beams_per_scan,
         alphas,
         motion_scale,
+        learned_rounds,
         global,
         json: as_json,
     } = *facts;
@@ -133,6 +137,8 @@ pub(super) fn report(facts: &RunFacts, runs: &[Vec<UpdateRecord>]) {
         "beams_per_scan": beams_per_scan,
         "alphas": alphas,
         "odometry_scale_removed": motion_scale.map(|(t, r)| [t, r]),
+        "motion_noise_learned": (!learned_rounds.is_empty())
+            .then(|| learned_rounds.iter().map(MotionFit::to_json).collect::<Vec<_>>()),
         "position_rmse_m": s.position_rmse_m,
         "position_median_m": s.position_median_m,
         "heading_rmse_deg": s.heading_rmse_deg,

@@ -1,0 +1,114 @@
+//! The motion model learned without ground truth: a drive through the built-in office, scans
+//! sampled from the beam model at the true poses, odometry made from them with known noise and
+//! drift; `learn_motion_from_filter` sees only the scans and the odometry.
+
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use sensor_models_beam::{BeamModel, BeamParams};
+use sensor_models_core::{BeamSelection, Pose2, ScanGeometry, ScanLayout};
+use sensor_models_localization::motion_learn::{SelfTuning, learn_motion_from_filter};
+use sensor_models_localization::replay::{
+    LogRun, OdometryNoise, replay_odometry, unscale_odometry,
+};
+use sensor_models_localization::summary::RunSummary;
+use sensor_models_localization::{
+    FilterConfig, ModelKind, ModelSpec, OdometryDelta, ParticleFilter,
+};
+use sensor_models_maps::office;
+use sensor_models_raycast::{CasterOptions, ExactCaster, LoggedScan};
+
+/// Laps of the corridor: east, a half turn on the spot, west, a half turn, 0.2 m steps.
+fn laps() -> Vec<Pose2> {
+    let mut path = vec![Pose2::new(2.0, 7.0, 0.0)];
+    for lap in 0..6 {
+        let heading = if lap % 2 == 0 {
+            0.0
+        } else {
+            std::f64::consts::PI
+        };
+        for _ in 0..60 {
+            let p = path[path.len() - 1];
+            path.push(
+                OdometryDelta {
+                    rot1: 0.0,
+                    trans: 0.2,
+                    rot2: 0.0,
+                }
+                .apply(&Pose2::new(p.x, p.y, heading)),
+            );
+        }
+        for k in 1..=6 {
+            let p = path[path.len() - 1];
+            path.push(Pose2::new(
+                p.x,
+                p.y,
+                heading + k as f64 * std::f64::consts::PI / 6.0,
+            ));
+        }
+    }
+    path
+}
+
+#[test]
+fn the_filter_learns_its_motion_noise_from_scans_and_odometry_alone() {
+    let map = office();
+    let truth = laps();
+    let sensor = BeamModel::new(BeamParams {
+        z_hit: 0.9,
+        z_short: 0.04,
+        z_max: 0.03,
+        z_rand: 0.03,
+        sigma_hit: 0.05,
+        lambda_short: 0.5,
+        max_range: 10.0,
+    })
+    .unwrap();
+    let exact = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
+    let geometry = ScanGeometry::new(ScanLayout::full_circle(180, 10.0)).unwrap();
+    let mut rng = StdRng::seed_from_u64(4);
+    let records: Vec<LoggedScan> = truth
+        .iter()
+        .enumerate()
+        .map(|(i, p)| LoggedScan {
+            line: i + 1,
+            pose: *p,
+            scan: sensor.sample_scan(&exact, &geometry, p, &mut rng),
+            timestamp: i as f64,
+            odometry: None,
+        })
+        .collect();
+    let made = OdometryNoise::default();
+    let (odometry, _) = replay_odometry(&truth, None, &made, 9);
+    let beams = BeamSelection::MaxBeams(60).indices(180);
+    let model = ModelSpec::new(ModelKind::LikelihoodField, 10.0)
+        .build(&map.grid)
+        .unwrap();
+    let log = LogRun {
+        records: &records,
+        odometry: &odometry,
+        beams: &beams,
+    };
+    let config = FilterConfig::default().with_particles(400);
+    let cov = [[0.04, 0.0, 0.0], [0.0, 0.04, 0.0], [0.0, 0.0, 0.01]];
+    let make = |motion| ParticleFilter::gaussian(config.with_motion(motion), truth[0], cov, 3);
+    let fits = learn_motion_from_filter(&log, &model, &make, &SelfTuning::default()).unwrap();
+    assert_eq!(fits.len(), 2);
+    let fit = fits[1];
+    // The estimates' own errors widen the alphas, but they come out near the odometry's noise,
+    // far below nav2's 0.2, and the drift shows.
+    for (k, a) in fit.alphas().iter().enumerate() {
+        assert!(*a > 0.0 && *a < 0.1, "alpha{}: {a} ({fit:?})", k + 1);
+    }
+    assert!((fit.scale.0 - made.drift.0).abs() < 0.02, "{fit:?}");
+    // The filter with what it learned tracks the drive.
+    let unscaled = unscale_odometry(&odometry, fit.scale);
+    let tuned = LogRun {
+        odometry: &unscaled,
+        ..log
+    };
+    let mut filter = make(fit.motion).unwrap();
+    let steps = tuned.run(&mut filter, &model, &mut |_, _, _| {});
+    let summary = RunSummary::of(&steps, 1.0);
+    assert_eq!(summary.divergences, 0);
+    assert!(summary.position_rmse_m < 0.15, "{summary:?}");
+}
