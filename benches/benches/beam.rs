@@ -12,15 +12,7 @@ use sensor_models::raycast::{
 use sensor_models_benches::{basement, w2_particles, w2_scan, w3_cloud, w3_map, w3_scan};
 
 fn params(max_range: f64) -> BeamParams {
-    BeamParams {
-        z_hit: 0.8,
-        z_short: 0.1,
-        z_max: 0.05,
-        z_rand: 0.05,
-        sigma_hit: 0.2,
-        lambda_short: 0.1,
-        max_range,
-    }
+    BeamParams::typical(max_range)
 }
 
 fn options(bins: usize) -> CasterOptions {

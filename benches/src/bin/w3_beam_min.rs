@@ -20,16 +20,7 @@ fn main() {
     let n = ranges.len();
     let scan = w3_scan(&angles, ranges);
     let beams = BeamSelection::All.indices(n);
-    let model = BeamModel::new(BeamParams {
-        z_hit: 0.8,
-        z_short: 0.1,
-        z_max: 0.05,
-        z_rand: 0.05,
-        sigma_hit: 0.2,
-        lambda_short: 0.1,
-        max_range: 30.0,
-    })
-    .expect("valid");
+    let model = BeamModel::new(BeamParams::typical(30.0)).expect("valid");
     let options = CasterOptions::default()
         .with_unknown(UnknownCells::Free)
         .with_heading_bins(108)
