@@ -742,3 +742,34 @@ fn localize_learns_its_motion_noise_without_ground_truth() {
     );
     assert_bad_input(&out, "--alphas");
 }
+
+/// `--method auto`: the lookup table on a map where it fits, named in the report.
+#[test]
+fn the_auto_caster_is_the_table_where_it_fits() {
+    let (_dir, log, map) = setup("method_auto");
+    let out = localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "beam",
+            "--method",
+            "auto",
+            "--particles",
+            "200",
+            "--json",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(json_of(&out)["method"], "lut");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--method auto: lut"), "{stderr}");
+    assert_bad_input(
+        &localize(&map, &log, &["--model", "beam", "--method", "fastest"]),
+        "--method",
+    );
+}

@@ -62,6 +62,21 @@ pub mod defaults {
     }
 }
 
+/// The fastest caster that fits: the lookup table (a table read per beam) when its table for
+/// `grid` fits in `budget` bytes, else the pruned CDDT (a few MiB on any map), with the table's
+/// size for saying why.
+pub fn fastest_caster(grid: &OccupancyGrid, budget: u64) -> (CasterKind, u64) {
+    let bytes = sensor_models_raycast::LookupTableCaster::bytes_needed(
+        grid,
+        sensor_models_raycast::DEFAULT_HEADING_BINS,
+    );
+    if bytes <= budget {
+        (CasterKind::Lut, bytes)
+    } else {
+        (CasterKind::PrunedCddt, bytes)
+    }
+}
+
 /// The measurement models a filter can weigh particles with. Each has one name, used by the CLI,
 /// the JSON documents, the interactive page's API and Python.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -581,6 +596,17 @@ mod tests {
         let sum: f64 = beam.weights().iter().sum();
         assert!((sum - 1.0).abs() < 1e-12);
         assert!((beam.z_hit - 0.5 / 1.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_fastest_caster_is_the_table_when_it_fits() {
+        let grid = office().grid;
+        let (kind, bytes) = fastest_caster(&grid, u64::MAX);
+        assert_eq!(kind, CasterKind::Lut);
+        // 400 x 300 cells x 108 bins of u16.
+        assert!(bytes >= 400 * 300 * 108 * 2, "{bytes}");
+        assert_eq!(fastest_caster(&grid, bytes - 1).0, CasterKind::PrunedCddt);
+        assert_eq!(fastest_caster(&grid, bytes).0, CasterKind::Lut);
     }
 
     #[test]

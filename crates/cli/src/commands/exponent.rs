@@ -79,6 +79,7 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
     let spec = a.model_args.spec(
         model,
         nav2.as_ref().zip(a.nav2_params.as_deref()),
+        &grid,
         max_range,
     )?;
     let built = spec.build(&grid)?;

@@ -8,12 +8,29 @@ use sensor_models::beam::BeamParams;
 use sensor_models::core::JsonDocument;
 use sensor_models::likelihood_field::{LikelihoodFieldParams, UnknownSpace};
 use sensor_models::localization::nav2::Nav2Amcl;
-use sensor_models::localization::spec::{FieldParams, defaults};
+use sensor_models::localization::spec::{FieldParams, defaults, fastest_caster};
 use sensor_models::localization::{ModelKind, ModelSpec};
-use sensor_models::raycast::{CasterKind, UnknownCells};
+use sensor_models::maps::OccupancyGrid;
+use sensor_models::raycast::{CasterKind, DEFAULT_LUT_BUDGET, UnknownCells};
 
 use crate::args;
 use crate::error::CliError;
+
+/// `--method`: a caster, or `auto`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// This caster.
+    Caster(CasterKind),
+    /// The fastest that fits ([`fastest_caster`]).
+    Auto,
+}
+
+fn method(text: &str) -> Result<Method, String> {
+    if text == "auto" {
+        return Ok(Method::Auto);
+    }
+    args::caster_kind(text).map(Method::Caster)
+}
 
 fn model_kind(text: &str) -> Result<ModelKind, String> {
     text.parse()
@@ -37,9 +54,10 @@ pub struct ModelArgs {
     /// amcl-prob (nav2's likelihood_field_prob); default `--nav2-params`' laser_model_type.
     #[arg(long, value_parser = model_kind)]
     pub model: Option<ModelKind>,
-    /// The caster of the beam model.
-    #[arg(long, default_value = defaults::CASTER.name(), value_parser = args::caster_kind)]
-    pub method: CasterKind,
+    /// The caster of the beam model, or `auto`: the lookup table when it fits in 1 GiB on the
+    /// map, else the pruned CDDT (said on stderr).
+    #[arg(long, default_value = defaults::CASTER.name(), value_parser = method)]
+    pub method: Method,
     /// Model parameters JSON (beam: `beam learn`'s; the likelihood fields: `likelihood-field
     /// learn`'s); default nav2's (the beam weights, which sum to 1.1, renormalised).
     #[arg(long)]
@@ -84,6 +102,7 @@ impl ModelArgs {
         &self,
         model: ModelKind,
         nav2: Option<(&Nav2Amcl, &Path)>,
+        grid: &OccupancyGrid,
         max_range: f64,
     ) -> Result<ModelSpec, CliError> {
         let mut spec = match nav2 {
@@ -93,7 +112,21 @@ impl ModelArgs {
                 ..ModelSpec::new(model, max_range)
             },
         };
-        spec.caster = self.method;
+        spec.caster = match self.method {
+            Method::Caster(kind) => kind,
+            Method::Auto => {
+                let (kind, bytes) = fastest_caster(grid, DEFAULT_LUT_BUDGET);
+                if model == ModelKind::Beam {
+                    eprintln!(
+                        "sensor-models: --method auto: {} (the lookup table needs {} MiB of the {} MiB budget)",
+                        kind.name(),
+                        bytes >> 20,
+                        DEFAULT_LUT_BUDGET >> 20
+                    );
+                }
+                kind
+            }
+        };
         spec.unknown = self.unknown;
         spec.ray_unknown = self.ray_unknown;
         if let Some(p) = &self.params {

@@ -270,12 +270,16 @@ fn model_spec(
     args: &LocalizeArgs,
     model: ModelKind,
     nav2: Option<&Nav2Amcl>,
+    grid: &OccupancyGrid,
     max_range: f64,
     notes: &mut Vec<String>,
 ) -> Result<ModelSpec, CliError> {
-    let mut spec = args
-        .model_args
-        .spec(model, nav2.zip(args.nav2_params.as_deref()), max_range)?;
+    let mut spec = args.model_args.spec(
+        model,
+        nav2.zip(args.nav2_params.as_deref()),
+        grid,
+        max_range,
+    )?;
     if args.beam_skip {
         if model != ModelKind::AmclProb {
             return Err(CliError::Argument {
@@ -463,7 +467,14 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     if let Some(out) = &args.write_log {
         write_log(out, &replay.records, &replay.odometry)?;
     }
-    let spec = model_spec(args, model, nav2.as_ref(), replay.max_range, &mut notes)?;
+    let spec = model_spec(
+        args,
+        model,
+        nav2.as_ref(),
+        &grid,
+        replay.max_range,
+        &mut notes,
+    )?;
     let filter_model = spec.build(&grid)?;
     for note in notes {
         eprintln!("{note}");
