@@ -1,5 +1,5 @@
 //! The beam model on W3 (2000 particles x 60 beams, 30 m, every caster) and W2 (4000 x 61,
-//! 10 m) of `shared/bench/README.md`: expected ranges plus each beam's ln p (direct by default;
+//! 10 m) of `benches/README.md`: expected ranges plus each beam's ln p (direct by default;
 //! exact and the table on the fast casters).
 
 use std::time::Duration;

@@ -1,4 +1,4 @@
-//! W3 of `shared/bench/README.md`: a tracking cloud of 2000 particles x 60 beams on a
+//! W3 of `benches/README.md`: a tracking cloud of 2000 particles x 60 beams on a
 //! 1000 x 1000 map, with the likelihood field (table build included as its own bench).
 
 use std::time::Duration;

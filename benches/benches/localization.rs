@@ -1,7 +1,7 @@
 //! One Monte Carlo localization update (motion, sensor, resampling) on the Intel log with 2000
 //! particles and 60 beams, per model (and the beam model refined, 1200 + 1200 draws): the map built from the log's even scans at 0.05 m, the
 //! update at a scan in the middle of the log, the cloud around its corrected pose (seeded).
-//! Skipped when `shared/data/logs/intel-corrected.log.gz` is not there.
+//! Skipped when `$SENSOR_MODELS_DATA_DIR/logs/intel-corrected.log.gz` is not there (benches/README.md).
 
 use std::time::Duration;
 

@@ -1,4 +1,4 @@
-//! W1 (rays on the basement) and W2 (a particle-filter update) of `shared/bench/README.md`,
+//! W1 (rays on the basement) and W2 (a particle-filter update) of `benches/README.md`,
 //! for every caster. Build outside the timed loop; one thread unless `--features parallel`.
 
 use std::time::Duration;

@@ -1,9 +1,9 @@
-//! Workload loaders shared by the benches and the report binaries (see
-//! `shared/bench/README.md`).
+//! Workload loaders shared by the benches and the report binaries (the workloads are defined
+//! in `benches/README.md`).
 //!
-//! The standard workloads live outside the repository, in `../shared/bench/` and
-//! `../shared/data/`; set `SENSOR_MODELS_BENCH_DIR` (the `bench` folder) and
-//! `SENSOR_MODELS_DATA_DIR` (the `data` folder) to point elsewhere. A bench whose workload is
+//! The standard workloads live outside the repository: `SENSOR_MODELS_DATA_DIR` names the data
+//! folder and `SENSOR_MODELS_BENCH_DIR` the W3 folder (by default the `shared/` folder beside
+//! the repository, where this project's machines keep them). A bench whose workload is
 //! missing says so and skips it, so that `cargo bench` still runs on a fresh clone.
 
 use std::f64::consts::TAU;
