@@ -133,7 +133,7 @@ impl OdometryMotionModel {
     }
 
     /// The three variances of Table 5.6 for the motion `d`.
-    fn variances(&self, d: &OdometryDelta) -> [f64; 3] {
+    pub(crate) fn variances(&self, d: &OdometryDelta) -> [f64; 3] {
         let (r1, r2) = (rotation_for_noise(d.rot1), rotation_for_noise(d.rot2));
         let t2 = d.trans * d.trans;
         [

@@ -161,25 +161,27 @@ struct Step {
 
 /// The negative log-likelihood of `steps` at `theta` = (ln alpha1..4, ln s_trans, ln s_rot).
 fn negative_log_likelihood(steps: &[Step], theta: &[f64; 6]) -> f64 {
-    let a: [f64; 4] = std::array::from_fn(|k| theta[k].exp());
+    // The sampler's own variances (Table 5.6, nav2's rotation fold), of the scaled step.
+    let model = OdometryMotionModel {
+        alpha1: theta[0].exp(),
+        alpha2: theta[1].exp(),
+        alpha3: theta[2].exp(),
+        alpha4: theta[3].exp(),
+        ..OdometryMotionModel::default()
+    };
     let (st, sr) = (theta[4].exp(), theta[5].exp());
-    let mut total = 0.0;
     let term = |residual: f64, variance: f64| {
         let v = variance.max(1e-18);
         0.5 * (residual * residual / v + (std::f64::consts::TAU * v).ln())
     };
+    let mut total = 0.0;
     for s in steps {
         let scaled = OdometryDelta {
             rot1: sr * s.truth.rot1,
             trans: st * s.truth.trans,
             rot2: sr * s.truth.rot2,
         };
-        let r1 = rotation_for_noise(scaled.rot1);
-        let r2 = rotation_for_noise(scaled.rot2);
-        let t2 = scaled.trans * scaled.trans;
-        let v1 = a[0] * r1 * r1 + a[1] * t2;
-        let vt = a[2] * t2 + a[3] * (r1 * r1 + r2 * r2);
-        let v2 = a[0] * r2 * r2 + a[1] * t2;
+        let [v1, vt, v2] = model.variances(&scaled);
         total += term(s.odometry.trans - scaled.trans, vt);
         if s.short {
             let turn = wrap_angle(s.odometry.rot1 + s.odometry.rot2 - scaled.rot1 - scaled.rot2);
@@ -190,13 +192,6 @@ fn negative_log_likelihood(steps: &[Step], theta: &[f64; 6]) -> f64 {
         }
     }
     total
-}
-
-/// As the sampler's (nav2's `delta_rot1_noise`): the smaller of the turn and its difference
-/// from pi.
-fn rotation_for_noise(rot: f64) -> f64 {
-    let r = wrap_angle(rot).abs();
-    r.min(std::f64::consts::PI - r)
 }
 
 /// Nelder-Mead on `f` from `start` with initial steps `step`; the coordinates in `fixed` do

@@ -361,11 +361,7 @@ impl Tally {
 
     fn json(&self, name: &str) -> serde_json::Value {
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        let median = |v: &[f64]| {
-            let mut v = v.to_vec();
-            v.sort_by(f64::total_cmp);
-            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-        };
+        let median = |v: &[f64]| sensor_models::localization::summary::median(v.to_vec());
         let trials = self.trials;
         let discrimination = |w: &[usize; 3]| {
             json!({
