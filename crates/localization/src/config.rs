@@ -68,6 +68,68 @@ pub struct FilterConfig {
     /// that always needs tempering (the beam model under nav2's motion noise), under which the
     /// tempered estimate lags along corridors.
     pub anneal_until_converged: bool,
+    /// Heavy tails on the motion noise ([`MotionTail`]): a share of the draws with their noise
+    /// scaled up. None (the default, nav2's and the book's way) is Table 5.6's Gaussian noise.
+    pub motion_tail: Option<MotionTail>,
+}
+
+/// Heavy tails on Table 5.6's rotation noise, as a scale mixture of Gaussians: each draw's two
+/// rotation normals (rot1's and rot2's) are, with probability `share`, multiplied by `scale`.
+/// The rotations' noise is then `(1 - share) N(0, Sigma) + share N(0, scale^2 Sigma)`, the
+/// translation's stays Table 5.6's: most draws keep the learned noise's precision, a few cover
+/// the odometry's rare bad turns that a Gaussian fitted to the typical step cannot (a turn on
+/// the spot whose direction of travel was a few centimetres' noise). Translation keeps its
+/// Gaussian: wide draws along a corridor find its look-alikes, not the robot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionTail {
+    /// The share of draws from the wide component, in (0, 1).
+    pub share: f64,
+    /// How many times wider the wide component's standard deviations are, > 1.
+    pub scale: f64,
+}
+
+impl Default for MotionTail {
+    /// One draw in ten five times as wide.
+    fn default() -> Self {
+        Self {
+            share: 0.1,
+            scale: 5.0,
+        }
+    }
+}
+
+impl MotionTail {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// `share` outside (0, 1) or `scale` not finite and above 1.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        if !(self.share > 0.0 && self.share < 1.0) {
+            return Err(InvalidValue::new(
+                "motion tail share",
+                self.share,
+                "must be in (0, 1)",
+            ));
+        }
+        if !(self.scale.is_finite() && self.scale > 1.0) {
+            return Err(InvalidValue::new(
+                "motion tail scale",
+                self.scale,
+                "must be finite and > 1",
+            ));
+        }
+        Ok(())
+    }
+
+    /// `ln` of the noise-space prior density of a draw's normals `e` (rot1, trans, rot2), up to
+    /// the constant `(2 pi)^(-3/2)` a standard normal triple's shares.
+    pub(crate) fn log_density(&self, e: &[f64; 3]) -> f64 {
+        let d2 = e[0] * e[0] + e[2] * e[2];
+        let narrow = (1.0 - self.share).ln() - 0.5 * d2;
+        let wide = self.share.ln() - 2.0 * self.scale.ln() - 0.5 * d2 / (self.scale * self.scale);
+        let m = narrow.max(wide);
+        m + ((narrow - m).exp() + (wide - m).exp()).ln() - 0.5 * e[1] * e[1]
+    }
 }
 
 impl Default for FilterConfig {
@@ -89,6 +151,7 @@ impl Default for FilterConfig {
             likelihood_exponent: 1.0,
             anneal_ess: None,
             anneal_until_converged: false,
+            motion_tail: None,
         }
     }
 }
@@ -109,6 +172,7 @@ sensor_models_core::option_setters!(FilterConfig {
     with_likelihood_exponent => likelihood_exponent: f64,
     with_anneal_ess => anneal_ess: Option<f64>,
     with_anneal_until_converged => anneal_until_converged: bool,
+    with_motion_tail => motion_tail: Option<MotionTail>,
 });
 
 impl FilterConfig {
@@ -197,6 +261,60 @@ impl FilterConfig {
         if let Some(r) = &self.refine {
             r.validate()?;
         }
+        if let Some(t) = &self.motion_tail {
+            t.validate()?;
+        }
         self.motion.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand::rngs::StdRng;
+
+    #[test]
+    fn the_tails_density_is_what_its_sampler_draws() {
+        let tail = MotionTail {
+            share: 0.2,
+            scale: 4.0,
+        };
+        let mut rng = StdRng::seed_from_u64(1);
+        let n = 200_000;
+        let draws: Vec<[f64; 3]> = (0..n)
+            .map(|_| crate::steps::motion_normals(Some(&tail), &mut rng))
+            .collect();
+        // Sampler: the rotations' variance is (1 - share) + share scale^2, the translation's 1.
+        let var = |k: usize| draws.iter().map(|e| e[k] * e[k]).sum::<f64>() / n as f64;
+        let want = 0.8 + 0.2 * 16.0;
+        assert!((var(0) / want - 1.0).abs() < 0.03, "{}", var(0));
+        assert!((var(2) / want - 1.0).abs() < 0.03, "{}", var(2));
+        assert!((var(1) - 1.0).abs() < 0.02, "{}", var(1));
+        // Density: integrates to 1 (numerically, over the rotations' plane: the translation's
+        // factor is the standard normal's), and the sampler's draws land where it puts its
+        // mass: the share of draws with |rot1| > 3 matches the density's.
+        let h = 0.05;
+        let mut total = 0.0;
+        for i in -800..=800 {
+            for j in -800..=800 {
+                let e = [f64::from(i) * h, 0.0, f64::from(j) * h];
+                total += tail.log_density(&e).exp() * h * h;
+            }
+        }
+        total /= std::f64::consts::TAU;
+        assert!((total - 1.0).abs() < 1e-6, "{total}");
+        let beyond = draws.iter().filter(|e| e[0].abs() > 3.0).count() as f64 / n as f64;
+        // Mass of |rot1| > 3: 0.8 P(|z| > 3) + 0.2 P(|z| > 3 / 4).
+        let want = 0.8 * 0.0026998 + 0.2 * 0.4532547;
+        assert!((beyond / want - 1.0).abs() < 0.05, "{beyond} vs {want}");
+    }
+
+    #[test]
+    fn a_bad_tail_is_refused() {
+        for (share, scale) in [(0.0, 5.0), (1.0, 5.0), (0.1, 1.0), (0.1, f64::NAN)] {
+            let config = FilterConfig::default().with_motion_tail(Some(MotionTail { share, scale }));
+            assert!(config.validate().is_err(), "{share} {scale}");
+        }
     }
 }

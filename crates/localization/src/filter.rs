@@ -35,6 +35,11 @@ pub struct UpdateReport {
     /// The exponent the scan's likelihood was raised to (below `likelihood_exponent` while
     /// annealing).
     pub exponent: f64,
+    /// `ln` of the cloud's weighted mean of the (tempered) likelihood of the scan: the filter's
+    /// estimate of `ln p(z_t | z_1..t-1, u_1..t)`, whose sum over a run is the log's marginal
+    /// likelihood under the filter's models (the pilot's, with the refinement). `-inf` when
+    /// no particle explains the scan; 0 without an update.
+    pub log_evidence: f64,
 }
 
 /// Monte Carlo localization (Table 8.2, with KLD-sampling and augmented MCL's recovery) over any
@@ -209,6 +214,7 @@ impl ParticleFilter {
             particles: self.poses.len(),
             seconds: [0.0; 3],
             exponent: self.config.likelihood_exponent,
+            log_evidence: 0.0,
         };
         let Some(u) = self.gate(odometry) else {
             return report;
@@ -219,6 +225,7 @@ impl ParticleFilter {
         let keep_draws = self.config.refine.is_some();
         let pilot = predict(
             &motion,
+            self.config.motion_tail.as_ref(),
             &u,
             &mut self.poses,
             &self.log_weights,
@@ -237,6 +244,7 @@ impl ParticleFilter {
         // Augmented MCL's weighted average likelihood: the weights were normalised before (the
         // pilot's, with the refinement: its estimate needs no mixture weights).
         let log_w_avg = log_sum_exp(&self.log_weights);
+        report.log_evidence = log_w_avg;
         if let (Some(settings), Some(draws)) = (self.config.refine, pilot) {
             self.refine(&settings, &u, &draws, &ll, report.exponent, score);
         }
@@ -287,6 +295,7 @@ impl ParticleFilter {
         let tempered: Vec<f64> = ll.iter().map(|l| exponent * l).collect();
         let pilot = Pilot {
             motion: &self.config.motion,
+            tail: self.config.motion_tail.as_ref(),
             u,
             ancestors: &draws.ancestors,
             prior_log_weights: &draws.prior_log_weights,

@@ -57,7 +57,7 @@ pub mod steps;
 pub mod summary;
 
 pub use anneal::{annealing_exponent, conditional_effective_sample_size};
-pub use config::{FilterConfig, GLOBAL_ANNEAL_ESS, ResamplePolicy};
+pub use config::{FilterConfig, GLOBAL_ANNEAL_ESS, MotionTail, ResamplePolicy};
 pub use error::LocalizationError;
 pub use estimate::{Estimate, cloud_converged, estimate_heaviest_cluster, estimate_whole_cloud};
 pub use exponent::{ExponentEstimate, ScoreSteps, estimate_likelihood_exponent};

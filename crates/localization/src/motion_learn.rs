@@ -37,10 +37,11 @@
 
 use sensor_models_core::{InvalidValue, Pose2, wrap_angle};
 
+use crate::config::MotionTail;
 use crate::error::LocalizationError;
 use crate::filter::ParticleFilter;
 use crate::motion::{OdometryDelta, OdometryMotionModel};
-use crate::replay::{LogRun, unscale_odometry};
+use crate::replay::{LogRun, UpdateRecord, unscale_odometry};
 use crate::spec::FilterModel;
 
 /// Steps shorter than this (metres, on either side) are scored by their whole turn, by
@@ -60,6 +61,11 @@ pub struct MotionLearnOptions {
     /// direction of travel is not known well enough to split the turn into rot1 and rot2 (5 cm
     /// against true poses; against a filter's estimates, a few times the estimate's error).
     pub short_step: f64,
+    /// Fit the alphas of a heavy-tailed motion noise ([`MotionTail`]: the filter's, when it has
+    /// one): the rotations' residuals are scored under the tail's scale mixture, so a few steps
+    /// the estimate got badly wrong widen the tail's share, not every draw's noise. None: Table
+    /// 5.5's Gaussian.
+    pub tail: Option<MotionTail>,
 }
 
 impl Default for MotionLearnOptions {
@@ -69,6 +75,7 @@ impl Default for MotionLearnOptions {
             max_iterations: 4000,
             tolerance: 1e-9,
             short_step: SHORT_STEP,
+            tail: None,
         }
     }
 }
@@ -159,8 +166,28 @@ struct Step {
     short: bool,
 }
 
+/// `ln N(residual; 0, variance)`.
+fn ln_normal(residual: f64, variance: f64) -> f64 {
+    let v = variance.max(1e-18);
+    -0.5 * (residual * residual / v + (std::f64::consts::TAU * v).ln())
+}
+
+/// `ln` of the rotations' density: the residuals `r` with variances `v` (one turn or rot1 and
+/// rot2), jointly under the tail's scale mixture when there is one.
+fn ln_rotations(r: &[f64], v: &[f64], tail: Option<&MotionTail>) -> f64 {
+    let narrow: f64 = r.iter().zip(v).map(|(r, v)| ln_normal(*r, *v)).sum();
+    let Some(t) = tail else {
+        return narrow;
+    };
+    let k2 = t.scale * t.scale;
+    let wide: f64 = r.iter().zip(v).map(|(r, v)| ln_normal(*r, k2 * v)).sum();
+    let (a, b) = ((1.0 - t.share).ln() + narrow, t.share.ln() + wide);
+    let m = a.max(b);
+    m + ((a - m).exp() + (b - m).exp()).ln()
+}
+
 /// The negative log-likelihood of `steps` at `theta` = (ln alpha1..4, ln s_trans, ln s_rot).
-fn negative_log_likelihood(steps: &[Step], theta: &[f64; 6]) -> f64 {
+fn negative_log_likelihood(steps: &[Step], theta: &[f64; 6], tail: Option<&MotionTail>) -> f64 {
     // The sampler's own variances (Table 5.6, nav2's rotation fold), of the scaled step.
     let model = OdometryMotionModel {
         alpha1: theta[0].exp(),
@@ -170,10 +197,6 @@ fn negative_log_likelihood(steps: &[Step], theta: &[f64; 6]) -> f64 {
         ..OdometryMotionModel::default()
     };
     let (st, sr) = (theta[4].exp(), theta[5].exp());
-    let term = |residual: f64, variance: f64| {
-        let v = variance.max(1e-18);
-        0.5 * (residual * residual / v + (std::f64::consts::TAU * v).ln())
-    };
     let mut total = 0.0;
     for s in steps {
         let scaled = OdometryDelta {
@@ -182,14 +205,20 @@ fn negative_log_likelihood(steps: &[Step], theta: &[f64; 6]) -> f64 {
             rot2: sr * s.truth.rot2,
         };
         let [v1, vt, v2] = model.variances(&scaled);
-        total += term(s.odometry.trans - scaled.trans, vt);
-        if s.short {
+        total -= ln_normal(s.odometry.trans - scaled.trans, vt);
+        total -= if s.short {
             let turn = wrap_angle(s.odometry.rot1 + s.odometry.rot2 - scaled.rot1 - scaled.rot2);
-            total += term(turn, v1 + v2);
+            ln_rotations(&[turn], &[v1 + v2], tail)
         } else {
-            total += term(wrap_angle(s.odometry.rot1 - scaled.rot1), v1);
-            total += term(wrap_angle(s.odometry.rot2 - scaled.rot2), v2);
-        }
+            ln_rotations(
+                &[
+                    wrap_angle(s.odometry.rot1 - scaled.rot1),
+                    wrap_angle(s.odometry.rot2 - scaled.rot2),
+                ],
+                &[v1, v2],
+                tail,
+            )
+        };
     }
     total
 }
@@ -330,7 +359,7 @@ pub fn learn_motion(
             "at least 20 steps that move are needed",
         ));
     }
-    let f = |theta: &[f64; 6]| negative_log_likelihood(&steps, theta);
+    let f = |theta: &[f64; 6]| negative_log_likelihood(&steps, theta, options.tail.as_ref());
     let fixed = [
         false,
         false,
@@ -370,42 +399,70 @@ pub fn learn_motion(
 /// How [`learn_motion_from_filter`] learns the motion model from a log without its true poses.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SelfTuning {
-    /// The motion model of the first round (alphas 0.05: wide enough to keep sparse logs, whose
-    /// steps are metres long, without a prior on the robot).
-    pub start: OdometryMotionModel,
-    /// Rounds of filter-then-fit.
+    /// The alphas (all four alike) of each start's first round: 0.02 and 0.05. Too narrow a
+    /// start loses the robot on a sparse log's metre-long steps, too wide a start on a log with
+    /// look-alike places; each start is tried and the one whose learned noise explains the
+    /// scans best is kept.
+    pub starts: [f64; 2],
+    /// Rounds of filter-then-fit from each start.
     pub rounds: usize,
     /// Learn the odometry's scale too.
     pub learn_scale: bool,
     /// Steps shorter than this are scored by their whole turn ([`MotionLearnOptions`]): the
     /// estimates' position error (several centimetres) makes a short step's direction noise.
     pub short_step: f64,
+    /// The filter's heavy tails, fitted with the alphas ([`MotionLearnOptions::tail`]).
+    pub tail: Option<MotionTail>,
 }
 
 impl Default for SelfTuning {
     fn default() -> Self {
         Self {
-            start: OdometryMotionModel {
-                alpha1: 0.05,
-                alpha2: 0.05,
-                alpha3: 0.05,
-                alpha4: 0.05,
-                ..OdometryMotionModel::default()
-            },
+            starts: [0.02, 0.05],
             rounds: 2,
             learn_scale: true,
             short_step: 1.0,
+            tail: Some(MotionTail::default()),
         }
     }
 }
 
-/// The motion model learned from a log's scans and odometry alone, its true poses unused: each
-/// round runs the filter with the motion model so far and fits [`learn_motion`] to the
-/// odometry against the filter's own estimates at its updates (the steps between updates);
-/// the next round sees the odometry with the learned scale taken out. The estimates' own
+/// What [`learn_motion_from_filter`] found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SelfTuned {
+    /// The kept start's fits, a round each (the last is the one to use).
+    pub fits: Vec<MotionFit>,
+    /// Each start's alphas and the mean `ln p(z_t | z_1..t-1)` per update of a run with its
+    /// last fit ([`UpdateReport::log_evidence`](crate::UpdateReport::log_evidence)).
+    pub evidence: Vec<(f64, f64)>,
+    /// Which start was kept (an index into `evidence`).
+    pub kept: usize,
+}
+
+impl SelfTuned {
+    /// The fit to use: the kept start's last round.
+    pub fn fit(&self) -> &MotionFit {
+        &self.fits[self.fits.len() - 1]
+    }
+}
+
+/// The mean `ln p(z_t | z_1..t-1)` per update of a run.
+fn mean_log_evidence(steps: &[UpdateRecord]) -> f64 {
+    if steps.is_empty() {
+        return f64::NEG_INFINITY;
+    }
+    steps.iter().map(|s| s.log_evidence).sum::<f64>() / steps.len() as f64
+}
+
+/// The motion model learned from a log's scans and odometry alone, its true poses unused: from
+/// each of `settings.starts`, rounds that run the filter with the motion model so far and fit
+/// [`learn_motion`] to the odometry against the filter's own estimates at its updates (the
+/// steps between updates), the next round seeing the odometry with the learned scale taken
+/// out; then one run with the last fit, scored by the marginal likelihood of the scans it gave
+/// (per update). The start whose fit explains the scans best is kept: a round that lost the
+/// robot fits its own wandering and scores far below one that kept it. The estimates' own
 /// errors enter the fit, so the alphas come out wider than the odometry's true noise: by the
 /// noise of the estimate over a step, which is the uncertainty the filter has to bridge.
-/// Returns each round's fit (the last is the one to use).
 ///
 /// # Errors
 /// A filter that cannot be made with a round's motion model, or a round with too few updates
@@ -415,16 +472,14 @@ pub fn learn_motion_from_filter(
     model: &FilterModel<'_>,
     make_filter: &dyn Fn(OdometryMotionModel) -> Result<ParticleFilter, InvalidValue>,
     settings: &SelfTuning,
-) -> Result<Vec<MotionFit>, LocalizationError> {
-    let mut motion = settings.start;
-    let mut scale = (1.0, 1.0);
-    let mut fits = Vec::with_capacity(settings.rounds);
+) -> Result<SelfTuned, LocalizationError> {
     let options = MotionLearnOptions {
         learn_scale: settings.learn_scale,
         short_step: settings.short_step,
+        tail: settings.tail,
         ..MotionLearnOptions::default()
     };
-    for _ in 0..settings.rounds.max(1) {
+    let run = |motion: OdometryMotionModel, scale: (f64, f64)| {
         let odometry = unscale_odometry(log.odometry, scale);
         let round = LogRun {
             odometry: &odometry,
@@ -432,19 +487,55 @@ pub fn learn_motion_from_filter(
         };
         let mut filter = make_filter(motion)
             .map_err(|source| LocalizationError::invalid("self-tuned motion", source))?;
-        let steps = round.run(&mut filter, model, &mut |_, _, _| {});
-        let estimates: Vec<Pose2> = steps.iter().map(|s| s.estimate).collect();
-        let seen: Vec<Pose2> = steps.iter().map(|s| log.odometry[s.index]).collect();
-        let fit = learn_motion(&estimates, &seen, &options)?;
-        motion = OdometryMotionModel {
-            kind: motion.kind,
-            alpha5: motion.alpha5,
-            ..fit.motion
+        Ok::<_, LocalizationError>(round.run(&mut filter, model, &mut |_, _, _| {}))
+    };
+    let mut best: Option<SelfTuned> = None;
+    let mut evidence = Vec::with_capacity(settings.starts.len());
+    for (k, &start) in settings.starts.iter().enumerate() {
+        let mut motion = OdometryMotionModel {
+            alpha1: start,
+            alpha2: start,
+            alpha3: start,
+            alpha4: start,
+            ..OdometryMotionModel::default()
         };
-        scale = fit.scale;
-        fits.push(fit);
+        let mut scale = (1.0, 1.0);
+        let mut fits = Vec::with_capacity(settings.rounds);
+        for _ in 0..settings.rounds.max(1) {
+            let steps = run(motion, scale)?;
+            let estimates: Vec<Pose2> = steps.iter().map(|s| s.estimate).collect();
+            let seen: Vec<Pose2> = steps.iter().map(|s| log.odometry[s.index]).collect();
+            let fit = learn_motion(&estimates, &seen, &options)?;
+            motion = OdometryMotionModel {
+                kind: motion.kind,
+                alpha5: motion.alpha5,
+                ..fit.motion
+            };
+            scale = fit.scale;
+            fits.push(fit);
+        }
+        let score = mean_log_evidence(&run(motion, scale)?);
+        evidence.push((start, score));
+        if best
+            .as_ref()
+            .is_none_or(|b| score > b.evidence[b.kept].1)
+        {
+            best = Some(SelfTuned {
+                fits,
+                evidence: Vec::new(),
+                kept: k,
+            });
+        }
+        if let Some(b) = best.as_mut() {
+            b.evidence = evidence.clone();
+        }
     }
-    Ok(fits)
+    best.ok_or_else(|| {
+        LocalizationError::invalid(
+            "self-tuning",
+            InvalidValue::new("starts", "none", "at least one start is needed"),
+        )
+    })
 }
 
 #[cfg(test)]
@@ -538,5 +629,74 @@ mod tests {
         let mut bad = truth.clone();
         bad[5].x = f64::NAN;
         assert!(learn_motion(&truth, &bad, &MotionLearnOptions::default()).is_err());
+    }
+
+    /// The estimates a filter gives: the truth, with a few updates' headings badly wrong (as
+    /// after a turn the filter misjudged, until the scans pull it back).
+    fn with_gross_errors(truth: &[Pose2]) -> Vec<Pose2> {
+        truth
+            .iter()
+            .enumerate()
+            .map(|(i, p)| match i % 97 {
+                40..=42 => Pose2::new(p.x, p.y, wrap_angle(p.theta + 0.6)),
+                _ => *p,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_tail_keeps_a_few_gross_errors_from_widening_every_draw() {
+        let truth = path(3000);
+        let made = OdometryNoise::default();
+        let (odometry, _) = replay_odometry(&truth, None, &made, 4);
+        let estimates = with_gross_errors(&truth);
+        let gaussian = learn_motion(&estimates, &odometry, &MotionLearnOptions::default()).unwrap();
+        let robust = MotionLearnOptions {
+            tail: Some(MotionTail::default()),
+            ..MotionLearnOptions::default()
+        };
+        let tailed = learn_motion(&estimates, &odometry, &robust).unwrap();
+        // The Gaussian fit widens alpha1 over three times to explain 3% of steps 0.6 rad off;
+        // the tailed fit leaves them to the tail and stays within half of the noise that made
+        // the odometry (alpha1 +50%: the wrong headings still bend the turns' fit).
+        assert!(gaussian.motion.alpha1 > 3.0 * made.noise.alpha1, "{gaussian:?}");
+        let want = [0.01, 0.005, 0.01, 0.005];
+        for (k, (got, want)) in tailed.alphas().iter().zip(want).enumerate() {
+            assert!((got / want - 1.0).abs() < 0.5, "alpha{}: {got} ({tailed:?})", k + 1);
+        }
+        assert!(tailed.motion.alpha1 < 0.5 * gaussian.motion.alpha1);
+    }
+
+    #[test]
+    fn the_tailed_fit_recovers_noise_drawn_with_the_tail() {
+        use rand::SeedableRng;
+        let truth = path(3000);
+        let tail = MotionTail::default();
+        let noise = OdometryMotionModel {
+            alpha1: 0.01,
+            alpha2: 0.005,
+            alpha3: 0.01,
+            alpha4: 0.005,
+            ..OdometryMotionModel::default()
+        };
+        // Odometry drawn from the filter's own sampler with the tail (no drift).
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let mut odometry = vec![truth[0]];
+        for w in truth.windows(2) {
+            let u = OdometryDelta::between(&w[0], &w[1]);
+            let e = crate::steps::motion_normals(Some(&tail), &mut rng);
+            let prev = odometry[odometry.len() - 1];
+            odometry.push(noise.sample_with_normals(&u, &prev, e));
+        }
+        let options = MotionLearnOptions {
+            tail: Some(tail),
+            learn_scale: false,
+            ..MotionLearnOptions::default()
+        };
+        let fit = learn_motion(&truth, &odometry, &options).unwrap();
+        let want = [0.01, 0.005, 0.01, 0.005];
+        for (k, (got, want)) in fit.alphas().iter().zip(want).enumerate() {
+            assert!((got / want - 1.0).abs() < 0.1, "alpha{}: {got} ({fit:?})", k + 1);
+        }
     }
 }

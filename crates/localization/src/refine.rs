@@ -31,6 +31,7 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use sensor_models_core::{InvalidValue, Pose2};
 
+use super::config::MotionTail;
 use super::motion::{OdometryDelta, OdometryMotionModel};
 
 /// The refinement's settings: `share` more draws than particles, around `centres` pilot
@@ -87,6 +88,7 @@ impl Refinement {
 /// weight, noise and (tempered) log-likelihood.
 pub(super) struct Pilot<'a> {
     pub motion: &'a OdometryMotionModel,
+    pub tail: Option<&'a MotionTail>,
     pub u: &'a OdometryDelta,
     pub ancestors: &'a [Pose2],
     pub prior_log_weights: &'a [f64],
@@ -165,16 +167,20 @@ pub(super) fn refine<R: Rng + ?Sized>(
     score(&refined_poses, &mut ll);
     // The balance heuristic: a draw whose ancestor is centre c's came from phi(e) (the pilot,
     // one draw per ancestor) or from centre c's kernel (count_c draws).
+    let prior = |e: &[f64; 3]| match pilot.tail {
+        Some(t) => t.log_density(e),
+        None => log_standard_normal(e),
+    };
     let mixture = |e: &[f64; 3], c: usize| {
         let j = order[c];
         log_add(
-            log_standard_normal(e),
+            prior(e),
             (per_centre[c] as f64).ln() + log_kernel(e, &pilot.normals[j], settings.spread),
         )
     };
     for (c, &j) in order.iter().enumerate() {
         let e = &pilot.normals[j];
-        log_weights[j] = key(j) + log_standard_normal(e) - mixture(e, c);
+        log_weights[j] = key(j) + prior(e) - mixture(e, c);
     }
     for ((pose, e), (&c, l)) in refined_poses
         .into_iter()
@@ -182,7 +188,7 @@ pub(super) fn refine<R: Rng + ?Sized>(
         .zip(refined_centre.iter().zip(ll))
     {
         let j = order[c];
-        let lw = pilot.prior_log_weights[j] + exponent * l + log_standard_normal(e) - mixture(e, c);
+        let lw = pilot.prior_log_weights[j] + exponent * l + prior(e) - mixture(e, c);
         poses.push(pose);
         log_weights.push(if lw.is_nan() { f64::NEG_INFINITY } else { lw });
     }

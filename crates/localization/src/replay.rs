@@ -353,6 +353,8 @@ pub struct UpdateRecord {
     pub travelled: f64,
     /// The exponent on this update's likelihood (below the configured one while annealing).
     pub exponent: f64,
+    /// The update's `ln p(z_t | z_1..t-1)` ([`UpdateReport::log_evidence`]).
+    pub log_evidence: f64,
 }
 
 impl UpdateRecord {
@@ -377,6 +379,7 @@ impl UpdateRecord {
             seconds: report.seconds,
             travelled,
             exponent: report.exponent,
+            log_evidence: report.log_evidence,
         }
     }
 }

@@ -22,7 +22,7 @@ use rand_distr::{Distribution, StandardNormal};
 use sensor_models_core::{Pose2, log_sum_exp, wrap_angle};
 
 use crate::anneal::annealing_exponent;
-use crate::config::{FilterConfig, ResamplePolicy};
+use crate::config::{FilterConfig, MotionTail, ResamplePolicy};
 use crate::free_space::FreeSpace;
 use crate::motion::{OdometryDelta, OdometryMotionModel};
 use crate::resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};
@@ -61,11 +61,22 @@ pub(crate) struct PilotDraws {
     pub(crate) prior_log_weights: Vec<f64>,
 }
 
-/// Step 2: moves every particle by `motion`'s sampler with the odometry motion `u`. With
-/// `keep_draws` the noise is drawn first (three standard normals a particle, in order) and the
-/// ancestors, draws and `log_weights` are returned for the refinement.
+/// Three standard normals for one motion draw, scaled by the tail's `scale` with probability
+/// its `share` ([`MotionTail`]).
+pub(crate) fn motion_normals(tail: Option<&MotionTail>, rng: &mut StdRng) -> [f64; 3] {
+    let e: [f64; 3] = std::array::from_fn(|_| StandardNormal.sample(rng));
+    match tail {
+        Some(t) if rng.random::<f64>() < t.share => [e[0] * t.scale, e[1], e[2] * t.scale],
+        _ => e,
+    }
+}
+
+/// Step 2: moves every particle by `motion`'s sampler (with heavy tails when `tail` is given)
+/// with the odometry motion `u`. With `keep_draws` the ancestors, noise draws and
+/// `log_weights` are returned for the refinement.
 pub(crate) fn predict(
     motion: &OdometryMotionModel,
+    tail: Option<&MotionTail>,
     u: &OdometryDelta,
     poses: &mut [Pose2],
     log_weights: &[f64],
@@ -74,13 +85,13 @@ pub(crate) fn predict(
 ) -> Option<PilotDraws> {
     if !keep_draws {
         for p in poses.iter_mut() {
-            *p = motion.sample(u, p, rng);
+            *p = motion.sample_with_normals(u, p, motion_normals(tail, rng));
         }
         return None;
     }
     let ancestors = poses.to_vec();
     let normals: Vec<[f64; 3]> = (0..ancestors.len())
-        .map(|_| std::array::from_fn(|_| StandardNormal.sample(rng)))
+        .map(|_| motion_normals(tail, rng))
         .collect();
     for ((p, a), e) in poses.iter_mut().zip(&ancestors).zip(&normals) {
         *p = motion.sample_with_normals(u, a, *e);

@@ -106,6 +106,7 @@ mod tests {
             seconds: [1e-3, 2e-3, 0.0],
             travelled: 0.0,
             exponent: 1.0,
+            log_evidence: 0.0,
         }
     }
 

@@ -91,9 +91,13 @@ fn the_filter_learns_its_motion_noise_from_scans_and_odometry_alone() {
     let config = FilterConfig::default().with_particles(400);
     let cov = [[0.04, 0.0, 0.0], [0.0, 0.04, 0.0], [0.0, 0.0, 0.01]];
     let make = |motion| ParticleFilter::gaussian(config.with_motion(motion), truth[0], cov, 3);
-    let fits = learn_motion_from_filter(&log, &model, &make, &SelfTuning::default()).unwrap();
-    assert_eq!(fits.len(), 2);
-    let fit = fits[1];
+    let tuned = learn_motion_from_filter(&log, &model, &make, &SelfTuning::default()).unwrap();
+    assert_eq!(tuned.fits.len(), 2);
+    assert_eq!(tuned.evidence.len(), 2);
+    // The kept start is the one whose fit explains the scans best.
+    let kept = tuned.evidence[tuned.kept].1;
+    assert!(tuned.evidence.iter().all(|(_, e)| *e <= kept), "{tuned:?}");
+    let fit = *tuned.fit();
     // The estimates' own errors widen the alphas, but they come out near the odometry's noise,
     // far below nav2's 0.2, and the drift shows.
     for (k, a) in fit.alphas().iter().enumerate() {

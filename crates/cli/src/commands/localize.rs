@@ -76,6 +76,10 @@ pub struct LocalizeArgs {
     /// are left out of every particle's weight.
     #[arg(long)]
     pub(super) beam_skip: bool,
+    /// Heavy tails on the motion noise, `SHARE,SCALE`: that share of the draws with their
+    /// noise SCALE times wider (`localization::MotionTail`).
+    #[arg(long)]
+    pub(super) motion_tail: Option<String>,
     /// A second stage of draws in each update around the best particles of the first
     /// (`localization::Refinement`, adaptive importance sampling): `SHARE[,CENTRES[,SPREAD]]`,
     /// SHARE more draws per particle around the CENTRES best (default 16), SPREAD motion-noise
@@ -512,9 +516,12 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
                     },
                 )
             };
-            let fits =
-                learn_motion_from_filter(&log, &filter_model, &make, &SelfTuning::default())?;
-            let last = fits[fits.len() - 1];
+            let tuning = SelfTuning {
+                tail: config.motion_tail,
+                ..SelfTuning::default()
+            };
+            let tuned = learn_motion_from_filter(&log, &filter_model, &make, &tuning)?;
+            let last = *tuned.fit();
             let motion = OdometryMotionModel {
                 kind: config.motion.kind,
                 alpha5: config.motion.alpha5,
@@ -524,10 +531,10 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             (
                 config.with_motion(motion),
                 Replay { odometry, ..replay },
-                fits,
+                Some(tuned),
             )
         }
-        None => (config, replay, Vec::new()),
+        None => (config, replay, None),
     };
     let setup = RunSetup {
         init: &init,
@@ -556,11 +563,11 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             let m = config.motion;
             [m.alpha1, m.alpha2, m.alpha3, m.alpha4]
         },
-        motion_scale: match tuned.last() {
-            Some(fit) => Some(fit.scale),
+        motion_scale: match &tuned {
+            Some(t) => Some(t.fit().scale),
             None => motion_params_of(args)?.map(|(_, scale)| scale),
         },
-        learned_rounds: &tuned,
+        learned: tuned.as_ref(),
         global,
         json: args.output.json,
     };

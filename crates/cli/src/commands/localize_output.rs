@@ -7,7 +7,7 @@ use std::path::Path;
 use serde_json::json;
 
 use sensor_models::localization::ModelKind;
-use sensor_models::localization::motion_learn::MotionFit;
+use sensor_models::localization::motion_learn::{MotionFit, SelfTuned};
 use sensor_models::localization::replay::UpdateRecord;
 use sensor_models::localization::summary::{RunSummary, converged_at, median};
 use sensor_models::maps::Pose2;
@@ -106,8 +106,8 @@ pub(super) struct RunFacts<'a> {
     pub(super) alphas: [f64; 4],
     /// The odometry scale taken out (`--motion-params`), translation and rotation.
     pub(super) motion_scale: Option<(f64, f64)>,
-    /// `--motion-noise learn`'s rounds.
-    pub(super) learned_rounds: &'a [MotionFit],
+    /// What `--motion-noise learn` found.
+    pub(super) learned: Option<&'a SelfTuned>,
     pub(super) global: bool,
     pub(super) json: bool,
 }
@@ -123,7 +123,7 @@ pub(super) fn report(facts: &RunFacts<'_>, runs: &[Vec<UpdateRecord>]) {
         beams_per_scan,
         alphas,
         motion_scale,
-        learned_rounds,
+        learned,
         global,
         json: as_json,
     } = *facts;
@@ -137,8 +137,10 @@ pub(super) fn report(facts: &RunFacts<'_>, runs: &[Vec<UpdateRecord>]) {
         "beams_per_scan": beams_per_scan,
         "alphas": alphas,
         "odometry_scale_removed": motion_scale.map(|(t, r)| [t, r]),
-        "motion_noise_learned": (!learned_rounds.is_empty())
-            .then(|| learned_rounds.iter().map(MotionFit::to_json).collect::<Vec<_>>()),
+        "motion_noise_learned": learned.map(|t| t.fits.iter().map(MotionFit::to_json).collect::<Vec<_>>()),
+        "motion_noise_starts": learned.map(|t| t.evidence.iter().enumerate().map(|(k, (start, e))| json!({
+            "alphas": start, "log_evidence_per_update": e, "kept": k == t.kept,
+        })).collect::<Vec<_>>()),
         "position_rmse_m": s.position_rmse_m,
         "position_median_m": s.position_median_m,
         "heading_rmse_deg": s.heading_rmse_deg,

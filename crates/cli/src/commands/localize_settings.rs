@@ -7,7 +7,7 @@ use sensor_models::localization::motion_learn::MotionFit;
 use sensor_models::localization::nav2::Nav2Amcl;
 use sensor_models::localization::replay::OdometryNoise;
 use sensor_models::localization::{
-    FilterConfig, GLOBAL_ANNEAL_ESS, OdometryMotionModel, Refinement,
+    FilterConfig, GLOBAL_ANNEAL_ESS, MotionTail, OdometryMotionModel, Refinement,
 };
 use sensor_models::maps::Pose2;
 
@@ -208,7 +208,17 @@ pub(super) fn filter_config(
         .with_refine(args.refine.as_deref().map(parse_refine).transpose()?)
         .with_likelihood_exponent(exponent)
         .with_anneal_ess(parse_anneal(&args.anneal, global)?)
-        .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged);
+        .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged)
+        .with_motion_tail(
+            args.motion_tail
+                .as_deref()
+                .map(|t| numbers("--motion-tail", t, 2))
+                .transpose()?
+                .map(|v| MotionTail {
+                    share: v[0],
+                    scale: v[1],
+                }),
+        );
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
     }
