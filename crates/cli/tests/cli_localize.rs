@@ -447,7 +447,9 @@ fn nav2_params_are_read_as_is() {
 fn the_corrupted_log_is_written_and_runs_the_same() {
     let (dir, log, map) = setup("localize_write_log");
     let written = dir.join("corrupted.log.gz");
+    // nav2's filter: nothing learned, so that the two runs differ only in their input.
     let base = [
+        "--nav2",
         "--model",
         "likelihood-field",
         "--particles",
@@ -741,6 +743,83 @@ fn localize_learns_its_motion_noise_without_ground_truth() {
         ],
     );
     assert_bad_input(&out, "--alphas");
+    assert_bad_input(
+        &localize(
+            &map,
+            &log,
+            &["--model", "amcl", "--nav2", "--motion-noise", "learn"],
+        ),
+        "--motion-noise",
+    );
+}
+
+/// The defaults learn the motion noise (kept start named, tails on); `--nav2` is nav2's filter;
+/// a log too short to learn from falls back to nav2's alphas by default and fails when learning
+/// was asked for.
+#[test]
+fn the_defaults_learn_and_nav2_is_one_flag_away() {
+    let (_dir, log, map) = setup("defaults_learn");
+    let run = |extra: &[&str]| {
+        let out = localize(
+            &map,
+            &log,
+            &[
+                &["--model", "likelihood-field", "--particles", "300"],
+                extra,
+                &["--json"],
+            ]
+            .concat(),
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        json_of(&out)
+    };
+    let tuned = run(&[]);
+    let starts = tuned["motion_noise_starts"].as_array().unwrap();
+    assert_eq!(starts.len(), 2);
+    assert_eq!(starts.iter().filter(|s| s["kept"] == true).count(), 1);
+    assert_eq!(tuned["divergences"], 0, "{tuned}");
+    assert_ne!(tuned["alphas"], serde_json::json!([0.2, 0.2, 0.2, 0.2]));
+    let nav2 = run(&["--nav2"]);
+    assert_eq!(nav2["alphas"], serde_json::json!([0.2, 0.2, 0.2, 0.2]));
+    assert!(nav2["motion_noise_learned"].is_null());
+    // Every 30th scan: too few updates to fit four alphas and two scales.
+    let short = localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "likelihood-field",
+            "--particles",
+            "300",
+            "--every",
+            "30",
+            "--json",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&short.stderr);
+    assert!(short.status.success(), "{stderr}");
+    assert!(stderr.contains("could not be learned"), "{stderr}");
+    assert_eq!(
+        json_of(&short)["alphas"],
+        serde_json::json!([0.2, 0.2, 0.2, 0.2])
+    );
+    let asked = localize(
+        &map,
+        &log,
+        &[
+            "--model",
+            "likelihood-field",
+            "--every",
+            "30",
+            "--motion-noise",
+            "learn",
+        ],
+    );
+    assert_eq!(asked.status.code(), Some(2));
 }
 
 /// `--method auto`: the lookup table on a map where it fits, named in the report.

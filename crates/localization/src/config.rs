@@ -313,7 +313,8 @@ mod tests {
     #[test]
     fn a_bad_tail_is_refused() {
         for (share, scale) in [(0.0, 5.0), (1.0, 5.0), (0.1, 1.0), (0.1, f64::NAN)] {
-            let config = FilterConfig::default().with_motion_tail(Some(MotionTail { share, scale }));
+            let config =
+                FilterConfig::default().with_motion_tail(Some(MotionTail { share, scale }));
             assert!(config.validate().is_err(), "{share} {scale}");
         }
     }

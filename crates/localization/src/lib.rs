@@ -55,6 +55,7 @@ mod rotation_centre;
 pub mod spec;
 pub mod steps;
 pub mod summary;
+pub mod tuning;
 
 pub use anneal::{annealing_exponent, conditional_effective_sample_size};
 pub use config::{FilterConfig, GLOBAL_ANNEAL_ESS, MotionTail, ResamplePolicy};

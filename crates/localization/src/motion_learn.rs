@@ -516,10 +516,7 @@ pub fn learn_motion_from_filter(
         }
         let score = mean_log_evidence(&run(motion, scale)?);
         evidence.push((start, score));
-        if best
-            .as_ref()
-            .is_none_or(|b| score > b.evidence[b.kept].1)
-        {
+        if best.as_ref().is_none_or(|b| score > b.evidence[b.kept].1) {
             best = Some(SelfTuned {
                 fits,
                 evidence: Vec::new(),
@@ -659,10 +656,17 @@ mod tests {
         // The Gaussian fit widens alpha1 over three times to explain 3% of steps 0.6 rad off;
         // the tailed fit leaves them to the tail and stays within half of the noise that made
         // the odometry (alpha1 +50%: the wrong headings still bend the turns' fit).
-        assert!(gaussian.motion.alpha1 > 3.0 * made.noise.alpha1, "{gaussian:?}");
+        assert!(
+            gaussian.motion.alpha1 > 3.0 * made.noise.alpha1,
+            "{gaussian:?}"
+        );
         let want = [0.01, 0.005, 0.01, 0.005];
         for (k, (got, want)) in tailed.alphas().iter().zip(want).enumerate() {
-            assert!((got / want - 1.0).abs() < 0.5, "alpha{}: {got} ({tailed:?})", k + 1);
+            assert!(
+                (got / want - 1.0).abs() < 0.5,
+                "alpha{}: {got} ({tailed:?})",
+                k + 1
+            );
         }
         assert!(tailed.motion.alpha1 < 0.5 * gaussian.motion.alpha1);
     }
@@ -696,7 +700,11 @@ mod tests {
         let fit = learn_motion(&truth, &odometry, &options).unwrap();
         let want = [0.01, 0.005, 0.01, 0.005];
         for (k, (got, want)) in fit.alphas().iter().zip(want).enumerate() {
-            assert!((got / want - 1.0).abs() < 0.1, "alpha{}: {got} ({fit:?})", k + 1);
+            assert!(
+                (got / want - 1.0).abs() < 0.1,
+                "alpha{}: {got} ({fit:?})",
+                k + 1
+            );
         }
     }
 }

@@ -11,6 +11,7 @@ use sensor_models_localization::replay::{
     LogRun, OdometryNoise, replay_odometry, unscale_odometry,
 };
 use sensor_models_localization::summary::RunSummary;
+use sensor_models_localization::tuning::tune_model_and_motion;
 use sensor_models_localization::{
     FilterConfig, ModelKind, ModelSpec, OdometryDelta, ParticleFilter,
 };
@@ -49,10 +50,8 @@ fn laps() -> Vec<Pose2> {
     path
 }
 
-#[test]
-fn the_filter_learns_its_motion_noise_from_scans_and_odometry_alone() {
-    let map = office();
-    let truth = laps();
+/// The drive's scans, sampled from a sharp beam model at the true poses on the office map.
+fn drive_scans(grid: &sensor_models_maps::OccupancyGrid, truth: &[Pose2]) -> Vec<LoggedScan> {
     let sensor = BeamModel::new(BeamParams {
         z_hit: 0.9,
         z_short: 0.04,
@@ -63,10 +62,10 @@ fn the_filter_learns_its_motion_noise_from_scans_and_odometry_alone() {
         max_range: 10.0,
     })
     .unwrap();
-    let exact = ExactCaster::new(&map.grid, 10.0, CasterOptions::default()).unwrap();
+    let exact = ExactCaster::new(grid, 10.0, CasterOptions::default()).unwrap();
     let geometry = ScanGeometry::new(ScanLayout::full_circle(180, 10.0)).unwrap();
     let mut rng = StdRng::seed_from_u64(4);
-    let records: Vec<LoggedScan> = truth
+    truth
         .iter()
         .enumerate()
         .map(|(i, p)| LoggedScan {
@@ -76,7 +75,14 @@ fn the_filter_learns_its_motion_noise_from_scans_and_odometry_alone() {
             timestamp: i as f64,
             odometry: None,
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn the_filter_learns_its_motion_noise_from_scans_and_odometry_alone() {
+    let map = office();
+    let truth = laps();
+    let records = drive_scans(&map.grid, &truth);
     let made = OdometryNoise::default();
     let (odometry, _) = replay_odometry(&truth, None, &made, 9);
     let beams = BeamSelection::MaxBeams(60).indices(180);
@@ -115,4 +121,44 @@ fn the_filter_learns_its_motion_noise_from_scans_and_odometry_alone() {
     let summary = RunSummary::of(&steps, 1.0);
     assert_eq!(summary.divergences, 0);
     assert!(summary.position_rmse_m < 0.15, "{summary:?}");
+}
+
+#[test]
+fn the_model_whose_tuned_filter_explains_the_scans_best_is_kept() {
+    let map = office();
+    let truth = laps();
+    let records = drive_scans(&map.grid, &truth);
+    let (odometry, _) = replay_odometry(&truth, None, &OdometryNoise::default(), 9);
+    let beams = BeamSelection::MaxBeams(60).indices(180);
+    let log = LogRun {
+        records: &records,
+        odometry: &odometry,
+        beams: &beams,
+    };
+    // The field the scans fit, and one that hardly looks at them (z_hit 0.02).
+    let sharp = ModelSpec::new(ModelKind::LikelihoodField, 10.0);
+    let mut vague = sharp.clone();
+    vague.field.z_hit = 0.02;
+    vague.field.z_rand = 0.98;
+    let config = FilterConfig::default().with_particles(300);
+    let cov = [[0.04, 0.0, 0.0], [0.0, 0.04, 0.0], [0.0, 0.0, 0.01]];
+    let make = |motion| ParticleFilter::gaussian(config.with_motion(motion), truth[0], cov, 3);
+    for candidates in [
+        [vague.clone(), sharp.clone()],
+        [sharp.clone(), vague.clone()],
+    ] {
+        let tuned =
+            tune_model_and_motion(&map.grid, &candidates, &log, &make, &SelfTuning::default())
+                .unwrap();
+        assert_eq!(tuned.spec, sharp, "{tuned:?}");
+        assert_eq!(tuned.candidates.len(), 2);
+        let (kept, other) = if tuned.candidates[0].0 == sharp {
+            (tuned.candidates[0].1, tuned.candidates[1].1)
+        } else {
+            (tuned.candidates[1].1, tuned.candidates[0].1)
+        };
+        assert!(kept > other, "{tuned:?}");
+        assert_eq!(tuned.model.kind(), ModelKind::LikelihoodField);
+    }
+    assert!(tune_model_and_motion(&map.grid, &[], &log, &make, &SelfTuning::default()).is_err());
 }

@@ -81,6 +81,7 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
         nav2.as_ref().zip(a.nav2_params.as_deref()),
         &grid,
         max_range,
+        nav2.is_some(),
     )?;
     let built = spec.build(&grid)?;
     let max_beams = a

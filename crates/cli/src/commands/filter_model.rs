@@ -54,10 +54,10 @@ pub struct ModelArgs {
     /// amcl-prob (nav2's likelihood_field_prob); default `--nav2-params`' laser_model_type.
     #[arg(long, value_parser = model_kind)]
     pub model: Option<ModelKind>,
-    /// The caster of the beam model, or `auto`: the lookup table when it fits in 1 GiB on the
-    /// map, else the pruned CDDT (said on stderr).
-    #[arg(long, default_value = defaults::CASTER.name(), value_parser = method)]
-    pub method: Method,
+    /// The caster of the beam model, or `auto` (the default; `pcddt` with `--nav2`): the
+    /// lookup table when it fits in 1 GiB on the map, else the pruned CDDT (said on stderr).
+    #[arg(long, value_parser = method)]
+    pub method: Option<Method>,
     /// Model parameters JSON (beam: `beam learn`'s; the likelihood fields: `likelihood-field
     /// learn`'s); default nav2's (the beam weights, which sum to 1.1, renormalised).
     #[arg(long)]
@@ -72,10 +72,12 @@ pub struct ModelArgs {
     /// from scans (thin walls, unknown behind them) pulls the estimate back along corridors.
     #[arg(long, default_value = defaults::UNKNOWN.name(), value_parser = unknown_space)]
     pub unknown: UnknownSpace,
-    /// The beam model's rays at unknown cells: `occupied` (default: they stop there, as nav2's
-    /// `map_calc_range` does) or `free` (they pass through).
-    #[arg(long, default_value = defaults::RAY_UNKNOWN.name(), value_parser = unknown_cells)]
-    pub ray_unknown: UnknownCells,
+    /// The beam model's rays at unknown cells: `occupied` (they stop there, as nav2's
+    /// `map_calc_range` does) or `free` (they pass through). Default: `localize` tries both
+    /// while it learns its motion noise and keeps the one whose filter explains the scans best;
+    /// `occupied` otherwise.
+    #[arg(long, value_parser = unknown_cells)]
+    pub ray_unknown: Option<UnknownCells>,
 }
 
 impl ModelArgs {
@@ -93,7 +95,8 @@ impl ModelArgs {
     }
 
     /// The spec of `model` at `max_range` from the flags, over the nav2 file's laser
-    /// parameters when one is given (`nav2` with its path, for errors).
+    /// parameters when one is given (`nav2` with its path, for errors); `nav2_preset` makes
+    /// the caster nav2's (`spec::defaults::CASTER`) unless `--method` names one.
     ///
     /// # Errors
     /// An unreadable parameters file, or beam weights that do not sum to 1 without
@@ -104,6 +107,7 @@ impl ModelArgs {
         nav2: Option<(&Nav2Amcl, &Path)>,
         grid: &OccupancyGrid,
         max_range: f64,
+        nav2_preset: bool,
     ) -> Result<ModelSpec, CliError> {
         let mut spec = match nav2 {
             Some((n, _)) => n.model_spec(model, max_range, self.renormalize),
@@ -112,7 +116,12 @@ impl ModelArgs {
                 ..ModelSpec::new(model, max_range)
             },
         };
-        spec.caster = match self.method {
+        let method = self.method.unwrap_or(if nav2_preset {
+            Method::Caster(defaults::CASTER)
+        } else {
+            Method::Auto
+        });
+        spec.caster = match method {
             Method::Caster(kind) => kind,
             Method::Auto => {
                 let (kind, bytes) = fastest_caster(grid, DEFAULT_LUT_BUDGET);
@@ -128,7 +137,7 @@ impl ModelArgs {
             }
         };
         spec.unknown = self.unknown;
-        spec.ray_unknown = self.ray_unknown;
+        spec.ray_unknown = self.ray_unknown.unwrap_or(defaults::RAY_UNKNOWN);
         if let Some(p) = &self.params {
             match model {
                 ModelKind::Beam => spec.beam = Some(BeamParams::read(p)?),

@@ -6,18 +6,19 @@ use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use sensor_models::localization::motion_learn::{SelfTuning, learn_motion_from_filter};
+use sensor_models::localization::motion_learn::SelfTuning;
 use sensor_models::localization::nav2::{Nav2Amcl, nav2_beams, read_nav2_params};
 use sensor_models::localization::replay::{
     LaserOffset, LogRun, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry,
     unscale_odometry,
 };
 use sensor_models::localization::spec::defaults;
+use sensor_models::localization::tuning::{TunedModel, tune_model_and_motion};
 use sensor_models::localization::{
     FilterConfig, FilterModel, FreeSpace, ModelKind, ModelSpec, OdometryMotionModel, ParticleFilter,
 };
 use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map};
-use sensor_models::raycast::LoggedScan;
+use sensor_models::raycast::{LoggedScan, UnknownCells};
 
 use crate::args::JsonOutput;
 use crate::commands::filter_model::ModelArgs;
@@ -76,10 +77,17 @@ pub struct LocalizeArgs {
     /// are left out of every particle's weight.
     #[arg(long)]
     pub(super) beam_skip: bool,
-    /// Heavy tails on the motion noise, `SHARE,SCALE`: that share of the draws with their
-    /// noise SCALE times wider (`localization::MotionTail`).
-    #[arg(long)]
+    /// Heavy tails on the rotation noise, `SHARE,SCALE` or `off`: that share of the draws with
+    /// their rotation noise SCALE times wider (`localization::MotionTail`). Default `0.1,5`;
+    /// `off` with `--nav2` or `--nav2-params`, and for `--init global`.
+    #[arg(long, allow_hyphen_values = true)]
     pub(super) motion_tail: Option<String>,
+    /// nav2_amcl's filter as nav2 ships it: its odometry noise (alpha1..4 = 0.2, Gaussian,
+    /// nothing learned) and the pruned CDDT for the beam model, where the defaults learn the
+    /// motion noise from the log, give it heavy tails and choose the caster by the map's size.
+    /// (`--nav2-params` implies it: the file's settings are nav2's.)
+    #[arg(long, conflicts_with_all = ["motion_noise", "motion_params"])]
+    pub(super) nav2: bool,
     /// A second stage of draws in each update around the best particles of the first
     /// (`localization::Refinement`, adaptive importance sampling): `SHARE[,CENTRES[,SPREAD]]`,
     /// SHARE more draws per particle around the CENTRES best (default 16), SPREAD motion-noise
@@ -147,6 +155,25 @@ pub struct LocalizeArgs {
     pub(super) plot: Option<PathBuf>,
     #[command(flatten)]
     pub(super) output: JsonOutput,
+}
+
+impl LocalizeArgs {
+    /// Whether the filter is nav2's as shipped (`--nav2`, or a nav2 parameters file).
+    pub(super) fn nav2_preset(&self) -> bool {
+        self.nav2 || self.nav2_params.is_some()
+    }
+
+    /// Whether the motion noise is learned from the log: asked for, or by default when no
+    /// noise is given (`--alphas`, `--motion-params`), the filter is not nav2's and it starts
+    /// from a pose (a global start's first updates wander over the map, and a fit to them
+    /// would take that for odometry noise).
+    fn learns_motion(&self, global: bool) -> bool {
+        self.motion_noise == Some(MotionNoise::Learn)
+            || !(global
+                || self.nav2_preset()
+                || self.alphas.is_some()
+                || self.motion_params.is_some())
+    }
 }
 
 /// The output flags: none may name an input, and the picture is a PNG or an SVG.
@@ -278,22 +305,23 @@ fn model_spec(
     max_range: f64,
     notes: &mut Vec<String>,
 ) -> Result<ModelSpec, CliError> {
+    if args.beam_skip && model != ModelKind::AmclProb {
+        return Err(CliError::Argument {
+            flag: "--beam-skip".into(),
+            message: format!(
+                "beam skipping is nav2's likelihood_field_prob's: use --model amcl-prob, not {}",
+                model.name()
+            ),
+        });
+    }
     let mut spec = args.model_args.spec(
         model,
         nav2.zip(args.nav2_params.as_deref()),
         grid,
         max_range,
+        args.nav2_preset(),
     )?;
     if args.beam_skip {
-        if model != ModelKind::AmclProb {
-            return Err(CliError::Argument {
-                flag: "--beam-skip".into(),
-                message: format!(
-                    "beam skipping is nav2's likelihood_field_prob's: use --model amcl-prob, not {}",
-                    model.name()
-                ),
-            });
-        }
         spec.beam_skip = Some(nav2.and_then(|n| n.beam_skip).unwrap_or_default());
     }
     if nav2.is_some_and(|n| n.beam_skip.is_some()) && model != ModelKind::AmclProb {
@@ -392,6 +420,99 @@ pub(super) enum MotionNoise {
     Learn,
 }
 
+/// What the self-tuning's runs start from.
+struct SelfTuningRun<'a> {
+    init: &'a Init,
+    config: FilterConfig,
+    free: &'a FreeSpace,
+    beams: &'a [usize],
+    seed: u64,
+}
+
+impl SelfTuningRun<'_> {
+    /// The filter's settings with the motion noise learned from the log's scans and odometry
+    /// with each candidate model (`tune_model_and_motion`), the odometry with the learned scale
+    /// taken out, and the model kept.
+    fn learn(
+        &self,
+        replay: &Replay,
+        grid: &OccupancyGrid,
+        candidates: &[ModelSpec],
+    ) -> Result<(FilterConfig, Vec<Pose2>, TunedModel), CliError> {
+        let log = LogRun {
+            records: &replay.records,
+            odometry: &replay.odometry,
+            beams: self.beams,
+        };
+        let first = replay.records[0].pose;
+        let make = |motion| {
+            initial_filter(
+                self.init,
+                self.config.with_motion(motion),
+                first,
+                self.free,
+                self.seed,
+            )
+            .map_err(|e| {
+                sensor_models::core::InvalidValue::new(
+                    "motion",
+                    "learned",
+                    crate::error::one_line(&e),
+                )
+            })
+        };
+        let tuning = SelfTuning {
+            tail: self.config.motion_tail,
+            ..SelfTuning::default()
+        };
+        let tuned = tune_model_and_motion(grid, candidates, &log, &make, &tuning)?;
+        let last = *tuned.motion.fit();
+        let motion = OdometryMotionModel {
+            kind: self.config.motion.kind,
+            alpha5: self.config.motion.alpha5,
+            ..last.motion
+        };
+        let odometry = unscale_odometry(&replay.odometry, last.scale);
+        Ok((self.config.with_motion(motion), odometry, tuned))
+    }
+}
+
+/// The models the self-tuning chooses among: the beam model with rays stopping at unknown cells
+/// and passing through them when `--ray-unknown` is not given, else the one spec.
+fn model_candidates(args: &LocalizeArgs, model: ModelKind, spec: &ModelSpec) -> Vec<ModelSpec> {
+    if model != ModelKind::Beam || args.model_args.ray_unknown.is_some() || args.nav2_preset() {
+        return vec![spec.clone()];
+    }
+    [UnknownCells::Occupied, UnknownCells::Free]
+        .into_iter()
+        .map(|rule| ModelSpec {
+            ray_unknown: rule,
+            ..spec.clone()
+        })
+        .collect()
+}
+
+/// Says on stderr which candidate the self-tuning kept, when there was a choice.
+fn note_kept_model(scored: &[(ModelSpec, f64)], kept: &ModelSpec, n: usize) {
+    if n < 2 {
+        return;
+    }
+    let others: Vec<String> = scored
+        .iter()
+        .filter(|(s, _)| s.ray_unknown != kept.ray_unknown)
+        .map(|(s, e)| format!("{e:.1} for {}", s.ray_unknown.name()))
+        .collect();
+    let own = scored
+        .iter()
+        .find(|(s, _)| s.ray_unknown == kept.ray_unknown)
+        .map_or(f64::NAN, |(_, e)| *e);
+    eprintln!(
+        "sensor-models: the beam model's rays at unknown cells: {} (the scans' log evidence {own:.1} per update against {}; --ray-unknown sets it)",
+        kept.ray_unknown.name(),
+        others.join(", ")
+    );
+}
+
 /// What every run starts from.
 struct RunSetup<'a> {
     init: &'a Init,
@@ -479,7 +600,6 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         replay.max_range,
         &mut notes,
     )?;
-    let filter_model = spec.build(&grid)?;
     for note in notes {
         eprintln!("{note}");
     }
@@ -496,45 +616,46 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         FreeSpace::empty()
     };
 
-    // Learned without the corrected poses: the filter's motion model and the odometry's scale.
-    let (config, replay, tuned) = match args.motion_noise {
-        Some(MotionNoise::Learn) => {
-            let log = LogRun {
-                records: &replay.records,
-                odometry: &replay.odometry,
-                beams: &beams,
-            };
-            let first = replay.records[0].pose;
-            let make = |motion| {
-                initial_filter(&init, config.with_motion(motion), first, &free, args.seed).map_err(
-                    |e| {
-                        sensor_models::core::InvalidValue::new(
-                            "motion",
-                            "learned",
-                            crate::error::one_line(&e),
-                        )
-                    },
-                )
-            };
-            let tuning = SelfTuning {
-                tail: config.motion_tail,
-                ..SelfTuning::default()
-            };
-            let tuned = learn_motion_from_filter(&log, &filter_model, &make, &tuning)?;
-            let last = *tuned.fit();
-            let motion = OdometryMotionModel {
-                kind: config.motion.kind,
-                alpha5: config.motion.alpha5,
-                ..last.motion
-            };
-            let odometry = unscale_odometry(&replay.odometry, last.scale);
-            (
-                config.with_motion(motion),
-                Replay { odometry, ..replay },
-                Some(tuned),
-            )
+    // Learned without the corrected poses: the filter's motion model and the odometry's scale
+    // (and the beam model's rule for unknown cells, unless given).
+    let candidates = model_candidates(args, model, &spec);
+    let learned = args.learns_motion(global).then(|| {
+        SelfTuningRun {
+            init: &init,
+            config,
+            free: &free,
+            beams: &beams,
+            seed: args.seed,
+        }
+        .learn(&replay, &grid, &candidates)
+    });
+    let (config, replay, tuned) = match learned {
+        Some(Ok((config, odometry, tuned))) => (config, Replay { odometry, ..replay }, Some(tuned)),
+        Some(Err(e)) if args.motion_noise.is_some() => return Err(e),
+        Some(Err(e)) => {
+            eprintln!(
+                "sensor-models: the motion noise could not be learned from this log ({}): the filter runs nav2's",
+                crate::error::one_line(&e)
+            );
+            (config, replay, None)
         }
         None => (config, replay, None),
+    };
+    let (spec, filter_model, tuned) = match tuned {
+        Some(t) => {
+            note_kept_model(&t.candidates, &t.spec, candidates.len());
+            let TunedModel {
+                spec,
+                model,
+                motion,
+                candidates: scored,
+            } = t;
+            (spec, model, Some((motion, scored)))
+        }
+        None => {
+            let built = spec.build(&grid)?;
+            (spec, built, None)
+        }
     };
     let setup = RunSetup {
         init: &init,
@@ -564,10 +685,11 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             [m.alpha1, m.alpha2, m.alpha3, m.alpha4]
         },
         motion_scale: match &tuned {
-            Some(t) => Some(t.fit().scale),
+            Some((t, _)) => Some(t.fit().scale),
             None => motion_params_of(args)?.map(|(_, scale)| scale),
         },
-        learned: tuned.as_ref(),
+        learned: tuned.as_ref().map(|(t, _)| t),
+        model_candidates: tuned.as_ref().map_or(&[][..], |(_, c)| c.as_slice()),
         global,
         json: args.output.json,
     };

@@ -6,10 +6,10 @@ use std::path::Path;
 
 use serde_json::json;
 
-use sensor_models::localization::ModelKind;
 use sensor_models::localization::motion_learn::{MotionFit, SelfTuned};
 use sensor_models::localization::replay::UpdateRecord;
 use sensor_models::localization::summary::{RunSummary, converged_at, median};
+use sensor_models::localization::{ModelKind, ModelSpec};
 use sensor_models::maps::Pose2;
 use sensor_models::raycast::LoggedScan;
 
@@ -108,6 +108,8 @@ pub(super) struct RunFacts<'a> {
     pub(super) motion_scale: Option<(f64, f64)>,
     /// What `--motion-noise learn` found.
     pub(super) learned: Option<&'a SelfTuned>,
+    /// The models the self-tuning chose among, with their log evidence per update.
+    pub(super) model_candidates: &'a [(ModelSpec, f64)],
     pub(super) global: bool,
     pub(super) json: bool,
 }
@@ -124,6 +126,7 @@ pub(super) fn report(facts: &RunFacts<'_>, runs: &[Vec<UpdateRecord>]) {
         alphas,
         motion_scale,
         learned,
+        model_candidates,
         global,
         json: as_json,
     } = *facts;
@@ -138,6 +141,9 @@ pub(super) fn report(facts: &RunFacts<'_>, runs: &[Vec<UpdateRecord>]) {
         "alphas": alphas,
         "odometry_scale_removed": motion_scale.map(|(t, r)| [t, r]),
         "motion_noise_learned": learned.map(|t| t.fits.iter().map(MotionFit::to_json).collect::<Vec<_>>()),
+        "model_candidates": (!model_candidates.is_empty()).then(|| model_candidates.iter().map(|(spec, e)| json!({
+            "ray_unknown": spec.ray_unknown.name(), "log_evidence_per_update": e,
+        })).collect::<Vec<_>>()),
         "motion_noise_starts": learned.map(|t| t.evidence.iter().enumerate().map(|(k, (start, e))| json!({
             "alphas": start, "log_evidence_per_update": e, "kept": k == t.kept,
         })).collect::<Vec<_>>()),
@@ -189,6 +195,20 @@ pub(super) fn report(facts: &RunFacts<'_>, runs: &[Vec<UpdateRecord>]) {
         parts[2],
         s.particles_mean
     );
+    if let Some(t) = learned {
+        let fit = t.fit();
+        let a = fit.alphas();
+        outln!(
+            "motion noise learned from the log: alphas {:.4}, {:.4}, {:.4}, {:.4}, odometry scale {:.4}, {:.4} (from alphas {}; --nav2 runs nav2's 0.2)",
+            a[0],
+            a[1],
+            a[2],
+            a[3],
+            fit.scale.0,
+            fit.scale.1,
+            t.evidence[t.kept].0
+        );
+    }
     if let Some(g) = out.get("global") {
         outln!(
             "global: {} of {} runs converged (within 0.5 m for good), median {} updates, {:.1} m travelled",

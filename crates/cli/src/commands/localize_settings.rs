@@ -184,6 +184,22 @@ pub(super) fn noise_from_text(noise: &str, drift: &str) -> Result<OdometryNoise,
     })
 }
 
+/// `--motion-tail`: `SHARE,SCALE`, `off`, or by default the library's tail (none for nav2's
+/// filter, and for a global start, whose cloud covers the map already).
+fn motion_tail_of(args: &LocalizeArgs, global: bool) -> Result<Option<MotionTail>, CliError> {
+    match args.motion_tail.as_deref() {
+        Some("off") => Ok(None),
+        Some(text) => {
+            let v = numbers("--motion-tail", text, 2)?;
+            Ok(Some(MotionTail {
+                share: v[0],
+                scale: v[1],
+            }))
+        }
+        None => Ok((!(args.nav2_preset() || global)).then(MotionTail::default)),
+    }
+}
+
 /// The filter's settings from the nav2 file (if any) and the flags over it.
 pub(super) fn filter_config(
     args: &LocalizeArgs,
@@ -209,16 +225,7 @@ pub(super) fn filter_config(
         .with_likelihood_exponent(exponent)
         .with_anneal_ess(parse_anneal(&args.anneal, global)?)
         .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged)
-        .with_motion_tail(
-            args.motion_tail
-                .as_deref()
-                .map(|t| numbers("--motion-tail", t, 2))
-                .transpose()?
-                .map(|v| MotionTail {
-                    share: v[0],
-                    scale: v[1],
-                }),
-        );
+        .with_motion_tail(motion_tail_of(args, global)?);
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
     }
