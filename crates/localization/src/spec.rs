@@ -23,7 +23,7 @@ use sensor_models_likelihood_field::{
     AmclAggregation, AmclLikelihoodField, BeamSkip, FieldOptions, LikelihoodField,
     LikelihoodFieldParams, UnknownSpace,
 };
-use sensor_models_maps::OccupancyGrid;
+use sensor_models_maps::{CellState, OccupancyGrid};
 use sensor_models_raycast::{CasterKind, CasterOptions, RangeCaster, UnknownCells, build_caster};
 use serde::{Deserialize, Serialize};
 
@@ -62,18 +62,54 @@ pub mod defaults {
     }
 }
 
-/// The fastest caster that fits: the lookup table (a table read per beam) when its table for
-/// `grid` fits in `budget` bytes, else the pruned CDDT (a few MiB on any map), with the table's
-/// size for saying why.
-pub fn fastest_caster(grid: &OccupancyGrid, budget: u64) -> (CasterKind, u64) {
-    let bytes = sensor_models_raycast::LookupTableCaster::bytes_needed(
-        grid,
-        sensor_models_raycast::DEFAULT_HEADING_BINS,
-    );
-    if bytes <= budget {
-        (CasterKind::Lut, bytes)
+/// Rays a lookup table may cast while it is built before [`fastest_caster`] passes it over:
+/// about 7 s on one core of this project's reference machine (docs/benchmarks.md).
+pub const LUT_BUILD_RAYS: u64 = 50_000_000;
+
+/// What [`fastest_caster`] chose, and the figures it chose by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CasterChoice {
+    /// The caster.
+    pub kind: CasterKind,
+    /// Bytes the lookup table would need.
+    pub table_bytes: u64,
+    /// Rays its build would cast: one per heading bin from every cell a ray can start in (not
+    /// an obstacle under the rule for unknown cells).
+    pub table_rays: u64,
+}
+
+/// The fastest caster for the beam model on `grid` with rays at unknown cells treated as
+/// `ray_unknown`: the lookup table (a table read per beam) when its table fits in `budget`
+/// bytes and builds in at most [`LUT_BUILD_RAYS`] rays, else the pruned CDDT (a few MiB on any
+/// map, built in a fraction of a second). Rays passing through unknown cells make every unknown
+/// cell of a map a start to tabulate: on a map mostly unknown around its rooms the table then
+/// takes a minute to build for a few hundred updates that save a second.
+pub fn fastest_caster(
+    grid: &OccupancyGrid,
+    budget: u64,
+    ray_unknown: UnknownCells,
+) -> CasterChoice {
+    let bins = sensor_models_raycast::DEFAULT_HEADING_BINS;
+    let table_bytes = sensor_models_raycast::LookupTableCaster::bytes_needed(grid, bins);
+    let starts = grid
+        .data()
+        .iter()
+        .filter(|&&v| match CellState::of(v) {
+            CellState::Occupied => false,
+            CellState::Unknown => ray_unknown == UnknownCells::Free,
+            CellState::Free => true,
+        })
+        .count() as u64;
+    let table_rays = starts.saturating_mul(bins as u64);
+    let kind = if table_bytes <= budget && table_rays <= LUT_BUILD_RAYS {
+        CasterKind::Lut
     } else {
-        (CasterKind::PrunedCddt, bytes)
+        CasterKind::PrunedCddt
+    };
+    CasterChoice {
+        kind,
+        table_bytes,
+        table_rays,
     }
 }
 
@@ -599,14 +635,43 @@ mod tests {
     }
 
     #[test]
-    fn the_fastest_caster_is_the_table_when_it_fits() {
+    fn the_fastest_caster_is_the_table_when_it_fits_and_builds_quickly() {
         let grid = office().grid;
-        let (kind, bytes) = fastest_caster(&grid, u64::MAX);
-        assert_eq!(kind, CasterKind::Lut);
+        let choice = fastest_caster(&grid, u64::MAX, UnknownCells::Occupied);
+        assert_eq!(choice.kind, CasterKind::Lut);
         // 400 x 300 cells x 108 bins of u16.
-        assert!(bytes >= 400 * 300 * 108 * 2, "{bytes}");
-        assert_eq!(fastest_caster(&grid, bytes - 1).0, CasterKind::PrunedCddt);
-        assert_eq!(fastest_caster(&grid, bytes).0, CasterKind::Lut);
+        let bytes = choice.table_bytes;
+        assert_eq!(bytes, 400 * 300 * 108 * 2);
+        let go = |budget, rule| fastest_caster(&grid, budget, rule).kind;
+        assert_eq!(
+            go(bytes - 1, UnknownCells::Occupied),
+            CasterKind::PrunedCddt
+        );
+        assert_eq!(go(bytes, UnknownCells::Occupied), CasterKind::Lut);
+        // Rays: a bin's worth from every cell that is not an obstacle under the rule.
+        let free = grid
+            .data()
+            .iter()
+            .filter(|&&v| CellState::of(v) == CellState::Free)
+            .count();
+        let unknown = grid.data().iter().filter(|&&v| v < 0).count();
+        assert_eq!(choice.table_rays, free as u64 * 108);
+        let passing = fastest_caster(&grid, u64::MAX, UnknownCells::Free);
+        assert_eq!(passing.table_rays, (free + unknown) as u64 * 108);
+        // A map of a million unknown cells around a small room: passing rays would tabulate
+        // them all (108 million rays), so the pruned CDDT; stopping rays tabulate the room.
+        let geometry =
+            sensor_models_maps::GridGeometry::new(1000, 1000, 0.05, Pose2::IDENTITY).unwrap();
+        let mut big = OccupancyGrid::new(geometry, vec![-1; 1_000_000]).unwrap();
+        big.fill_rect(400, 400, 499, 499, 0);
+        assert_eq!(
+            fastest_caster(&big, u64::MAX, UnknownCells::Free).kind,
+            CasterKind::PrunedCddt
+        );
+        assert_eq!(
+            fastest_caster(&big, u64::MAX, UnknownCells::Occupied).kind,
+            CasterKind::Lut
+        );
     }
 
     #[test]

@@ -6,12 +6,12 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use sensor_models_beam::{BeamModel, BeamParams};
 use sensor_models_core::{BeamSelection, Pose2, ScanGeometry, ScanLayout};
-use sensor_models_localization::motion_learn::{SelfTuning, learn_motion_from_filter};
 use sensor_models_localization::replay::{
     LogRun, OdometryNoise, replay_odometry, unscale_odometry,
 };
 use sensor_models_localization::summary::RunSummary;
 use sensor_models_localization::tuning::tune_model_and_motion;
+use sensor_models_localization::tuning::{SelfTuning, learn_motion_from_filter};
 use sensor_models_localization::{
     FilterConfig, ModelKind, ModelSpec, OdometryDelta, ParticleFilter,
 };
@@ -160,5 +160,6 @@ fn the_model_whose_tuned_filter_explains_the_scans_best_is_kept() {
         assert!(kept > other, "{tuned:?}");
         assert_eq!(tuned.model.kind(), ModelKind::LikelihoodField);
     }
-    assert!(tune_model_and_motion(&map.grid, &[], &log, &make, &SelfTuning::default()).is_err());
+    let none = tune_model_and_motion(&map.grid, &[], &log, &make, &SelfTuning::default());
+    assert!(none.is_err());
 }

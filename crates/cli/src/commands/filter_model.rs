@@ -8,7 +8,9 @@ use sensor_models::beam::BeamParams;
 use sensor_models::core::JsonDocument;
 use sensor_models::likelihood_field::{LikelihoodFieldParams, UnknownSpace};
 use sensor_models::localization::nav2::Nav2Amcl;
-use sensor_models::localization::spec::{FieldParams, defaults, fastest_caster};
+use sensor_models::localization::spec::{
+    CasterChoice, FieldParams, LUT_BUILD_RAYS, defaults, fastest_caster,
+};
 use sensor_models::localization::{ModelKind, ModelSpec};
 use sensor_models::maps::OccupancyGrid;
 use sensor_models::raycast::{CasterKind, DEFAULT_LUT_BUDGET, UnknownCells};
@@ -80,7 +82,28 @@ pub struct ModelArgs {
     pub ray_unknown: Option<UnknownCells>,
 }
 
+/// Why `--method auto` chose its caster, for a person.
+pub fn caster_choice_text(choice: &CasterChoice) -> String {
+    format!(
+        "{} (the lookup table needs {} MiB of the {} MiB budget and {:.0} million rays of the {:.0} million its build may cast)",
+        choice.kind.name(),
+        choice.table_bytes >> 20,
+        DEFAULT_LUT_BUDGET >> 20,
+        choice.table_rays as f64 / 1e6,
+        LUT_BUILD_RAYS as f64 / 1e6
+    )
+}
+
 impl ModelArgs {
+    /// `--method`, or its default: `auto`, nav2's caster for nav2's filter.
+    pub fn method_or_default(&self, nav2_preset: bool) -> Method {
+        self.method.unwrap_or(if nav2_preset {
+            Method::Caster(defaults::CASTER)
+        } else {
+            Method::Auto
+        })
+    }
+
     /// `--model`, or the nav2 YAML's laser_model_type.
     ///
     /// # Errors
@@ -116,28 +139,21 @@ impl ModelArgs {
                 ..ModelSpec::new(model, max_range)
             },
         };
-        let method = self.method.unwrap_or(if nav2_preset {
-            Method::Caster(defaults::CASTER)
-        } else {
-            Method::Auto
-        });
-        spec.caster = match method {
-            Method::Caster(kind) => kind,
-            Method::Auto => {
-                let (kind, bytes) = fastest_caster(grid, DEFAULT_LUT_BUDGET);
-                if model == ModelKind::Beam {
-                    eprintln!(
-                        "sensor-models: --method auto: {} (the lookup table needs {} MiB of the {} MiB budget)",
-                        kind.name(),
-                        bytes >> 20,
-                        DEFAULT_LUT_BUDGET >> 20
-                    );
-                }
-                kind
-            }
-        };
         spec.unknown = self.unknown;
         spec.ray_unknown = self.ray_unknown.unwrap_or(defaults::RAY_UNKNOWN);
+        spec.caster = match self.method_or_default(nav2_preset) {
+            Method::Caster(kind) => kind,
+            Method::Auto => {
+                let choice = fastest_caster(grid, DEFAULT_LUT_BUDGET, spec.ray_unknown);
+                if model == ModelKind::Beam {
+                    eprintln!(
+                        "sensor-models: --method auto: {}",
+                        caster_choice_text(&choice)
+                    );
+                }
+                choice.kind
+            }
+        };
         if let Some(p) = &self.params {
             match model {
                 ModelKind::Beam => spec.beam = Some(BeamParams::read(p)?),

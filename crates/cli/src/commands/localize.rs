@@ -6,19 +6,18 @@ use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use sensor_models::localization::motion_learn::SelfTuning;
 use sensor_models::localization::nav2::{Nav2Amcl, nav2_beams, read_nav2_params};
 use sensor_models::localization::replay::{
     LaserOffset, LogRun, OdometrySource, UpdateRecord, mount_laser, replay_log_odometry,
     unscale_odometry,
 };
 use sensor_models::localization::spec::defaults;
-use sensor_models::localization::tuning::{TunedModel, tune_model_and_motion};
+use sensor_models::localization::tuning::TunedModel;
 use sensor_models::localization::{
-    FilterConfig, FilterModel, FreeSpace, ModelKind, ModelSpec, OdometryMotionModel, ParticleFilter,
+    FilterConfig, FilterModel, FreeSpace, ModelKind, ModelSpec, ParticleFilter,
 };
 use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map};
-use sensor_models::raycast::{LoggedScan, UnknownCells};
+use sensor_models::raycast::LoggedScan;
 
 use crate::args::JsonOutput;
 use crate::commands::filter_model::ModelArgs;
@@ -26,6 +25,7 @@ use crate::commands::localize_output::{RunFacts, report, write_log, write_trajec
 use crate::commands::localize_settings::{
     AnnealEnd, Init, filter_config, motion_params_of, odometry_noise_of, parse_init,
 };
+use crate::commands::localize_tuning::{SelfTuningRun, model_candidates, note_kept_model};
 use crate::commands::shared::{ScanSubset, log_records_noted};
 use crate::error::CliError;
 
@@ -202,12 +202,12 @@ fn check_outputs(args: &LocalizeArgs) -> Result<(), CliError> {
 
 /// The log as the filter runs on it: records mounted as asked and thinned, the odometry, the
 /// laser offset and its estimate; notes for the user.
-struct Replay {
-    records: Vec<LoggedScan>,
-    odometry: Vec<Pose2>,
-    max_range: f64,
-    laser_offset: f64,
-    offset_estimate: Option<(f64, f64)>,
+pub(super) struct Replay {
+    pub(super) records: Vec<LoggedScan>,
+    pub(super) odometry: Vec<Pose2>,
+    pub(super) max_range: f64,
+    pub(super) laser_offset: f64,
+    pub(super) offset_estimate: Option<(f64, f64)>,
 }
 
 fn replay_of(args: &LocalizeArgs, notes: &mut Vec<String>) -> Result<Replay, CliError> {
@@ -368,7 +368,7 @@ impl Run<'_> {
     }
 }
 
-fn initial_filter(
+pub(super) fn initial_filter(
     init: &Init,
     config: FilterConfig,
     first: Pose2,
@@ -418,99 +418,6 @@ fn progress_bar(show: bool, len: usize, model: ModelKind, run: usize) -> Progres
 pub(super) enum MotionNoise {
     /// Learned from the log without its corrected poses.
     Learn,
-}
-
-/// What the self-tuning's runs start from.
-struct SelfTuningRun<'a> {
-    init: &'a Init,
-    config: FilterConfig,
-    free: &'a FreeSpace,
-    beams: &'a [usize],
-    seed: u64,
-}
-
-impl SelfTuningRun<'_> {
-    /// The filter's settings with the motion noise learned from the log's scans and odometry
-    /// with each candidate model (`tune_model_and_motion`), the odometry with the learned scale
-    /// taken out, and the model kept.
-    fn learn(
-        &self,
-        replay: &Replay,
-        grid: &OccupancyGrid,
-        candidates: &[ModelSpec],
-    ) -> Result<(FilterConfig, Vec<Pose2>, TunedModel), CliError> {
-        let log = LogRun {
-            records: &replay.records,
-            odometry: &replay.odometry,
-            beams: self.beams,
-        };
-        let first = replay.records[0].pose;
-        let make = |motion| {
-            initial_filter(
-                self.init,
-                self.config.with_motion(motion),
-                first,
-                self.free,
-                self.seed,
-            )
-            .map_err(|e| {
-                sensor_models::core::InvalidValue::new(
-                    "motion",
-                    "learned",
-                    crate::error::one_line(&e),
-                )
-            })
-        };
-        let tuning = SelfTuning {
-            tail: self.config.motion_tail,
-            ..SelfTuning::default()
-        };
-        let tuned = tune_model_and_motion(grid, candidates, &log, &make, &tuning)?;
-        let last = *tuned.motion.fit();
-        let motion = OdometryMotionModel {
-            kind: self.config.motion.kind,
-            alpha5: self.config.motion.alpha5,
-            ..last.motion
-        };
-        let odometry = unscale_odometry(&replay.odometry, last.scale);
-        Ok((self.config.with_motion(motion), odometry, tuned))
-    }
-}
-
-/// The models the self-tuning chooses among: the beam model with rays stopping at unknown cells
-/// and passing through them when `--ray-unknown` is not given, else the one spec.
-fn model_candidates(args: &LocalizeArgs, model: ModelKind, spec: &ModelSpec) -> Vec<ModelSpec> {
-    if model != ModelKind::Beam || args.model_args.ray_unknown.is_some() || args.nav2_preset() {
-        return vec![spec.clone()];
-    }
-    [UnknownCells::Occupied, UnknownCells::Free]
-        .into_iter()
-        .map(|rule| ModelSpec {
-            ray_unknown: rule,
-            ..spec.clone()
-        })
-        .collect()
-}
-
-/// Says on stderr which candidate the self-tuning kept, when there was a choice.
-fn note_kept_model(scored: &[(ModelSpec, f64)], kept: &ModelSpec, n: usize) {
-    if n < 2 {
-        return;
-    }
-    let others: Vec<String> = scored
-        .iter()
-        .filter(|(s, _)| s.ray_unknown != kept.ray_unknown)
-        .map(|(s, e)| format!("{e:.1} for {}", s.ray_unknown.name()))
-        .collect();
-    let own = scored
-        .iter()
-        .find(|(s, _)| s.ray_unknown == kept.ray_unknown)
-        .map_or(f64::NAN, |(_, e)| *e);
-    eprintln!(
-        "sensor-models: the beam model's rays at unknown cells: {} (the scans' log evidence {own:.1} per update against {}; --ray-unknown sets it)",
-        kept.ray_unknown.name(),
-        others.join(", ")
-    );
 }
 
 /// What every run starts from.
@@ -618,7 +525,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
 
     // Learned without the corrected poses: the filter's motion model and the odometry's scale
     // (and the beam model's rule for unknown cells, unless given).
-    let candidates = model_candidates(args, model, &spec);
+    let candidates = model_candidates(args, model, &spec, &grid);
     let learned = args.learns_motion(global).then(|| {
         SelfTuningRun {
             init: &init,

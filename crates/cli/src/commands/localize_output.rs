@@ -6,9 +6,10 @@ use std::path::Path;
 
 use serde_json::json;
 
-use sensor_models::localization::motion_learn::{MotionFit, SelfTuned};
+use sensor_models::localization::motion_learn::MotionFit;
 use sensor_models::localization::replay::UpdateRecord;
 use sensor_models::localization::summary::{RunSummary, converged_at, median};
+use sensor_models::localization::tuning::SelfTuned;
 use sensor_models::localization::{ModelKind, ModelSpec};
 use sensor_models::maps::Pose2;
 use sensor_models::raycast::LoggedScan;

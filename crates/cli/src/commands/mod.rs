@@ -11,6 +11,7 @@ pub mod likelihood_field;
 pub mod localize;
 mod localize_output;
 mod localize_settings;
+mod localize_tuning;
 pub mod map;
 pub mod motion;
 pub mod raycast;
