@@ -48,6 +48,9 @@ enum Command {
     /// The odometry motion model (Tables 5.5, 5.6): learn alpha1..alpha4 and a scale.
     #[command(subcommand)]
     Motion(commands::motion::MotionCommand),
+    /// Logs: cut scans out of a CARMEN log (a kidnapped robot).
+    #[command(subcommand)]
+    Log(commands::log::LogCommand),
     /// Every model scored on real scans: discrimination, localization, predictive fit, time.
     Evaluate(commands::evaluate::EvaluateArgs),
     /// Monte Carlo localization over a CARMEN log with any model, against its corrected poses.
@@ -69,6 +72,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Features(c) => c.run(),
         Command::LikelihoodField(c) => c.run(),
         Command::Motion(c) => c.run(),
+        Command::Log(c) => c.run(),
         Command::Evaluate(a) => commands::evaluate::evaluate(&a),
         Command::Localize(a) => commands::localize::localize(&a),
         Command::LikelihoodExponent(a) => commands::exponent::run(&a),

@@ -852,3 +852,61 @@ fn the_auto_caster_is_the_table_where_it_fits() {
         "--method",
     );
 }
+
+/// `log cut`: scans cut out, the odometry continuing across the cut; `localize` runs on the
+/// result with the log's own odometry. Bad cuts are refused in one line and write nothing.
+#[test]
+fn log_cut_makes_a_kidnapped_robot_log_that_localize_runs_on() {
+    let (dir, log, map) = setup("log_cut");
+    let cut = dir.join("cut.log.gz");
+    let go = |extra: &[&str], out: &Path| {
+        let mut args = vec!["log", "cut", "--carmen", log.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+        run(&args)
+    };
+    let out = go(&["--from", "30", "--to", "50", "--json"], &cut);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    let scans = drive().len();
+    assert_eq!(v["scans_in"], scans);
+    assert_eq!(v["scans_out"], scans - 20);
+    // Twenty 0.15 m steps of the straight drive cut, and one more into the scan after.
+    let jump = v["cuts"][0]["jump_m"].as_f64().unwrap();
+    assert!((jump - 21.0 * 0.15).abs() < 1e-3, "{v}");
+    assert_eq!(v["cuts"][0]["at"], 30);
+    let ran = localize(
+        &map,
+        &cut,
+        &["--model", "likelihood-field", "--nav2", "--json"],
+    );
+    let stderr = String::from_utf8_lossy(&ran.stderr);
+    assert!(ran.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("the log's own odometry is used"),
+        "{stderr}"
+    );
+    // The filter sees the scans after the cut (its odometry may not update at every one).
+    let updates = json_of(&ran)["updates"].as_u64().unwrap();
+    assert!(updates > 30 && updates < (scans - 20) as u64, "{updates}");
+
+    let refused = dir.join("refused.log");
+    for (extra, needle) in [
+        (&["--from", "0", "--to", "5"][..], "--from/--to"),
+        (&["--from", "10", "--to", "5"][..], "--from/--to"),
+        (&["--from", "10", "--to", "90"][..], "--from/--to"),
+        (
+            &["--from", "10", "--to", "20", "--from", "15", "--to", "25"][..],
+            "--from/--to",
+        ),
+        (&["--from", "10", "--from", "30", "--to", "20"][..], "--to"),
+    ] {
+        assert_bad_input(&go(extra, &refused), needle);
+        assert!(!refused.exists(), "{extra:?} wrote its output");
+    }
+    assert_bad_input(&go(&["--from", "10", "--to", "20"], &log), "overwrite");
+}

@@ -40,6 +40,7 @@
 
 mod anneal;
 mod config;
+pub mod cut;
 mod error;
 mod estimate;
 mod exponent;

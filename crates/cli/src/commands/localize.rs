@@ -21,12 +21,12 @@ use sensor_models::raycast::LoggedScan;
 
 use crate::args::JsonOutput;
 use crate::commands::filter_model::ModelArgs;
-use crate::commands::localize_output::{RunFacts, report, write_log, write_trajectory};
+use crate::commands::localize_output::{RunFacts, report, write_trajectory};
 use crate::commands::localize_settings::{
     AnnealEnd, Init, filter_config, motion_params_of, odometry_noise_of, parse_init,
 };
 use crate::commands::localize_tuning::{SelfTuningRun, model_candidates, note_kept_model};
-use crate::commands::shared::{ScanSubset, log_records_noted};
+use crate::commands::shared::{ScanSubset, log_records_noted, write_carmen_log};
 use crate::error::CliError;
 
 /// `localize --map MAP --carmen LOG --model M`.
@@ -497,7 +497,13 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             .map(|w| format!("sensor-models: warning: {w}")),
     );
     if let Some(out) = &args.write_log {
-        write_log(out, &replay.records, &replay.odometry)?;
+        write_carmen_log(
+            out,
+            &replay.records,
+            &replay.odometry,
+            "localize: corrected poses kept, odometry fields replaced",
+            "--write-log",
+        )?;
     }
     let spec = model_spec(
         args,

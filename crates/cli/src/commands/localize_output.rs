@@ -2,7 +2,6 @@
 //! filter ran on.
 
 use std::io::Write;
-use std::path::Path;
 
 use serde_json::json;
 
@@ -11,64 +10,8 @@ use sensor_models::localization::replay::UpdateRecord;
 use sensor_models::localization::summary::{RunSummary, converged_at, median};
 use sensor_models::localization::tuning::SelfTuned;
 use sensor_models::localization::{ModelKind, ModelSpec};
-use sensor_models::maps::Pose2;
-use sensor_models::raycast::LoggedScan;
 
 use crate::error::CliError;
-
-/// The records as CARMEN FLASER lines with `odometry` in the odometry fields (both poses the
-/// laser's, the robot's taken forward by the mounting offset, as the reader expects).
-pub(super) fn write_log(
-    path: &Path,
-    records: &[LoggedScan],
-    odometry: &[Pose2],
-) -> Result<(), CliError> {
-    use std::fmt::Write as _;
-    let offset = records[0].scan.geometry().sensor_pose().x;
-    let mut text = String::from(
-        "# written by sensor-models localize: corrected poses kept, odometry fields replaced\n",
-    );
-    let _ = writeln!(
-        text,
-        "PARAM robot_frontlaser_offset {offset} sensor-models 0"
-    );
-    for (r, odom) in records.iter().zip(odometry) {
-        let g = r.scan.geometry();
-        let n = g.beam_count();
-        let span = if n % 2 == 1 && n > 1 { n - 1 } else { n };
-        let flaser = (g.angle_min() + std::f64::consts::FRAC_PI_2).abs() < 1e-9
-            && (g.angle_increment() - std::f64::consts::PI / span as f64).abs() < 1e-9
-            && g.sensor_pose() == Pose2::new(offset, 0.0, 0.0);
-        if !flaser {
-            return Err(CliError::Argument {
-                flag: "--write-log".into(),
-                message: format!(
-                    "the scan of line {} is not a FLASER scan (180 degrees from -90, the laser {offset} m ahead): only FLASER logs can be written",
-                    r.line
-                ),
-            });
-        }
-        let laser = r.pose * Pose2::new(offset, 0.0, 0.0);
-        let odom = *odom * Pose2::new(offset, 0.0, 0.0);
-        let _ = write!(text, "FLASER {n}");
-        for z in r.scan.ranges() {
-            let _ = write!(text, " {z}");
-        }
-        let _ = writeln!(
-            text,
-            " {:.6} {:.6} {:.6} {:.6} {:.6} {:.6} {} sensor-models {}",
-            laser.x, laser.y, laser.theta, odom.x, odom.y, odom.theta, r.timestamp, r.timestamp
-        );
-    }
-    let bytes = if path.extension().is_some_and(|e| e == "gz") {
-        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
-        std::io::Write::write_all(&mut enc, text.as_bytes()).map_err(|e| CliError::io(path, e))?;
-        enc.finish().map_err(|e| CliError::io(path, e))?
-    } else {
-        text.into_bytes()
-    };
-    sensor_models::core::write_atomically(path, &bytes).map_err(|e| CliError::io(path, e))
-}
 
 pub(super) fn write_trajectory(
     path: &std::path::Path,

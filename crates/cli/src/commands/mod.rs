@@ -12,6 +12,7 @@ pub mod localize;
 mod localize_output;
 mod localize_settings;
 mod localize_tuning;
+pub mod log;
 pub mod map;
 pub mod motion;
 pub mod raycast;
