@@ -313,6 +313,9 @@ fn bad_input_is_refused_in_one_line() {
     assert_bad_input(&go(&["--alphas", "0.2,-1,0.2,0.2"]), "alpha2");
     assert_bad_input(&go(&["--odometry-drift", "1,0"]), "--odometry-drift");
     assert_bad_input(&go(&["--refine", "0"]), "refine share");
+    assert_bad_input(&go(&["--motion-tail", "1.5,5"]), "motion tail share");
+    assert_bad_input(&go(&["--motion-tail", "0.1,1"]), "motion tail scale");
+    assert_bad_input(&go(&["--motion-tail", "0.1"]), "--motion-tail");
     assert_bad_input(&go(&["--refine", "1,0.5"]), "--refine");
     // Writing the trajectory over the log it reads.
     assert_bad_input(&go(&["--trajectory", log.to_str().unwrap()]), "overwrite");

@@ -1,6 +1,6 @@
 //! The filter's settings: [`FilterConfig`], with nav2_amcl's names and defaults.
 
-use sensor_models_core::InvalidValue;
+use sensor_models_core::{InvalidValue, log_sum_exp};
 
 use crate::motion::OdometryMotionModel;
 use crate::refine::Refinement;
@@ -127,8 +127,7 @@ impl MotionTail {
         let d2 = e[0] * e[0] + e[2] * e[2];
         let narrow = (1.0 - self.share).ln() - 0.5 * d2;
         let wide = self.share.ln() - 2.0 * self.scale.ln() - 0.5 * d2 / (self.scale * self.scale);
-        let m = narrow.max(wide);
-        m + ((narrow - m).exp() + (wide - m).exp()).ln() - 0.5 * e[1] * e[1]
+        log_sum_exp(&[narrow, wide]) - 0.5 * e[1] * e[1]
     }
 }
 

@@ -35,7 +35,7 @@
 //! assert!((fit.scale.1 - 0.98).abs() < 0.01);
 //! ```
 
-use sensor_models_core::{InvalidValue, Pose2, wrap_angle};
+use sensor_models_core::{InvalidValue, Pose2, log_sum_exp, wrap_angle};
 
 use crate::config::MotionTail;
 use crate::error::LocalizationError;
@@ -178,9 +178,7 @@ fn ln_rotations(r: &[f64], v: &[f64], tail: Option<&MotionTail>) -> f64 {
     };
     let k2 = t.scale * t.scale;
     let wide: f64 = r.iter().zip(v).map(|(r, v)| ln_normal(*r, k2 * v)).sum();
-    let (a, b) = ((1.0 - t.share).ln() + narrow, t.share.ln() + wide);
-    let m = a.max(b);
-    m + ((a - m).exp() + (b - m).exp()).ln()
+    log_sum_exp(&[(1.0 - t.share).ln() + narrow, t.share.ln() + wide])
 }
 
 /// The negative log-likelihood of `steps` at `theta` = (ln alpha1..4, ln s_trans, ln s_rot).

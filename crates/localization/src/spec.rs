@@ -63,7 +63,8 @@ pub mod defaults {
 }
 
 /// Rays a lookup table may cast while it is built before [`fastest_caster`] passes it over:
-/// about 7 s on one core of this project's reference machine (docs/benchmarks.md).
+/// about 9 s on one core of the project's 2-core test machine (Orebro's table, 27 million
+/// rays, made the whole command take 4.7 s there; docs/evaluation.md).
 pub const LUT_BUILD_RAYS: u64 = 50_000_000;
 
 /// What [`fastest_caster`] chose, and the figures it chose by.

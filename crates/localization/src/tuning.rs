@@ -115,7 +115,7 @@ pub fn learn_motion_from_filter(
             .map_err(|source| LocalizationError::invalid("self-tuned motion", source))?;
         Ok::<_, LocalizationError>(round.run(&mut filter, model, &mut |_, _, _| {}))
     };
-    let mut best: Option<SelfTuned> = None;
+    let mut kept: Option<(usize, Vec<MotionFit>)> = None;
     let mut evidence = Vec::with_capacity(settings.starts.len());
     for (k, &start) in settings.starts.iter().enumerate() {
         let mut motion = OdometryMotionModel {
@@ -142,22 +142,16 @@ pub fn learn_motion_from_filter(
         }
         let score = mean_log_evidence(&run(motion, scale)?);
         evidence.push((start, score));
-        if best.as_ref().is_none_or(|b| score > b.evidence[b.kept].1) {
-            best = Some(SelfTuned {
-                fits,
-                evidence: Vec::new(),
-                kept: k,
-            });
-        }
-        if let Some(b) = best.as_mut() {
-            b.evidence = evidence.clone();
+        if kept.as_ref().is_none_or(|(b, _)| score > evidence[*b].1) {
+            kept = Some((k, fits));
         }
     }
-    best.ok_or_else(|| {
-        LocalizationError::invalid(
-            "self-tuning",
-            InvalidValue::new("starts", "none", "at least one start is needed"),
-        )
+    // `starts` is never empty, so a start was kept.
+    let (kept, fits) = kept.expect("two starts");
+    Ok(SelfTuned {
+        fits,
+        evidence,
+        kept,
     })
 }
 

@@ -57,7 +57,8 @@ pub struct ModelArgs {
     #[arg(long, value_parser = model_kind)]
     pub model: Option<ModelKind>,
     /// The caster of the beam model, or `auto` (the default; `pcddt` with `--nav2`): the
-    /// lookup table when it fits in 1 GiB on the map, else the pruned CDDT (said on stderr).
+    /// lookup table when it fits in 1 GiB on the map and its build casts at most 50 million
+    /// rays, else the pruned CDDT (said on stderr).
     #[arg(long, value_parser = method)]
     pub method: Option<Method>,
     /// Model parameters JSON (beam: `beam learn`'s; the likelihood fields: `likelihood-field

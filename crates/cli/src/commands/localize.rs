@@ -556,7 +556,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     };
     let (spec, filter_model, tuned) = match tuned {
         Some(t) => {
-            note_kept_model(&t.candidates, &t.spec, candidates.len());
+            note_kept_model(&t.candidates, &t.spec);
             let TunedModel {
                 spec,
                 model,

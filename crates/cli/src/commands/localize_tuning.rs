@@ -103,8 +103,8 @@ pub(super) fn model_candidates(
 }
 
 /// Says on stderr which candidate the self-tuning kept, when there was a choice.
-pub(super) fn note_kept_model(scored: &[(ModelSpec, f64)], kept: &ModelSpec, n: usize) {
-    if n < 2 {
+pub(super) fn note_kept_model(scored: &[(ModelSpec, f64)], kept: &ModelSpec) {
+    if scored.len() < 2 {
         return;
     }
     let others: Vec<String> = scored
