@@ -51,6 +51,10 @@ enum Command {
     /// Logs: cut scans out of a CARMEN log (a kidnapped robot).
     #[command(subcommand)]
     Log(commands::log::LogCommand),
+    /// The filter's reliability (the probability that its estimate is within 0.5 m): fit it to
+    /// trajectories with ground truth, and see how well it separates and how calibrated it is.
+    #[command(subcommand)]
+    Reliability(commands::reliability::ReliabilityCommand),
     /// Every model scored on real scans: discrimination, localization, predictive fit, time.
     Evaluate(commands::evaluate::EvaluateArgs),
     /// Monte Carlo localization over a CARMEN log with any model, against its corrected poses.
@@ -73,6 +77,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::LikelihoodField(c) => c.run(),
         Command::Motion(c) => c.run(),
         Command::Log(c) => c.run(),
+        Command::Reliability(c) => c.run(),
         Command::Evaluate(a) => commands::evaluate::evaluate(&a),
         Command::Localize(a) => commands::localize::localize(&a),
         Command::LikelihoodExponent(a) => commands::exponent::run(&a),

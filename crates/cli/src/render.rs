@@ -300,6 +300,7 @@ pub fn plot_localization(
     truth: &[sensor_models::maps::Pose2],
     estimate: &[sensor_models::maps::Pose2],
     clouds: &[Vec<sensor_models::maps::Pose2>],
+    flagged: &[sensor_models::maps::Pose2],
     path: &Path,
 ) -> Result<(), CliError> {
     let svg = path
@@ -307,7 +308,7 @@ pub fn plot_localization(
         .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
     let picture = LocalizationPicture::new(grid, truth);
     if !svg {
-        return picture.png(truth, estimate, clouds, path);
+        return picture.png(truth, estimate, clouds, flagged, path);
     }
     let mut png = std::io::Cursor::new(Vec::new());
     picture
@@ -345,6 +346,11 @@ pub fn plot_localization(
         text.push_str(&format!(
             "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"1.5\"/>\n"
         ));
+    }
+    text.push_str("</g>\n<g fill=\"none\" stroke=\"#f08c00\" stroke-width=\"2\"><title>estimates the filter flagged as lost (reliability below 0.5)</title>\n");
+    for p in flagged {
+        let (x, y) = picture.pixel(p.x, p.y);
+        text.push_str(&format!("<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\"/>\n"));
     }
     text.push_str("</g>\n</svg>\n");
     crate::input::write_text(path, &text)
@@ -441,6 +447,7 @@ impl<'a> LocalizationPicture<'a> {
         truth: &[sensor_models::maps::Pose2],
         estimate: &[sensor_models::maps::Pose2],
         clouds: &[Vec<sensor_models::maps::Pose2>],
+        flagged: &[sensor_models::maps::Pose2],
         path: &Path,
     ) -> Result<(), CliError> {
         let mut img = self.map.clone();
@@ -479,6 +486,10 @@ impl<'a> LocalizationPicture<'a> {
             for p in cloud {
                 dot(&mut img, p.x, p.y, Rgb([40, 90, 220]), 1);
             }
+        }
+        // The estimates the filter flagged as lost: orange 7 x 7 dots.
+        for p in flagged {
+            dot(&mut img, p.x, p.y, Rgb([240, 140, 0]), 3);
         }
         save(&img, path)
     }

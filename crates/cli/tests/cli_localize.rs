@@ -913,3 +913,84 @@ fn log_cut_makes_a_kidnapped_robot_log_that_localize_runs_on() {
     }
     assert_bad_input(&go(&["--from", "10", "--to", "20"], &log), "overwrite");
 }
+
+/// Every update's reliability in the trajectory file; `reliability fit` fits it to trajectories
+/// with ground truth and reports its separation; a file without the columns is refused.
+#[test]
+fn trajectories_carry_the_reliability_that_reliability_fit_fits() {
+    let (dir, log, map) = setup("reliability_fit");
+    let cut = dir.join("cut.log");
+    let made = run(&[
+        "log",
+        "cut",
+        "--carmen",
+        log.to_str().unwrap(),
+        "--from",
+        "20",
+        "--to",
+        "50",
+        "--out",
+        cut.to_str().unwrap(),
+    ]);
+    assert!(made.status.success());
+    let lost = dir.join("lost.csv");
+    let ran = localize(
+        &map,
+        &cut,
+        &[
+            "--model",
+            "likelihood-field",
+            "--nav2",
+            "--trajectory",
+            lost.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    assert!(
+        ran.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ran.stderr)
+    );
+    let text = std::fs::read_to_string(&lost).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (r, e) = (column("reliability"), column("error_m"));
+    let rows: Vec<(f64, f64)> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[r].parse().unwrap(), f[e].parse().unwrap())
+        })
+        .collect();
+    assert!(rows.iter().all(|(p, _)| (0.0..=1.0).contains(p)));
+    // Tracked before the cut and sure of it; lost after it (nav2's filter does not
+    // relocalize) and flagged.
+    assert!(
+        rows[3..9].iter().all(|(p, e)| *e < 0.5 && *p > 0.5),
+        "{rows:?}"
+    );
+    assert!(rows.iter().any(|(p, e)| *e > 1.0 && *p < 0.5), "{rows:?}");
+    let fit = run(&[
+        "reliability",
+        "fit",
+        "--trajectory",
+        lost.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        fit.status.success(),
+        "{}",
+        String::from_utf8_lossy(&fit.stderr)
+    );
+    let v = json_of(&fit);
+    assert_eq!(v["updates"], rows.len());
+    assert!(v["fitted_auc"].as_f64().unwrap() > 0.9, "{v}");
+    assert!(v["default_auc"].as_f64().unwrap() > 0.9, "{v}");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "update,scan,error_m\n0,1,0.1\n").unwrap();
+    assert_bad_input(
+        &run(&["reliability", "fit", "--trajectory", bad.to_str().unwrap()]),
+        "agreement",
+    );
+}

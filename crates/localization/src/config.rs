@@ -4,6 +4,7 @@ use sensor_models_core::{InvalidValue, log_sum_exp};
 
 use crate::motion::OdometryMotionModel;
 use crate::refine::Refinement;
+use crate::relocalize::Relocalization;
 
 /// The share of effective particles adaptive annealing keeps for a global start (uniform over
 /// the free cells): what `sensor-models localize --init global`, the interactive page and
@@ -71,6 +72,11 @@ pub struct FilterConfig {
     /// Heavy tails on the motion noise ([`MotionTail`]): a share of the draws with their noise
     /// scaled up. None (the default, nav2's and the book's way) is Table 5.6's Gaussian noise.
     pub motion_tail: Option<MotionTail>,
+    /// Sensor resetting when the filter finds itself lost ([`Relocalization`]); it needs the
+    /// map's [`ScanMatcher`](crate::ScanMatcher)
+    /// ([`ParticleFilter::with_scan_matcher`](crate::ParticleFilter::with_scan_matcher)). None
+    /// (the default, nav2's way) leaves recovery to augmented MCL's random particles.
+    pub relocalize: Option<Relocalization>,
 }
 
 /// Heavy tails on Table 5.6's rotation noise, as a scale mixture of Gaussians: each draw's two
@@ -151,6 +157,7 @@ impl Default for FilterConfig {
             anneal_ess: None,
             anneal_until_converged: false,
             motion_tail: None,
+            relocalize: None,
         }
     }
 }
@@ -172,6 +179,7 @@ sensor_models_core::option_setters!(FilterConfig {
     with_anneal_ess => anneal_ess: Option<f64>,
     with_anneal_until_converged => anneal_until_converged: bool,
     with_motion_tail => motion_tail: Option<MotionTail>,
+    with_relocalize => relocalize: Option<Relocalization>,
 });
 
 impl FilterConfig {
@@ -262,6 +270,9 @@ impl FilterConfig {
         }
         if let Some(t) = &self.motion_tail {
             t.validate()?;
+        }
+        if let Some(r) = &self.relocalize {
+            r.validate()?;
         }
         self.motion.validate()
     }

@@ -147,6 +147,37 @@ pub fn cloud_converged(poses: &[Pose2], distance: f64) -> bool {
         .all(|p| (p.x - mx).abs() <= distance && (p.y - my).abs() <= distance)
 }
 
+/// The lower-triangular Cholesky factor of a symmetric positive semi-definite 3 x 3 matrix.
+pub(crate) fn cholesky3(a: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    for (i, row) in a.iter().enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            if !v.is_finite() || (v - a[j][i]).abs() > 1e-9 * (1.0 + v.abs()) {
+                return None;
+            }
+        }
+    }
+    let mut l = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..=i {
+            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+            if i == j {
+                let d = a[i][i] - s;
+                if d < -1e-12 {
+                    return None;
+                }
+                l[i][j] = d.max(0.0).sqrt();
+            } else {
+                l[i][j] = if l[j][j] > 0.0 {
+                    (a[i][j] - s) / l[j][j]
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    Some(l)
+}
+
 #[cfg(test)]
 mod converged_tests {
     use super::*;

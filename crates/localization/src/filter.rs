@@ -1,5 +1,6 @@
 //! Monte Carlo localization over any [`ScanModel`]: [`ParticleFilter`].
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use rand::SeedableRng;
@@ -11,10 +12,13 @@ use sensor_models_core::{
 };
 
 use crate::config::FilterConfig;
-use crate::estimate::{Estimate, estimate_heaviest_cluster, estimate_whole_cloud};
+use crate::estimate::{Estimate, cholesky3, estimate_heaviest_cluster, estimate_whole_cloud};
 use crate::free_space::FreeSpace;
 use crate::motion::OdometryDelta;
 use crate::refine::{Pilot, Refinement, refine};
+use crate::reliability::{Reliability, ReliabilityFeatures};
+use crate::relocalize::{Challenger, draw_near};
+use crate::scan_matcher::ScanMatcher;
 use crate::steps::{
     Annealing, OdometryGate, PilotDraws, Recovery, predict, resample, resample_due,
 };
@@ -40,6 +44,15 @@ pub struct UpdateReport {
     /// likelihood under the filter's models (the pilot's, with the refinement). `-inf` when
     /// no particle explains the scan; 0 without an update.
     pub log_evidence: f64,
+    /// What the filter saw of its estimate after the update (None without a
+    /// [`ScanMatcher`], or without an update).
+    pub features: Option<ReliabilityFeatures>,
+    /// The probability that the estimate after the update is within 0.5 m of the truth
+    /// ([`Reliability`]); NaN without a [`ScanMatcher`] or an update.
+    pub reliability: f64,
+    /// Particles drawn around the scan's matches on the map ([`Relocalization`](crate::Relocalization)); 0 when the
+    /// filter did not relocalize.
+    pub relocalized: usize,
 }
 
 /// Monte Carlo localization (Table 8.2, with KLD-sampling and augmented MCL's recovery) over any
@@ -61,10 +74,22 @@ pub struct ParticleFilter {
     recovery: Recovery,
     free: Option<FreeSpace>,
     annealing: Annealing,
+    matcher: Option<Arc<ScanMatcher>>,
+    reliability: Reliability,
+    /// Started uniform and not yet updated: the first relocalization replaces the cloud.
+    uniform_start: bool,
+    /// The kidnapped-robot hypothesis on trial ([`Relocalization`](crate::Relocalization)).
+    challenger: Option<Challenger>,
+    /// The relocalization's own random numbers: a run in which no challenger wins is the run
+    /// without relocalization, draw for draw.
+    relocalize_rng: StdRng,
 }
 
+/// Mixed into the seed of the relocalization's random numbers.
+const RELOCALIZE_SEED: u64 = 0x5eed_0f7e_10ca_1000;
+
 impl ParticleFilter {
-    fn with_poses(config: FilterConfig, poses: Vec<Pose2>, rng: StdRng) -> Self {
+    fn with_poses(config: FilterConfig, poses: Vec<Pose2>, rng: StdRng, seed: u64) -> Self {
         let n = poses.len();
         Self {
             config,
@@ -76,6 +101,11 @@ impl ParticleFilter {
             recovery: Recovery::of(&config),
             free: None,
             annealing: Annealing::of(&config),
+            matcher: None,
+            reliability: Reliability::default(),
+            uniform_start: false,
+            challenger: None,
+            relocalize_rng: StdRng::seed_from_u64(seed ^ RELOCALIZE_SEED),
         }
     }
 
@@ -107,7 +137,7 @@ impl ParticleFilter {
                 Pose2::new(mean.x + d[0], mean.y + d[1], wrap_angle(mean.theta + d[2]))
             })
             .collect();
-        Ok(Self::with_poses(config, poses, rng))
+        Ok(Self::with_poses(config, poses, rng, seed))
     }
 
     /// `max_particles` particles uniform over the map's free cells and all headings (global
@@ -128,8 +158,9 @@ impl ParticleFilter {
         let poses = (0..config.max_particles)
             .map(|_| free.sample(&mut rng))
             .collect();
-        let mut f = Self::with_poses(config, poses, rng);
+        let mut f = Self::with_poses(config, poses, rng, seed);
         f.free = Some(free);
+        f.uniform_start = true;
         Ok(f)
     }
 
@@ -137,6 +168,19 @@ impl ParticleFilter {
     /// when `recovery_alpha_*` are set and the filter did not start uniform).
     pub fn with_free_space(mut self, free: FreeSpace) -> Self {
         self.free = Some(free);
+        self
+    }
+
+    /// Gives the filter the map's [`ScanMatcher`]: each update then reports its reliability,
+    /// and relocalizes when the configuration asks for it (`relocalize`).
+    pub fn with_scan_matcher(mut self, matcher: Arc<ScanMatcher>) -> Self {
+        self.matcher = Some(matcher);
+        self
+    }
+
+    /// The coefficients of the reliability (default: [`Reliability::default`]).
+    pub fn with_reliability(mut self, reliability: Reliability) -> Self {
+        self.reliability = reliability;
         self
     }
 
@@ -158,10 +202,15 @@ impl ParticleFilter {
     /// The pose estimate: the weighted mean and covariance of the heaviest cluster (nav2's) or
     /// of the whole cloud, by the configuration.
     pub fn estimate(&self) -> Estimate {
+        self.cloud_estimate(&self.poses, &self.log_weights)
+    }
+
+    /// The estimate of a cloud by the configuration's rule.
+    fn cloud_estimate(&self, poses: &[Pose2], log_weights: &[f64]) -> Estimate {
         if self.config.estimate_heaviest_cluster {
-            estimate_heaviest_cluster(&self.poses, &self.log_weights, self.config.kld_cell)
+            estimate_heaviest_cluster(poses, log_weights, self.config.kld_cell)
         } else {
-            estimate_whole_cloud(&self.poses, &self.log_weights)
+            estimate_whole_cloud(poses, log_weights)
         }
     }
 
@@ -175,9 +224,13 @@ impl ParticleFilter {
         beams: &[usize],
         model: &dyn ScanModel,
     ) -> UpdateReport {
-        self.update_cloud(odometry, &mut |poses, out| {
-            model.scan_log_likelihoods(scan, beams, poses, out);
-        })
+        self.update_steps(
+            odometry,
+            &mut |poses, out| {
+                model.scan_log_likelihoods(scan, beams, poses, out);
+            },
+            Some((scan, beams)),
+        )
     }
 
     /// One step scored by a model a [`ModelSpec`](crate::ModelSpec) built (nav2's beam
@@ -189,9 +242,13 @@ impl ParticleFilter {
         beams: &[usize],
         model: &crate::FilterModel<'_>,
     ) -> UpdateReport {
-        self.update_cloud(odometry, &mut |poses, out| {
-            model.score_cloud(scan, beams, poses, out);
-        })
+        self.update_steps(
+            odometry,
+            &mut |poses, out| {
+                model.score_cloud(scan, beams, poses, out);
+            },
+            Some((scan, beams)),
+        )
     }
 
     /// [`ParticleFilter::update`] with a score of the whole cloud at once instead of a
@@ -201,11 +258,21 @@ impl ParticleFilter {
     /// `score` is called only when the odometry has moved enough for an update.
     ///
     /// The update is the steps of [`steps`](crate::steps) in order: gate, predict, score,
-    /// temper, reweight, refine, recover, resample.
+    /// temper, reweight, refine, recover, relocalize, resample. Without the scan this update neither
+    /// reports its reliability nor relocalizes ([`ParticleFilter::update_with`] does both).
     pub fn update_cloud(
         &mut self,
         odometry: &Pose2,
         score: &mut dyn FnMut(&[Pose2], &mut [f64]),
+    ) -> UpdateReport {
+        self.update_steps(odometry, score, None)
+    }
+
+    fn update_steps(
+        &mut self,
+        odometry: &Pose2,
+        score: &mut dyn FnMut(&[Pose2], &mut [f64]),
+        scan: Option<(&RangeScan, &[usize])>,
     ) -> UpdateReport {
         let mut report = UpdateReport {
             updated: false,
@@ -215,6 +282,9 @@ impl ParticleFilter {
             seconds: [0.0; 3],
             exponent: self.config.likelihood_exponent,
             log_evidence: 0.0,
+            features: None,
+            reliability: f64::NAN,
+            relocalized: 0,
         };
         let Some(u) = self.gate(odometry) else {
             return report;
@@ -232,6 +302,17 @@ impl ParticleFilter {
             keep_draws,
             &mut self.rng,
         );
+        if let Some(c) = self.challenger.as_mut() {
+            predict(
+                &motion,
+                self.config.motion_tail.as_ref(),
+                &u,
+                &mut c.poses,
+                &c.log_weights,
+                false,
+                &mut self.relocalize_rng,
+            );
+        }
         report.seconds[0] = t.elapsed().as_secs_f64();
 
         let t = Instant::now();
@@ -250,6 +331,9 @@ impl ParticleFilter {
         }
         normalize_log_weights(&mut self.log_weights);
         self.recovery.track(log_w_avg);
+        if let Some((scan, beams)) = scan {
+            report.relocalized = self.relocalize(scan, beams, log_w_avg, report.exponent, score);
+        }
         report.seconds[1] = t.elapsed().as_secs_f64();
 
         let t = Instant::now();
@@ -267,7 +351,136 @@ impl ParticleFilter {
         report.seconds[2] = t.elapsed().as_secs_f64();
         self.annealing.after_resampling(&self.poses);
         report.particles = self.poses.len();
+        if let Some((scan, beams)) = scan {
+            report.features = self.reliability_features(scan, beams);
+            report.reliability = report
+                .features
+                .map_or(f64::NAN, |f| self.reliability.probability(&f));
+        }
+        self.uniform_start = false;
         report
+    }
+
+    /// What the filter sees of its estimate with `scan` (None without a scan matcher).
+    pub fn reliability_features(
+        &self,
+        scan: &RangeScan,
+        beams: &[usize],
+    ) -> Option<ReliabilityFeatures> {
+        let matcher = self.matcher.as_ref()?;
+        Some(features_of(matcher, scan, beams, &self.estimate()))
+    }
+
+    /// The reliability of a cloud's estimate `e` with `scan`.
+    fn reliability_of(
+        &self,
+        matcher: &ScanMatcher,
+        scan: &RangeScan,
+        beams: &[usize],
+        e: &Estimate,
+    ) -> f64 {
+        self.reliability
+            .probability(&features_of(matcher, scan, beams, e))
+    }
+
+    /// The relocalization step ([`Relocalization`](crate::Relocalization)): a challenger running beside the cloud is
+    /// weighed by this scan and, at the end of its trial, replaces the cloud when the odds
+    /// favour it; without one, an update whose reliability is below the threshold starts one
+    /// from the scan's matches on the map (a uniform start's first update swaps it in at once:
+    /// both are samples of the same posterior). `log_evidence` is the cloud's
+    /// `ln p(z_t | z_1..t-1)`; returns the particles swapped in.
+    fn relocalize(
+        &mut self,
+        scan: &RangeScan,
+        beams: &[usize],
+        log_evidence: f64,
+        exponent: f64,
+        score: &mut dyn FnMut(&[Pose2], &mut [f64]),
+    ) -> usize {
+        let (Some(settings), Some(matcher)) = (self.config.relocalize, self.matcher.clone()) else {
+            return 0;
+        };
+        let mut tempered = |poses: &[Pose2]| {
+            let mut ll = vec![0.0; poses.len()];
+            score(poses, &mut ll);
+            ll.iter_mut().for_each(|l| *l *= exponent);
+            ll
+        };
+        if let Some(mut challenger) = self.challenger.take() {
+            let ll = tempered(&challenger.poses);
+            challenger.weigh(&ll, log_evidence, &mut self.relocalize_rng);
+            if challenger.updates < settings.trial {
+                self.challenger = Some(challenger);
+                return 0;
+            }
+            let found = self.reliability_of(
+                &matcher,
+                scan,
+                beams,
+                &self.cloud_estimate(&challenger.poses, &challenger.log_weights),
+            ) >= settings.found;
+            return if found {
+                self.swap_in_if_favoured(challenger)
+            } else {
+                0
+            };
+        }
+        if !self.uniform_start {
+            let lost = self
+                .reliability_features(scan, beams)
+                .is_some_and(|f| self.reliability.probability(&f) < settings.below);
+            if !lost {
+                return 0;
+            }
+        }
+        let candidates = matcher.search(scan, beams);
+        if candidates.is_empty() {
+            return 0;
+        }
+        let (poses, ln_q) = draw_near(&candidates, &settings, &mut self.relocalize_rng);
+        let ll = tempered(&poses);
+        let challenger = Challenger::new(
+            poses,
+            &ln_q,
+            &ll,
+            matcher.free_area(),
+            log_evidence,
+            &settings,
+        );
+        if self.uniform_start || !log_evidence.is_finite() {
+            let n = challenger.poses.len();
+            self.poses = challenger.poses;
+            self.log_weights = challenger.log_weights;
+            return n;
+        }
+        if settings.trial == 1 {
+            let found = self.reliability_of(
+                &matcher,
+                scan,
+                beams,
+                &self.cloud_estimate(&challenger.poses, &challenger.log_weights),
+            ) >= settings.found;
+            return if found {
+                self.swap_in_if_favoured(challenger)
+            } else {
+                0
+            };
+        }
+        self.challenger = Some(challenger);
+        0
+    }
+
+    /// The challenger becomes the cloud when the odds favour it; returns its particles (0: it
+    /// was dropped).
+    fn swap_in_if_favoured(&mut self, challenger: Challenger) -> usize {
+        if challenger.log_odds.is_nan() || challenger.log_odds <= 0.0 {
+            return 0;
+        }
+        let n = challenger.poses.len();
+        self.poses = challenger.poses;
+        self.log_weights = challenger.log_weights;
+        self.recovery.reset();
+        n
     }
 
     /// Step 1: the odometry motion since the last sensor update when it is enough for one (the
@@ -323,7 +536,7 @@ impl ParticleFilter {
         }
     }
 
-    /// Step 8; returns how many random particles were injected.
+    /// Step 9; returns how many random particles were injected.
     fn resample(&mut self) -> usize {
         let p_random = self.random_particle_probability();
         let (cloud, injected) = resample(
@@ -344,33 +557,16 @@ impl ParticleFilter {
     }
 }
 
-/// The lower-triangular Cholesky factor of a symmetric positive semi-definite 3 x 3 matrix.
-fn cholesky3(a: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    for (i, row) in a.iter().enumerate() {
-        for (j, v) in row.iter().enumerate() {
-            if !v.is_finite() || (v - a[j][i]).abs() > 1e-9 * (1.0 + v.abs()) {
-                return None;
-            }
-        }
+/// What the filter sees of the estimate `e` with `scan`.
+fn features_of(
+    matcher: &ScanMatcher,
+    scan: &RangeScan,
+    beams: &[usize],
+    e: &Estimate,
+) -> ReliabilityFeatures {
+    ReliabilityFeatures {
+        agreement: matcher.agreement(scan, beams, &e.pose),
+        spread: (e.covariance[0][0] + e.covariance[1][1]).max(0.0).sqrt(),
+        cluster_weight: e.weight,
     }
-    let mut l = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..=i {
-            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
-            if i == j {
-                let d = a[i][i] - s;
-                if d < -1e-12 {
-                    return None;
-                }
-                l[i][j] = d.max(0.0).sqrt();
-            } else {
-                l[i][j] = if l[j][j] > 0.0 {
-                    (a[i][j] - s) / l[j][j]
-                } else {
-                    0.0
-                };
-            }
-        }
-    }
-    Some(l)
 }

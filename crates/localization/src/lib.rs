@@ -9,6 +9,9 @@
 //!   (Tables 5.5, 5.6), low-variance resampling (Table 4.4), KLD-sampling (Fox 2003), augmented
 //!   MCL's recovery (Table 8.3), adaptive annealing and a scan-aware proposal, its update
 //!   composed of named steps ([`steps`]);
+//! - [`ScanMatcher`], [`Reliability`], [`Relocalization`]: how well the scan agrees with the map
+//!   at a pose and where on the whole map it fits best; the probability, reported by every
+//!   update, that the estimate is within 0.5 m; and the filter's way back when it is lost;
 //! - [`nav2`]: nav2_amcl's parameter file, its `max_beams` rule and convergence test;
 //! - [`replay`]: a logged run as a filter sees it: odometry (the log's, or derived from its
 //!   poses with documented noise), the laser's mount and rotation centre, and a record per
@@ -50,9 +53,12 @@ mod motion;
 pub mod motion_learn;
 pub mod nav2;
 mod refine;
+mod reliability;
+mod relocalize;
 pub mod replay;
 mod resample;
 mod rotation_centre;
+mod scan_matcher;
 pub mod spec;
 pub mod steps;
 pub mod summary;
@@ -68,6 +74,11 @@ pub use free_space::FreeSpace;
 pub use motion::{MotionKind, OdometryDelta, OdometryMotionModel};
 pub use nav2::NAV2_CONVERGED_DISTANCE;
 pub use refine::Refinement;
+pub use reliability::{
+    CalibrationBin, Reliability, ReliabilityFeatures, calibration_table, fit_reliability, roc_auc,
+};
+pub use relocalize::Relocalization;
 pub use resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};
 pub use rotation_centre::{RotationCentreEstimate, estimate_rotation_centre};
+pub use scan_matcher::{Candidate, MatcherSettings, ScanMatcher};
 pub use spec::{FilterModel, ModelKind, ModelSpec};

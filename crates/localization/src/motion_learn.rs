@@ -311,6 +311,21 @@ pub fn learn_motion(
     odometry: &[Pose2],
     options: &MotionLearnOptions,
 ) -> Result<MotionFit, LocalizationError> {
+    learn_motion_trusted(truth, odometry, &vec![true; truth.len()], options)
+}
+
+/// [`learn_motion`] over the steps whose two ends are both `trusted`: with a filter's
+/// estimates for the truth, the updates it judged reliable and did not relocalize at (a
+/// kidnapped robot's jump is no step of the odometry's noise).
+///
+/// # Errors
+/// As [`learn_motion`], or `trusted` of another length.
+pub fn learn_motion_trusted(
+    truth: &[Pose2],
+    odometry: &[Pose2],
+    trusted: &[bool],
+    options: &MotionLearnOptions,
+) -> Result<MotionFit, LocalizationError> {
     let refuse = |field: &'static str, value: String, reason: &str| {
         LocalizationError::invalid("motion learn", InvalidValue::new(field, value, reason))
     };
@@ -318,6 +333,13 @@ pub fn learn_motion(
         return Err(refuse(
             "odometry",
             format!("{} poses", odometry.len()),
+            &format!("must match the {} true poses", truth.len()),
+        ));
+    }
+    if trusted.len() != truth.len() {
+        return Err(refuse(
+            "trusted",
+            format!("{} flags", trusted.len()),
             &format!("must match the {} true poses", truth.len()),
         ));
     }
@@ -331,7 +353,9 @@ pub fn learn_motion(
     let steps: Vec<Step> = truth
         .windows(2)
         .zip(odometry.windows(2))
-        .map(|(t, o)| {
+        .zip(trusted.windows(2))
+        .filter(|(_, k)| k[0] && k[1])
+        .map(|((t, o), _)| {
             let truth = OdometryDelta::between(&t[0], &t[1]);
             let odometry = unfolded(OdometryDelta::between(&o[0], &o[1]), &truth);
             let short =

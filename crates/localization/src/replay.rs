@@ -355,6 +355,19 @@ pub struct UpdateRecord {
     pub exponent: f64,
     /// The update's `ln p(z_t | z_1..t-1)` ([`UpdateReport::log_evidence`]).
     pub log_evidence: f64,
+    /// The probability that the estimate is within 0.5 m of the truth, as the filter judges it
+    /// ([`UpdateReport::reliability`]; NaN without a scan matcher).
+    pub reliability: f64,
+    /// What that judgement was made of (NaN without a scan matcher): the share of beams that
+    /// agree with the map at the estimate, ...
+    pub agreement: f64,
+    /// ... the spread of the estimate's cluster, metres, ...
+    pub spread: f64,
+    /// ... and the share of the weight in that cluster.
+    pub cluster_weight: f64,
+    /// Particles the update drew around the scan's matches on the map (0: it did not
+    /// relocalize).
+    pub relocalized: usize,
 }
 
 impl UpdateRecord {
@@ -380,6 +393,11 @@ impl UpdateRecord {
             travelled,
             exponent: report.exponent,
             log_evidence: report.log_evidence,
+            reliability: report.reliability,
+            agreement: report.features.map_or(f64::NAN, |f| f.agreement),
+            spread: report.features.map_or(f64::NAN, |f| f.spread),
+            cluster_weight: report.features.map_or(f64::NAN, |f| f.cluster_weight),
+            relocalized: report.relocalized,
         }
     }
 }

@@ -13,7 +13,10 @@
 //!    the best particles of the first;
 //! 7. **recover** ([`Recovery`]): augmented MCL's short- and long-term averages of the weight
 //!    (Table 8.3), which set the share of random particles at resampling;
-//! 8. **resample** ([`resample`]): Table 4.4's low-variance sampler for a fixed count, else
+//! 8. **relocalize** (optional, [`Relocalization`](crate::Relocalization), with a
+//!    [`ScanMatcher`](crate::ScanMatcher)): when the estimate's reliability is low, the scan's
+//!    matches on the whole map run beside the cloud and replace it when the odds say so;
+//! 9. **resample** ([`resample`]): Table 4.4's low-variance sampler for a fixed count, else
 //!    KLD-sampling with random particles mixed in.
 
 use rand::RngExt;
@@ -204,7 +207,7 @@ impl Recovery {
     }
 }
 
-/// Whether step 8 is due: more particles than the maximum (the refinement's second stage), or
+/// Whether step 9 is due: more particles than the maximum (the refinement's second stage), or
 /// the policy says so after `updates_since` updates.
 pub(crate) fn resample_due(
     config: &FilterConfig,
@@ -221,7 +224,7 @@ pub(crate) fn resample_due(
         }
 }
 
-/// Step 8: a new cloud drawn from `poses` by their weights, each drawn instead uniformly from
+/// Step 9: a new cloud drawn from `poses` by their weights, each drawn instead uniformly from
 /// `free` with probability `p_random`: Table 4.4's low-variance sampler when the count is fixed
 /// and no random particle is due, else KLD-sampling (Fox 2003, as nav2's
 /// `pf_update_resample`), drawing until the count reaches the bound for the histogram cells

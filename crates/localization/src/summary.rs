@@ -107,6 +107,11 @@ mod tests {
             travelled: 0.0,
             exponent: 1.0,
             log_evidence: 0.0,
+            reliability: f64::NAN,
+            agreement: f64::NAN,
+            spread: f64::NAN,
+            cluster_weight: f64::NAN,
+            relocalized: 0,
         }
     }
 

@@ -18,7 +18,7 @@ use crate::config::MotionTail;
 use crate::error::LocalizationError;
 use crate::filter::ParticleFilter;
 use crate::motion::OdometryMotionModel;
-use crate::motion_learn::{MotionFit, MotionLearnOptions, learn_motion};
+use crate::motion_learn::{MotionFit, MotionLearnOptions, learn_motion_trusted};
 use crate::replay::{LogRun, UpdateRecord, unscale_odometry};
 use crate::spec::{FilterModel, ModelSpec};
 
@@ -70,6 +70,12 @@ impl SelfTuned {
     pub fn fit(&self) -> &MotionFit {
         &self.fits[self.fits.len() - 1]
     }
+}
+
+/// Whether an update's estimate may stand in for the truth in the fit: the filter judged it
+/// reliable (or had no scan matcher to judge by) and did not relocalize there.
+fn trusted_update(step: &UpdateRecord) -> bool {
+    (step.reliability.is_nan() || step.reliability >= 0.5) && step.relocalized == 0
 }
 
 /// The mean `ln p(z_t | z_1..t-1)` per update of a run.
@@ -131,7 +137,8 @@ pub fn learn_motion_from_filter(
             let steps = run(motion, scale)?;
             let estimates: Vec<Pose2> = steps.iter().map(|s| s.estimate).collect();
             let seen: Vec<Pose2> = steps.iter().map(|s| log.odometry[s.index]).collect();
-            let fit = learn_motion(&estimates, &seen, &options)?;
+            let trusted: Vec<bool> = steps.iter().map(trusted_update).collect();
+            let fit = learn_motion_trusted(&estimates, &seen, &trusted, &options)?;
             motion = OdometryMotionModel {
                 kind: motion.kind,
                 alpha5: motion.alpha5,

@@ -3,6 +3,7 @@
 
 use std::num::NonZeroUsize;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -14,7 +15,8 @@ use sensor_models::localization::replay::{
 use sensor_models::localization::spec::defaults;
 use sensor_models::localization::tuning::TunedModel;
 use sensor_models::localization::{
-    FilterConfig, FilterModel, FreeSpace, ModelKind, ModelSpec, ParticleFilter,
+    FilterConfig, FilterModel, FreeSpace, MatcherSettings, ModelKind, ModelSpec, ParticleFilter,
+    ScanMatcher,
 };
 use sensor_models::maps::{CellState, LoadOptions, OccupancyGrid, Pose2, load_map};
 use sensor_models::raycast::LoggedScan;
@@ -23,7 +25,8 @@ use crate::args::JsonOutput;
 use crate::commands::filter_model::ModelArgs;
 use crate::commands::localize_output::{RunFacts, report, write_trajectory};
 use crate::commands::localize_settings::{
-    AnnealEnd, Init, filter_config, motion_params_of, odometry_noise_of, parse_init,
+    AnnealEnd, Init, MotionNoise, Switch, filter_config, initial_filter, motion_params_of,
+    odometry_noise_of, parse_init,
 };
 use crate::commands::localize_tuning::{SelfTuningRun, model_candidates, note_kept_model};
 use crate::commands::shared::{ScanSubset, log_records_noted, write_carmen_log};
@@ -82,6 +85,17 @@ pub struct LocalizeArgs {
     /// `off` with `--nav2` or `--nav2-params`, and for `--init global`.
     #[arg(long, allow_hyphen_values = true)]
     pub(super) motion_tail: Option<String>,
+    /// When an update's reliability falls below 0.5, match the scan against the whole map and
+    /// add the matches as the hypothesis that the robot was carried off
+    /// (`localization::Relocalization`, kidnap prior 0.01): `on` (the default) or `off` (the
+    /// default with `--nav2` or `--nav2-params`, whose recovery is augmented MCL's). Every
+    /// update reports its reliability either way.
+    #[arg(long, value_enum)]
+    pub(super) relocalize: Option<Switch>,
+    /// The prior probability, at an update that relocalizes, that the robot was carried off
+    /// (`localization::Relocalization::kidnap_prior`; default 0.01).
+    #[arg(long)]
+    pub(super) kidnap_prior: Option<f64>,
     /// nav2_amcl's filter as nav2 ships it: its odometry noise (alpha1..4 = 0.2, Gaussian,
     /// nothing learned) and the pruned CDDT for the beam model, where the defaults learn the
     /// motion noise from the log, give it heavy tails and choose the caster by the map's size.
@@ -148,9 +162,9 @@ pub struct LocalizeArgs {
     /// that another localizer can run on exactly the same input.
     #[arg(long)]
     pub(super) write_log: Option<PathBuf>,
-    /// Draw the map, the true path (green), the estimated path (red) and five particle clouds
-    /// along the way (blue), as a PNG or (named .svg) an SVG with the paths as vectors (the
-    /// first run).
+    /// Draw the map, the true path (green), the estimated path (red), five particle clouds
+    /// along the way (blue) and the estimates the filter flagged as lost (reliability below
+    /// 0.5, orange), as a PNG or (named .svg) an SVG with the paths as vectors (the first run).
     #[arg(long)]
     pub(super) plot: Option<PathBuf>,
     #[command(flatten)]
@@ -368,39 +382,6 @@ impl Run<'_> {
     }
 }
 
-pub(super) fn initial_filter(
-    init: &Init,
-    config: FilterConfig,
-    first: Pose2,
-    free: &FreeSpace,
-    seed: u64,
-) -> Result<ParticleFilter, CliError> {
-    let diagonal = |sxy: f64, st: f64| {
-        [
-            [sxy * sxy, 0.0, 0.0],
-            [0.0, sxy * sxy, 0.0],
-            [0.0, 0.0, st * st],
-        ]
-    };
-    match init {
-        // nav2's initial_cov: 0.25 m^2 in x and y, 0.068 rad^2.
-        Init::Truth => ParticleFilter::gaussian(
-            config,
-            first,
-            [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.068]],
-            seed,
-        ),
-        Init::Gaussian(p, sxy, st) => {
-            ParticleFilter::gaussian(config, *p, diagonal(*sxy, *st), seed)
-        }
-        Init::Global => ParticleFilter::uniform(config, free.clone(), seed),
-    }
-    .map_err(|source| CliError::Invalid {
-        context: "--init".into(),
-        source,
-    })
-}
-
 fn progress_bar(show: bool, len: usize, model: ModelKind, run: usize) -> ProgressBar {
     if !show {
         return ProgressBar::hidden();
@@ -413,18 +394,12 @@ fn progress_bar(show: bool, len: usize, model: ModelKind, run: usize) -> Progres
     b
 }
 
-/// `--motion-noise`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub(super) enum MotionNoise {
-    /// Learned from the log without its corrected poses.
-    Learn,
-}
-
 /// What every run starts from.
 struct RunSetup<'a> {
     init: &'a Init,
     config: FilterConfig,
     free: &'a FreeSpace,
+    matcher: &'a Arc<ScanMatcher>,
     model: ModelKind,
     show_bar: bool,
 }
@@ -452,7 +427,8 @@ fn run_all(
     for run in 0..args.runs.get() {
         let seed = args.seed.wrapping_add(run as u64 * 7919);
         let first = replay.records[0].pose;
-        let filter = initial_filter(setup.init, setup.config, first, setup.free, seed)?;
+        let filter = initial_filter(setup.init, setup.config, first, setup.free, seed)?
+            .with_scan_matcher(Arc::clone(setup.matcher));
         let bar = progress_bar(setup.show_bar, len, setup.model, run);
         let runner = Run {
             replay,
@@ -529,6 +505,12 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         FreeSpace::empty()
     };
 
+    let matcher = Arc::new(ScanMatcher::new(&grid, MatcherSettings::default()).map_err(
+        |source| CliError::Invalid {
+            context: args.map.display().to_string(),
+            source,
+        },
+    )?);
     // Learned without the corrected poses: the filter's motion model and the odometry's scale
     // (and the beam model's rule for unknown cells, unless given).
     let candidates = model_candidates(args, model, &spec, &grid);
@@ -539,6 +521,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
             free: &free,
             beams: &beams,
             seed: args.seed,
+            matcher: &matcher,
         }
         .learn(&replay, &grid, &candidates)
     });
@@ -574,6 +557,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         init: &init,
         config,
         free: &free,
+        matcher: &matcher,
         model,
         show_bar: !args.output.json && std::io::IsTerminal::is_terminal(&std::io::stdout()),
     };
@@ -584,7 +568,12 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     if let Some(path) = &args.plot {
         let truth: Vec<Pose2> = replay.records.iter().map(|r| r.pose).collect();
         let estimate: Vec<Pose2> = runs[0].iter().map(|s| s.estimate).collect();
-        crate::render::plot_localization(&grid, &truth, &estimate, &clouds, path)?;
+        let flagged: Vec<Pose2> = runs[0]
+            .iter()
+            .filter(|s| s.reliability < 0.5)
+            .map(|s| s.estimate)
+            .collect();
+        crate::render::plot_localization(&grid, &truth, &estimate, &clouds, &flagged, path)?;
     }
     let facts = RunFacts {
         model,

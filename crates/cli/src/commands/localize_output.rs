@@ -17,10 +17,21 @@ pub(super) fn write_trajectory(
     path: &std::path::Path,
     steps: &[UpdateRecord],
 ) -> Result<(), CliError> {
-    let mut text = String::from("update,scan,t,x,y,theta,true_x,true_y,true_theta,error_m\n");
+    let mut text = String::from(
+        "update,scan,t,x,y,theta,true_x,true_y,true_theta,error_m,\
+         reliability,agreement,spread_m,cluster_weight,relocalized\n",
+    );
+    // A figure the filter did not compute (no scan matcher) is an empty field.
+    let figure = |v: f64, digits: usize| {
+        if v.is_finite() {
+            format!("{v:.digits$}")
+        } else {
+            String::new()
+        }
+    };
     for (k, s) in steps.iter().enumerate() {
         text.push_str(&format!(
-            "{k},{},{},{:.4},{:.4},{:.5},{:.4},{:.4},{:.5},{:.4}\n",
+            "{k},{},{},{:.4},{:.4},{:.5},{:.4},{:.4},{:.5},{:.4},{},{},{},{},{}\n",
             s.index,
             s.timestamp,
             s.estimate.x,
@@ -29,7 +40,12 @@ pub(super) fn write_trajectory(
             s.truth.x,
             s.truth.y,
             s.truth.theta,
-            s.error
+            s.error,
+            figure(s.reliability, 4),
+            figure(s.agreement, 4),
+            figure(s.spread, 4),
+            figure(s.cluster_weight, 4),
+            s.relocalized,
         ));
     }
     sensor_models::core::write_atomically(path, text.as_bytes()).map_err(|e| CliError::io(path, e))

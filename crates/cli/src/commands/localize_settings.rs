@@ -7,7 +7,8 @@ use sensor_models::localization::motion_learn::MotionFit;
 use sensor_models::localization::nav2::Nav2Amcl;
 use sensor_models::localization::replay::OdometryNoise;
 use sensor_models::localization::{
-    FilterConfig, GLOBAL_ANNEAL_ESS, MotionTail, OdometryMotionModel, Refinement,
+    FilterConfig, FreeSpace, GLOBAL_ANNEAL_ESS, MotionTail, OdometryMotionModel, ParticleFilter,
+    Refinement, Relocalization,
 };
 use sensor_models::maps::Pose2;
 
@@ -200,6 +201,18 @@ fn motion_tail_of(args: &LocalizeArgs, global: bool) -> Result<Option<MotionTail
     }
 }
 
+/// `--relocalize`: on unless asked off, or the filter is nav2's.
+fn relocalize_of(args: &LocalizeArgs) -> Option<Relocalization> {
+    let on = match args.relocalize {
+        Some(s) => s == Switch::On,
+        None => !args.nav2_preset(),
+    };
+    on.then(|| {
+        let d = Relocalization::default();
+        d.with_kidnap_prior(args.kidnap_prior.unwrap_or(d.kidnap_prior))
+    })
+}
+
 /// The filter's settings from the nav2 file (if any) and the flags over it.
 pub(super) fn filter_config(
     args: &LocalizeArgs,
@@ -225,7 +238,8 @@ pub(super) fn filter_config(
         .with_likelihood_exponent(exponent)
         .with_anneal_ess(parse_anneal(&args.anneal, global)?)
         .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged)
-        .with_motion_tail(motion_tail_of(args, global)?);
+        .with_motion_tail(motion_tail_of(args, global)?)
+        .with_relocalize(relocalize_of(args));
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
     }
@@ -253,4 +267,54 @@ pub(super) fn filter_config(
         source,
     })?;
     Ok((config, exponent))
+}
+
+/// An `on` / `off` flag.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(super) enum Switch {
+    /// On.
+    On,
+    /// Off.
+    Off,
+}
+
+/// `--motion-noise`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(super) enum MotionNoise {
+    /// Learned from the log without its corrected poses.
+    Learn,
+}
+
+/// The filter at the start of a run: `init`'s belief with `config`.
+pub(super) fn initial_filter(
+    init: &Init,
+    config: FilterConfig,
+    first: Pose2,
+    free: &FreeSpace,
+    seed: u64,
+) -> Result<ParticleFilter, CliError> {
+    let diagonal = |sxy: f64, st: f64| {
+        [
+            [sxy * sxy, 0.0, 0.0],
+            [0.0, sxy * sxy, 0.0],
+            [0.0, 0.0, st * st],
+        ]
+    };
+    match init {
+        // nav2's initial_cov: 0.25 m^2 in x and y, 0.068 rad^2.
+        Init::Truth => ParticleFilter::gaussian(
+            config,
+            first,
+            [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.068]],
+            seed,
+        ),
+        Init::Gaussian(p, sxy, st) => {
+            ParticleFilter::gaussian(config, *p, diagonal(*sxy, *st), seed)
+        }
+        Init::Global => ParticleFilter::uniform(config, free.clone(), seed),
+    }
+    .map_err(|source| CliError::Invalid {
+        context: "--init".into(),
+        source,
+    })
 }

@@ -1,18 +1,21 @@
 //! `localize`'s self-tuning: the motion noise learned from the log, and the beam model's rule for
 //! unknown cells chosen by the scans' evidence (`localization::tuning`).
 
+use std::sync::Arc;
+
 use sensor_models::localization::replay::{LogRun, unscale_odometry};
 use sensor_models::localization::spec::fastest_caster;
 use sensor_models::localization::tuning::{SelfTuning, TunedModel, tune_model_and_motion};
 use sensor_models::localization::{
-    FilterConfig, FreeSpace, ModelKind, ModelSpec, OdometryMotionModel,
+    FilterConfig, FreeSpace, ModelKind, ModelSpec, OdometryMotionModel, ScanMatcher,
 };
 use sensor_models::maps::{OccupancyGrid, Pose2};
 use sensor_models::raycast::{DEFAULT_LUT_BUDGET, UnknownCells};
 
 use crate::commands::filter_model::Method;
-use crate::commands::localize::{LocalizeArgs, Replay, initial_filter};
+use crate::commands::localize::{LocalizeArgs, Replay};
 use crate::commands::localize_settings::Init;
+use crate::commands::localize_settings::initial_filter;
 use crate::error::CliError;
 
 /// What the self-tuning's runs start from.
@@ -22,6 +25,7 @@ pub(super) struct SelfTuningRun<'a> {
     pub(super) free: &'a FreeSpace,
     pub(super) beams: &'a [usize],
     pub(super) seed: u64,
+    pub(super) matcher: &'a Arc<ScanMatcher>,
 }
 
 impl SelfTuningRun<'_> {
@@ -50,6 +54,7 @@ impl SelfTuningRun<'_> {
                 self.free,
                 self.seed,
             )
+            .map(|f| f.with_scan_matcher(Arc::clone(self.matcher)))
             .map_err(|e| {
                 sensor_models::core::InvalidValue::new(
                     "motion",

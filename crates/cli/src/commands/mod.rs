@@ -16,5 +16,6 @@ pub mod log;
 pub mod map;
 pub mod motion;
 pub mod raycast;
+pub mod reliability;
 pub mod serve;
 pub mod shared;

@@ -1,0 +1,326 @@
+//! Whether the filter's estimate can be trusted: [`Reliability`], the probability that the
+//! estimate is within 0.5 m of the truth, from what the filter sees at each update
+//! ([`ReliabilityFeatures`]); and the measures it is judged by ([`roc_auc`],
+//! [`calibration_table`]).
+//!
+//! The probability is a logistic regression on three features: the share of the scan's beams
+//! that agree with the map at the estimate (as Akai's reliability estimation counts aligned
+//! beams), the spread of the estimate's cluster, and the share of the cloud's weight in that
+//! cluster. Its default coefficients were fitted ([`fit_reliability`]) to the updates of runs on
+//! logs with ground truth, kidnapped and not: `sensor-models reliability fit` makes them from
+//! trajectory files (docs/evaluation.md).
+
+use sensor_models_core::InvalidValue;
+use serde::{Deserialize, Serialize};
+
+/// What the filter sees of its own state after an update.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReliabilityFeatures {
+    /// The share of the scan's valid beams whose endpoint at the estimate lies near an obstacle
+    /// ([`ScanMatcher::agreement`](crate::ScanMatcher::agreement)).
+    pub agreement: f64,
+    /// `sqrt(var x + var y)` of the estimate's cluster, metres.
+    pub spread: f64,
+    /// The share of the cloud's weight in the estimate's cluster.
+    pub cluster_weight: f64,
+}
+
+impl ReliabilityFeatures {
+    /// The regression's inputs: 1, agreement, ln(spread + 1 cm), cluster weight.
+    fn inputs(&self) -> [f64; 4] {
+        let spread = if self.spread.is_finite() {
+            self.spread.max(0.0)
+        } else {
+            1e3
+        };
+        [
+            1.0,
+            self.agreement.clamp(0.0, 1.0),
+            (spread + 0.01).ln(),
+            self.cluster_weight.clamp(0.0, 1.0),
+        ]
+    }
+}
+
+/// The probability that an estimate is within 0.5 m of the truth:
+/// `1 / (1 + exp(-(intercept + agreement a + log_spread ln(s + 0.01) + cluster_weight w)))`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reliability {
+    /// The constant.
+    pub intercept: f64,
+    /// On the share of agreeing beams.
+    pub agreement: f64,
+    /// On ln of the cluster's spread (metres, plus 1 cm).
+    pub log_spread: f64,
+    /// On the cluster's share of the weight.
+    pub cluster_weight: f64,
+}
+
+impl Default for Reliability {
+    /// The coefficients fitted to the evaluation's runs (docs/evaluation.md, "Knowing when it
+    /// is lost").
+    fn default() -> Self {
+        Self {
+            intercept: -36.6,
+            agreement: 12.9,
+            log_spread: -1.1,
+            cluster_weight: 26.0,
+        }
+    }
+}
+
+impl Reliability {
+    fn coefficients(&self) -> [f64; 4] {
+        [
+            self.intercept,
+            self.agreement,
+            self.log_spread,
+            self.cluster_weight,
+        ]
+    }
+
+    /// The probability for `features`.
+    pub fn probability(&self, features: &ReliabilityFeatures) -> f64 {
+        let x = features.inputs();
+        let z: f64 = self.coefficients().iter().zip(&x).map(|(b, x)| b * x).sum();
+        1.0 / (1.0 + (-z).exp())
+    }
+}
+
+/// Fits the logistic regression to labelled updates (`true`: within 0.5 m) by Newton's method
+/// (iteratively reweighted least squares) with a small ridge that keeps separable data finite.
+///
+/// # Errors
+/// Fewer than 10 samples, or only one label among them.
+pub fn fit_reliability(
+    samples: &[(ReliabilityFeatures, bool)],
+) -> Result<Reliability, InvalidValue> {
+    let positives = samples.iter().filter(|s| s.1).count();
+    if samples.len() < 10 || positives == 0 || positives == samples.len() {
+        return Err(InvalidValue::new(
+            "samples",
+            format!("{} ({positives} within 0.5 m)", samples.len()),
+            "need at least 10 updates, some within 0.5 m and some not",
+        ));
+    }
+    let inputs: Vec<[f64; 4]> = samples.iter().map(|s| s.0.inputs()).collect();
+    let mut beta = [0.0; 4];
+    for _ in 0..50 {
+        let mut hessian = [[0.0; 4]; 4];
+        let mut gradient = [0.0; 4];
+        for (x, (_, label)) in inputs.iter().zip(samples) {
+            let z: f64 = beta.iter().zip(x).map(|(b, x)| b * x).sum();
+            let p = 1.0 / (1.0 + (-z).exp());
+            let y = if *label { 1.0 } else { 0.0 };
+            let w = (p * (1.0 - p)).max(1e-12);
+            for i in 0..4 {
+                gradient[i] += (y - p) * x[i];
+                for j in 0..4 {
+                    hessian[i][j] += w * x[i] * x[j];
+                }
+            }
+        }
+        let ridge = 1e-3 * samples.len() as f64 * 1e-3;
+        for i in 0..4 {
+            gradient[i] -= ridge * beta[i];
+            hessian[i][i] += ridge;
+        }
+        let Some(step) = solve4(hessian, gradient) else {
+            break;
+        };
+        let size: f64 = step.iter().map(|s| s.abs()).sum();
+        for i in 0..4 {
+            beta[i] += step[i];
+        }
+        if size < 1e-9 {
+            break;
+        }
+    }
+    Ok(Reliability {
+        intercept: beta[0],
+        agreement: beta[1],
+        log_spread: beta[2],
+        cluster_weight: beta[3],
+    })
+}
+
+/// Solves `a x = b` by Gaussian elimination with partial pivoting (None when singular).
+fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
+    for col in 0..4 {
+        let pivot = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[pivot][col].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(col, pivot);
+        b.swap(col, pivot);
+        let pivot_row = a[col];
+        for row in col + 1..4 {
+            let f = a[row][col] / pivot_row[col];
+            for (x, p) in a[row][col..].iter_mut().zip(&pivot_row[col..]) {
+                *x -= f * p;
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; 4];
+    for row in (0..4).rev() {
+        let s: f64 = (row + 1..4).map(|k| a[row][k] * x[k]).sum();
+        x[row] = (b[row] - s) / a[row][row];
+    }
+    Some(x)
+}
+
+/// The area under the ROC curve of `scores` for telling `true` labels from `false` ones: the
+/// probability that a random positive scores above a random negative (ties count half). NaN
+/// without both labels.
+pub fn roc_auc(scores: &[f64], labels: &[bool]) -> f64 {
+    let mut order: Vec<(f64, bool)> = scores.iter().copied().zip(labels.iter().copied()).collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let positives = order.iter().filter(|o| o.1).count() as f64;
+    let negatives = order.len() as f64 - positives;
+    if positives == 0.0 || negatives == 0.0 {
+        return f64::NAN;
+    }
+    // The Mann-Whitney U over ranks, tied scores sharing their mean rank.
+    let mut rank_sum = 0.0;
+    let mut i = 0;
+    while i < order.len() {
+        let mut j = i;
+        while j < order.len() && order[j].0 == order[i].0 {
+            j += 1;
+        }
+        let mean_rank = (i + j + 1) as f64 / 2.0;
+        rank_sum += mean_rank * order[i..j].iter().filter(|o| o.1).count() as f64;
+        i = j;
+    }
+    (rank_sum - positives * (positives + 1.0) / 2.0) / (positives * negatives)
+}
+
+/// One bin of a calibration table: the updates whose predicted probability fell in
+/// `[from, to)`, and the share of them that were within 0.5 m.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CalibrationBin {
+    /// The bin's lower edge.
+    pub from: f64,
+    /// Its upper edge (the last bin includes 1).
+    pub to: f64,
+    /// Updates in it.
+    pub updates: usize,
+    /// Their mean predicted probability.
+    pub predicted: f64,
+    /// The share of them within 0.5 m.
+    pub observed: f64,
+}
+
+/// Predicted against observed in `bins` equal bins of [0, 1] (empty bins left out).
+pub fn calibration_table(predicted: &[f64], labels: &[bool], bins: usize) -> Vec<CalibrationBin> {
+    let bins = bins.max(1);
+    let mut sums = vec![(0usize, 0.0, 0usize); bins];
+    for (p, l) in predicted.iter().zip(labels) {
+        let b = ((p * bins as f64) as usize).min(bins - 1);
+        sums[b].0 += 1;
+        sums[b].1 += p;
+        sums[b].2 += usize::from(*l);
+    }
+    sums.iter()
+        .enumerate()
+        .filter(|(_, s)| s.0 > 0)
+        .map(|(b, s)| CalibrationBin {
+            from: b as f64 / bins as f64,
+            to: (b + 1) as f64 / bins as f64,
+            updates: s.0,
+            predicted: s.1 / s.0 as f64,
+            observed: s.2 as f64 / s.0 as f64,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn the_fit_recovers_the_coefficients_that_made_the_labels() {
+        let truth = Reliability {
+            intercept: -3.0,
+            agreement: 6.0,
+            log_spread: -0.7,
+            cluster_weight: 1.5,
+        };
+        let mut rng = StdRng::seed_from_u64(3);
+        let samples: Vec<(ReliabilityFeatures, bool)> = (0..20_000)
+            .map(|_| {
+                let f = ReliabilityFeatures {
+                    agreement: rng.random_range(0.0..1.0),
+                    spread: (rng.random_range(-4.0..1.0f64)).exp(),
+                    cluster_weight: rng.random_range(0.2..1.0),
+                };
+                let y = rng.random_range(0.0..1.0) < truth.probability(&f);
+                (f, y)
+            })
+            .collect();
+        let fit = fit_reliability(&samples).unwrap();
+        for (a, b, tol) in [
+            (fit.intercept, truth.intercept, 0.4),
+            (fit.agreement, truth.agreement, 0.4),
+            (fit.log_spread, truth.log_spread, 0.1),
+            (fit.cluster_weight, truth.cluster_weight, 0.4),
+        ] {
+            assert!((a - b).abs() < tol, "{fit:?}");
+        }
+        // Calibrated: in each bin the observed share is near the predicted mean.
+        let p: Vec<f64> = samples.iter().map(|s| fit.probability(&s.0)).collect();
+        let y: Vec<bool> = samples.iter().map(|s| s.1).collect();
+        for bin in calibration_table(&p, &y, 10) {
+            if bin.updates > 500 {
+                assert!((bin.predicted - bin.observed).abs() < 0.05, "{bin:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn auc_is_the_share_of_ordered_pairs() {
+        // Brute force over all pairs against the rank formula.
+        let mut rng = StdRng::seed_from_u64(5);
+        let scores: Vec<f64> = (0..300)
+            .map(|_| (rng.random_range(0..20) as f64) / 4.0)
+            .collect();
+        let labels: Vec<bool> = scores
+            .iter()
+            .map(|s| rng.random_range(0.0..5.0) < *s)
+            .collect();
+        let mut pairs = 0.0;
+        let mut wins = 0.0;
+        for (s, l) in scores.iter().zip(&labels) {
+            for (t, m) in scores.iter().zip(&labels) {
+                if *l && !*m {
+                    pairs += 1.0;
+                    wins += if s > t {
+                        1.0
+                    } else if s == t {
+                        0.5
+                    } else {
+                        0.0
+                    };
+                }
+            }
+        }
+        assert!((roc_auc(&scores, &labels) - wins / pairs).abs() < 1e-12);
+        assert_eq!(roc_auc(&[0.0, 1.0], &[false, true]), 1.0);
+        assert!(roc_auc(&[0.0, 1.0], &[true, true]).is_nan());
+    }
+
+    #[test]
+    fn one_label_only_is_refused() {
+        let f = ReliabilityFeatures {
+            agreement: 0.9,
+            spread: 0.1,
+            cluster_weight: 1.0,
+        };
+        assert!(fit_reliability(&vec![(f, true); 50]).is_err());
+        assert!(fit_reliability(&[(f, true), (f, false)]).is_err());
+    }
+}
