@@ -86,7 +86,7 @@ pub struct ParticleFilter {
 }
 
 /// Mixed into the seed of the relocalization's random numbers.
-const RELOCALIZE_SEED: u64 = 0x5eed_0f7e_10ca_1000;
+const RELOCALIZE_SEED: u64 = 0x0005_eed0_f7e1_0ca1;
 
 impl ParticleFilter {
     fn with_poses(config: FilterConfig, poses: Vec<Pose2>, rng: StdRng, seed: u64) -> Self {
@@ -413,17 +413,7 @@ impl ParticleFilter {
                 self.challenger = Some(challenger);
                 return 0;
             }
-            let found = self.reliability_of(
-                &matcher,
-                scan,
-                beams,
-                &self.cloud_estimate(&challenger.poses, &challenger.log_weights),
-            ) >= settings.found;
-            return if found {
-                self.swap_in_if_favoured(challenger)
-            } else {
-                0
-            };
+            return self.decide(challenger, &matcher, scan, beams, settings.found);
         }
         if !self.uniform_start {
             let lost = self
@@ -454,26 +444,26 @@ impl ParticleFilter {
             return n;
         }
         if settings.trial == 1 {
-            let found = self.reliability_of(
-                &matcher,
-                scan,
-                beams,
-                &self.cloud_estimate(&challenger.poses, &challenger.log_weights),
-            ) >= settings.found;
-            return if found {
-                self.swap_in_if_favoured(challenger)
-            } else {
-                0
-            };
+            return self.decide(challenger, &matcher, scan, beams, settings.found);
         }
         self.challenger = Some(challenger);
         0
     }
 
-    /// The challenger becomes the cloud when the odds favour it; returns its particles (0: it
+    /// The end of a challenger's trial: it becomes the cloud when the odds favour it and its
+    /// own estimate's reliability with `scan` is at least `found`; returns its particles (0: it
     /// was dropped).
-    fn swap_in_if_favoured(&mut self, challenger: Challenger) -> usize {
-        if challenger.log_odds.is_nan() || challenger.log_odds <= 0.0 {
+    fn decide(
+        &mut self,
+        challenger: Challenger,
+        matcher: &ScanMatcher,
+        scan: &RangeScan,
+        beams: &[usize],
+        found: f64,
+    ) -> usize {
+        let estimate = self.cloud_estimate(&challenger.poses, &challenger.log_weights);
+        let looks_found = self.reliability_of(matcher, scan, beams, &estimate) >= found;
+        if !looks_found || challenger.log_odds.is_nan() || challenger.log_odds <= 0.0 {
             return 0;
         }
         let n = challenger.poses.len();
