@@ -987,6 +987,19 @@ fn trajectories_carry_the_reliability_that_reliability_fit_fits() {
     assert_eq!(v["updates"], rows.len());
     assert!(v["fitted_auc"].as_f64().unwrap() > 0.9, "{v}");
     assert!(v["default_auc"].as_f64().unwrap() > 0.9, "{v}");
+    for (extra, needle) in [
+        (&["--kidnap-prior", "0"][..], "--kidnap-prior"),
+        (&["--kidnap-prior", "1.5"][..], "--kidnap-prior"),
+        (&["--kidnap-prior", "0.1", "--nav2"][..], "--kidnap-prior"),
+        (
+            &["--kidnap-prior", "0.1", "--relocalize", "off"][..],
+            "--kidnap-prior",
+        ),
+    ] {
+        let mut args = vec!["--model", "likelihood-field"];
+        args.extend_from_slice(extra);
+        assert_bad_input(&localize(&map, &cut, &args), needle);
+    }
     let bad = dir.join("bad.csv");
     std::fs::write(&bad, "update,scan,error_m\n0,1,0.1\n").unwrap();
     assert_bad_input(

@@ -201,16 +201,31 @@ fn motion_tail_of(args: &LocalizeArgs, global: bool) -> Result<Option<MotionTail
     }
 }
 
-/// `--relocalize`: on unless asked off, or the filter is nav2's.
-fn relocalize_of(args: &LocalizeArgs) -> Option<Relocalization> {
+/// `--relocalize`: on unless asked off, or the filter is nav2's; `--kidnap-prior` only with it
+/// on, and in (0, 1].
+fn relocalize_of(args: &LocalizeArgs) -> Result<Option<Relocalization>, CliError> {
     let on = match args.relocalize {
         Some(s) => s == Switch::On,
         None => !args.nav2_preset(),
     };
-    on.then(|| {
-        let d = Relocalization::default();
-        d.with_kidnap_prior(args.kidnap_prior.unwrap_or(d.kidnap_prior))
-    })
+    if !on {
+        return match args.kidnap_prior {
+            Some(_) => Err(CliError::Argument {
+                flag: "--kidnap-prior".into(),
+                message: "relocalization is off (--relocalize off, --nav2 or --nav2-params): \
+                          --relocalize on to use it"
+                    .into(),
+            }),
+            None => Ok(None),
+        };
+    }
+    let d = Relocalization::default();
+    let r = d.with_kidnap_prior(args.kidnap_prior.unwrap_or(d.kidnap_prior));
+    r.validate().map_err(|source| CliError::Invalid {
+        context: "--kidnap-prior".into(),
+        source,
+    })?;
+    Ok(Some(r))
 }
 
 /// The filter's settings from the nav2 file (if any) and the flags over it.
@@ -239,7 +254,7 @@ pub(super) fn filter_config(
         .with_anneal_ess(parse_anneal(&args.anneal, global)?)
         .with_anneal_until_converged(args.anneal_end == AnnealEnd::Converged)
         .with_motion_tail(motion_tail_of(args, global)?)
-        .with_relocalize(relocalize_of(args));
+        .with_relocalize(relocalize_of(args)?);
     if let Some(p) = args.particles {
         config = config.with_particles(p.get());
     }
