@@ -50,8 +50,8 @@ pub struct UpdateReport {
     /// The probability that the estimate after the update is within 0.5 m of the truth
     /// ([`Reliability`]); NaN without a [`ScanMatcher`] or an update.
     pub reliability: f64,
-    /// Particles drawn around the scan's matches on the map ([`Relocalization`](crate::Relocalization)); 0 when the
-    /// filter did not relocalize.
+    /// Particles swapped in from the scan's matches on the map
+    /// ([`Relocalization`](crate::Relocalization)); 0 when the filter did not relocalize.
     pub relocalized: usize,
 }
 
@@ -258,8 +258,9 @@ impl ParticleFilter {
     /// `score` is called only when the odometry has moved enough for an update.
     ///
     /// The update is the steps of [`steps`](crate::steps) in order: gate, predict, score,
-    /// temper, reweight, refine, recover, relocalize, resample. Without the scan this update neither
-    /// reports its reliability nor relocalizes ([`ParticleFilter::update_with`] does both).
+    /// temper, reweight, refine, recover, relocalize, resample. Without the scan this update
+    /// neither reports its reliability nor relocalizes ([`ParticleFilter::update_with`] does
+    /// both).
     pub fn update_cloud(
         &mut self,
         odometry: &Pose2,
@@ -383,9 +384,9 @@ impl ParticleFilter {
             .probability(&features_of(matcher, scan, beams, e))
     }
 
-    /// The relocalization step ([`Relocalization`](crate::Relocalization)): a challenger running beside the cloud is
-    /// weighed by this scan and, at the end of its trial, replaces the cloud when the odds
-    /// favour it; without one, an update whose reliability is below the threshold starts one
+    /// The relocalization step ([`Relocalization`](crate::Relocalization)): a challenger
+    /// running beside the cloud is weighed by this scan and, at the end of its trial, replaces
+    /// the cloud when the odds favour it and it looks found; without one, an update whose reliability is below the threshold starts one
     /// from the scan's matches on the map (a uniform start's first update swaps it in at once:
     /// both are samples of the same posterior). `log_evidence` is the cloud's
     /// `ln p(z_t | z_1..t-1)`; returns the particles swapped in.

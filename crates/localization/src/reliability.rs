@@ -58,8 +58,11 @@ pub struct Reliability {
 }
 
 impl Default for Reliability {
-    /// The coefficients fitted to the evaluation's runs (docs/evaluation.md, "Knowing when it
-    /// is lost").
+    /// The coefficients fitted to ten runs with ground truth and without relocalization (five
+    /// logs, kidnapped and not; docs/evaluation.md, "Knowing when it is lost"). On runs with
+    /// relocalization they separate as well (AUC 0.97) but are conservative below 0.9: most
+    /// updates they put there are in fact within 0.5 m. The relocalization's thresholds are
+    /// set on this scale.
     fn default() -> Self {
         Self {
             intercept: -36.6,

@@ -10,9 +10,9 @@
 //! cloud, moved by the same odometry and weighed by the same scans, and the log odds of the two
 //! hypotheses add up: `ln kidnap_prior / (1 - kidnap_prior)` plus, each update, the difference of
 //! their `ln p(z_t | ...)`. If at the end the odds favour the challenger and its own estimate
-//! looks found (reliability at least `found`), it becomes the cloud; else it is dropped. One scan that a look-alike place explains better (a likelihood that
-//! counts correlated beams as independent is sure of itself by tens of nats) does not move the
-//! robot; a few in a row do. docs/models.md explains the choice.
+//! looks found (reliability at least `found`), it becomes the cloud; else it is dropped. One
+//! scan that a look-alike place explains better (a likelihood that counts correlated beams as
+//! independent is sure of itself by tens of nats) does not move the robot; a few in a row do. docs/models.md explains the choice.
 
 use rand::RngExt;
 use rand::rngs::StdRng;
