@@ -347,7 +347,7 @@ pub fn plot_localization(
             "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"1.5\"/>\n"
         ));
     }
-    text.push_str("</g>\n<g fill=\"none\" stroke=\"#f08c00\" stroke-width=\"2\"><title>estimates the filter flagged as lost (reliability below 0.5)</title>\n");
+    text.push_str("</g>\n<g fill=\"none\" stroke=\"#f08c00\" stroke-width=\"2\"><title>estimates the filter flagged as possibly lost (reliability below 0.984)</title>\n");
     for p in flagged {
         let (x, y) = picture.pixel(p.x, p.y);
         text.push_str(&format!("<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\"/>\n"));

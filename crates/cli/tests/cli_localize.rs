@@ -986,7 +986,13 @@ fn trajectories_carry_the_reliability_that_reliability_fit_fits() {
     let v = json_of(&fit);
     assert_eq!(v["updates"], rows.len());
     assert!(v["fitted_auc"].as_f64().unwrap() > 0.9, "{v}");
-    assert!(v["default_auc"].as_f64().unwrap() > 0.9, "{v}");
+    assert!(v["base_auc"].as_f64().unwrap() > 0.9, "{v}");
+    // Recalibrated, the order (and so the AUC) is the base's.
+    let (base, again) = (&v["base_auc"], &v["recalibrated_auc"]);
+    assert!(
+        (base.as_f64().unwrap() - again.as_f64().unwrap()).abs() < 1e-12,
+        "{v}"
+    );
     for (extra, needle) in [
         (&["--kidnap-prior", "0"][..], "--kidnap-prior"),
         (&["--kidnap-prior", "1.5"][..], "--kidnap-prior"),
@@ -1006,4 +1012,9 @@ fn trajectories_carry_the_reliability_that_reliability_fit_fits() {
         &run(&["reliability", "fit", "--trajectory", bad.to_str().unwrap()]),
         "agreement",
     );
+    let lost = lost.to_str().unwrap();
+    for base in ["1,2,3", "1,2,3,nan", "a,b,c,d"] {
+        let args = ["reliability", "fit", "--trajectory", lost, "--base", base];
+        assert_bad_input(&run(&args), "--base");
+    }
 }

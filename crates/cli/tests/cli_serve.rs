@@ -65,3 +65,63 @@ fn serve_refuses_a_bad_map_in_one_line() {
         "broken.yaml",
     );
 }
+
+#[test]
+fn serve_plays_a_log_on_its_map_and_refuses_one_it_cannot_read() {
+    let dir = tmp("serve-carmen");
+    let map = dir.join("office.json");
+    sensor_models::maps::save_map(&sensor_models::maps::office().grid, &map).unwrap();
+    let log = dir.join("sim.log");
+    std::fs::write(&log, common::simulated_log()).unwrap();
+    let map = map.to_str().unwrap();
+    // A log needs the map it was recorded on.
+    let out = run(&["serve", "--carmen", log.to_str().unwrap(), "--port", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--map"));
+    let missing = dir.join("missing.log");
+    let args = ["serve", "--map", map, "--carmen", missing.to_str().unwrap()];
+    assert_bad_input(&run(&[&args[..], &["--port", "0"]].concat()), "missing.log");
+    let one = dir.join("one.log");
+    let first_line = common::simulated_log().lines().next().unwrap().to_string();
+    std::fs::write(&one, first_line + "\n").unwrap();
+    let args = ["serve", "--map", map, "--carmen", one.to_str().unwrap()];
+    assert_bad_input(
+        &run(&[&args[..], &["--port", "0"]].concat()),
+        "at least two",
+    );
+    // A log it can read: the page's info names it.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sensor-models"))
+        .args(["serve", "--port", "0", "--map", map, "--carmen"])
+        .arg(&log)
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut url = None;
+    for _ in 0..5 {
+        let mut line = String::new();
+        stderr.read_line(&mut line).unwrap();
+        if let Some(u) = line.split_whitespace().find(|w| w.starts_with("http://")) {
+            url = Some(
+                u.trim_start_matches("http://")
+                    .trim_end_matches('/')
+                    .to_string(),
+            );
+            break;
+        }
+    }
+    let addr = url.expect("the server says where it listens");
+    let mut s = TcpStream::connect(&addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    s.write_all(
+        format!("GET /api/info HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
+    )
+    .unwrap();
+    let mut reply = String::new();
+    s.read_to_string(&mut reply).unwrap();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(reply.contains("\"log\":\"sim.log\""), "{reply}");
+    assert!(reply.contains("\"scans\":80"), "{reply}");
+}

@@ -452,8 +452,8 @@ impl ParticleFilter {
     }
 
     /// The end of a challenger's trial: it becomes the cloud when the odds favour it and its
-    /// own estimate's reliability with `scan` is at least `found`; returns its particles (0: it
-    /// was dropped).
+    /// own estimate's reliability with `scan` is at least `found` and above the cloud's; returns
+    /// its particles (0: it was dropped).
     fn decide(
         &mut self,
         challenger: Challenger,
@@ -463,7 +463,10 @@ impl ParticleFilter {
         found: f64,
     ) -> usize {
         let estimate = self.cloud_estimate(&challenger.poses, &challenger.log_weights);
-        let looks_found = self.reliability_of(matcher, scan, beams, &estimate) >= found;
+        let challenger_reliability = self.reliability_of(matcher, scan, beams, &estimate);
+        let cloud_reliability = self.reliability_of(matcher, scan, beams, &self.estimate());
+        let looks_found =
+            challenger_reliability >= found && challenger_reliability > cloud_reliability;
         if !looks_found || challenger.log_odds.is_nan() || challenger.log_odds <= 0.0 {
             return 0;
         }

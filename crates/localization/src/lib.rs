@@ -75,7 +75,8 @@ pub use motion::{MotionKind, OdometryDelta, OdometryMotionModel};
 pub use nav2::NAV2_CONVERGED_DISTANCE;
 pub use refine::Refinement;
 pub use reliability::{
-    CalibrationBin, Reliability, ReliabilityFeatures, calibration_table, fit_reliability, roc_auc,
+    CalibrationBin, FLAGGED_BELOW, Reliability, ReliabilityFeatures, calibration_table,
+    fit_reliability, recalibrate_reliability, roc_auc,
 };
 pub use relocalize::Relocalization;
 pub use resample::{KldHistogram, kld_bound, low_variance_indices, normal_quantile};

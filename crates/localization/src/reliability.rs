@@ -58,20 +58,30 @@ pub struct Reliability {
 }
 
 impl Default for Reliability {
-    /// The coefficients fitted to ten runs with ground truth and without relocalization (five
-    /// logs, kidnapped and not; docs/evaluation.md, "Knowing when it is lost"). On runs with
-    /// relocalization they separate as well (AUC 0.97) but are conservative below 0.9: most
-    /// updates they put there are in fact within 0.5 m. The relocalization's thresholds are
-    /// set on this scale.
+    /// Fitted in two stages to runs on logs with ground truth (docs/evaluation.md, "Knowing when
+    /// it is lost"). The direction (the features' relative weights) was fitted to ten runs
+    /// without relocalization, where the filter stays lost long enough to show what being lost
+    /// looks like; the scale and offset were then fitted (Platt scaling: a logistic regression
+    /// on that one score) to 130 runs with relocalization on kidnapped and uncut logs, so that
+    /// the number is the share of such updates within 0.5 m. A filter that relocalizes is
+    /// rarely lost for long, so most updates it calls 0.9 are in fact fine: hence the high
+    /// [`FLAGGED_BELOW`].
     fn default() -> Self {
         Self {
-            intercept: -36.6,
-            agreement: 12.9,
-            log_spread: -1.1,
-            cluster_weight: 26.0,
+            intercept: -19.15,
+            agreement: 8.202,
+            log_spread: -0.6994,
+            cluster_weight: 16.53,
         }
     }
 }
+
+/// An update whose reliability is below this is flagged as possibly lost: the relocalization
+/// searches the map ([`Relocalization::below`](crate::Relocalization::below)'s default), the
+/// self-tuning leaves it out of its fit, `localize --plot` marks it. On the default
+/// [`Reliability`]'s scale, one update in 60 of those this low is over 0.5 m off; a search costs
+/// a fraction of a second, staying lost costs the run.
+pub const FLAGGED_BELOW: f64 = 0.984;
 
 impl Reliability {
     fn coefficients(&self) -> [f64; 4] {
@@ -99,47 +109,10 @@ impl Reliability {
 pub fn fit_reliability(
     samples: &[(ReliabilityFeatures, bool)],
 ) -> Result<Reliability, InvalidValue> {
-    let positives = samples.iter().filter(|s| s.1).count();
-    if samples.len() < 10 || positives == 0 || positives == samples.len() {
-        return Err(InvalidValue::new(
-            "samples",
-            format!("{} ({positives} within 0.5 m)", samples.len()),
-            "need at least 10 updates, some within 0.5 m and some not",
-        ));
-    }
+    check_labels(samples)?;
     let inputs: Vec<[f64; 4]> = samples.iter().map(|s| s.0.inputs()).collect();
-    let mut beta = [0.0; 4];
-    for _ in 0..50 {
-        let mut hessian = [[0.0; 4]; 4];
-        let mut gradient = [0.0; 4];
-        for (x, (_, label)) in inputs.iter().zip(samples) {
-            let z: f64 = beta.iter().zip(x).map(|(b, x)| b * x).sum();
-            let p = 1.0 / (1.0 + (-z).exp());
-            let y = if *label { 1.0 } else { 0.0 };
-            let w = (p * (1.0 - p)).max(1e-12);
-            for i in 0..4 {
-                gradient[i] += (y - p) * x[i];
-                for j in 0..4 {
-                    hessian[i][j] += w * x[i] * x[j];
-                }
-            }
-        }
-        let ridge = 1e-3 * samples.len() as f64 * 1e-3;
-        for i in 0..4 {
-            gradient[i] -= ridge * beta[i];
-            hessian[i][i] += ridge;
-        }
-        let Some(step) = solve4(hessian, gradient) else {
-            break;
-        };
-        let size: f64 = step.iter().map(|s| s.abs()).sum();
-        for i in 0..4 {
-            beta[i] += step[i];
-        }
-        if size < 1e-9 {
-            break;
-        }
-    }
+    let labels: Vec<bool> = samples.iter().map(|s| s.1).collect();
+    let beta = fit_logistic(&inputs, &labels);
     Ok(Reliability {
         intercept: beta[0],
         agreement: beta[1],
@@ -148,17 +121,98 @@ pub fn fit_reliability(
     })
 }
 
+/// `base` recalibrated to labelled updates (Platt scaling): the logistic regression of the
+/// labels on `base`'s own score `z` (its log odds), `a z + b`, folded back into coefficients.
+/// The order of the updates (and so the AUC) stays `base`'s; the probabilities become the
+/// shares observed. How the default was made: the direction from runs where lost filters
+/// stayed lost, the scale from runs with relocalization.
+///
+/// # Errors
+/// As [`fit_reliability`].
+pub fn recalibrate_reliability(
+    base: &Reliability,
+    samples: &[(ReliabilityFeatures, bool)],
+) -> Result<Reliability, InvalidValue> {
+    check_labels(samples)?;
+    let b = base.coefficients();
+    let inputs: Vec<[f64; 2]> = samples
+        .iter()
+        .map(|s| {
+            let z: f64 = b.iter().zip(&s.0.inputs()).map(|(b, x)| b * x).sum();
+            [1.0, z]
+        })
+        .collect();
+    let labels: Vec<bool> = samples.iter().map(|s| s.1).collect();
+    let [offset, scale] = fit_logistic(&inputs, &labels);
+    Ok(Reliability {
+        intercept: scale * base.intercept + offset,
+        agreement: scale * base.agreement,
+        log_spread: scale * base.log_spread,
+        cluster_weight: scale * base.cluster_weight,
+    })
+}
+
+fn check_labels(samples: &[(ReliabilityFeatures, bool)]) -> Result<(), InvalidValue> {
+    let positives = samples.iter().filter(|s| s.1).count();
+    if samples.len() < 10 || positives == 0 || positives == samples.len() {
+        return Err(InvalidValue::new(
+            "samples",
+            format!("{} ({positives} within 0.5 m)", samples.len()),
+            "need at least 10 updates, some within 0.5 m and some not",
+        ));
+    }
+    Ok(())
+}
+
+/// The coefficients of `P(label) = 1 / (1 + exp(-beta . x))` by Newton's method with a small
+/// ridge.
+fn fit_logistic<const N: usize>(inputs: &[[f64; N]], labels: &[bool]) -> [f64; N] {
+    let mut beta = [0.0; N];
+    for _ in 0..50 {
+        let mut hessian = [[0.0; N]; N];
+        let mut gradient = [0.0; N];
+        for (x, label) in inputs.iter().zip(labels) {
+            let z: f64 = beta.iter().zip(x).map(|(b, x)| b * x).sum();
+            let p = 1.0 / (1.0 + (-z).exp());
+            let y = if *label { 1.0 } else { 0.0 };
+            let w = (p * (1.0 - p)).max(1e-12);
+            for i in 0..N {
+                gradient[i] += (y - p) * x[i];
+                for j in 0..N {
+                    hessian[i][j] += w * x[i] * x[j];
+                }
+            }
+        }
+        let ridge = 1e-3 * inputs.len() as f64 * 1e-3;
+        for i in 0..N {
+            gradient[i] -= ridge * beta[i];
+            hessian[i][i] += ridge;
+        }
+        let Some(step) = solve(hessian, gradient) else {
+            break;
+        };
+        let size: f64 = step.iter().map(|s| s.abs()).sum();
+        for i in 0..N {
+            beta[i] += step[i];
+        }
+        if size < 1e-9 {
+            break;
+        }
+    }
+    beta
+}
+
 /// Solves `a x = b` by Gaussian elimination with partial pivoting (None when singular).
-fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
-    for col in 0..4 {
-        let pivot = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
         if a[pivot][col].abs() < 1e-300 {
             return None;
         }
         a.swap(col, pivot);
         b.swap(col, pivot);
         let pivot_row = a[col];
-        for row in col + 1..4 {
+        for row in col + 1..N {
             let f = a[row][col] / pivot_row[col];
             for (x, p) in a[row][col..].iter_mut().zip(&pivot_row[col..]) {
                 *x -= f * p;
@@ -166,9 +220,9 @@ fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
             b[row] -= f * b[col];
         }
     }
-    let mut x = [0.0; 4];
-    for row in (0..4).rev() {
-        let s: f64 = (row + 1..4).map(|k| a[row][k] * x[k]).sum();
+    let mut x = [0.0; N];
+    for row in (0..N).rev() {
+        let s: f64 = (row + 1..N).map(|k| a[row][k] * x[k]).sum();
         x[row] = (b[row] - s) / a[row][row];
     }
     Some(x)
@@ -282,6 +336,47 @@ mod tests {
                 assert!((bin.predicted - bin.observed).abs() < 0.05, "{bin:?}");
             }
         }
+    }
+
+    #[test]
+    fn recalibration_recovers_the_scale_and_offset_and_keeps_the_order() {
+        // Labels drawn from 0.4 x the base's score + 2: recalibrated, the base becomes that.
+        let base = Reliability {
+            intercept: -10.0,
+            agreement: 10.0,
+            log_spread: -1.0,
+            cluster_weight: 5.0,
+        };
+        let truth = Reliability {
+            intercept: 0.4 * base.intercept + 2.0,
+            agreement: 0.4 * base.agreement,
+            log_spread: 0.4 * base.log_spread,
+            cluster_weight: 0.4 * base.cluster_weight,
+        };
+        let mut rng = StdRng::seed_from_u64(8);
+        let samples: Vec<(ReliabilityFeatures, bool)> = (0..20_000)
+            .map(|_| {
+                let f = ReliabilityFeatures {
+                    agreement: rng.random_range(0.0..1.0),
+                    spread: (rng.random_range(-4.0..1.0f64)).exp(),
+                    cluster_weight: rng.random_range(0.2..1.0),
+                };
+                (f, rng.random_range(0.0..1.0) < truth.probability(&f))
+            })
+            .collect();
+        let r = recalibrate_reliability(&base, &samples).unwrap();
+        let scale = r.agreement / base.agreement;
+        assert!((scale - 0.4).abs() < 0.03, "{r:?}");
+        assert!(
+            (r.intercept - scale * base.intercept - 2.0).abs() < 0.3,
+            "{r:?}"
+        );
+        assert!((r.log_spread / base.log_spread - scale).abs() < 1e-9);
+        assert!((r.cluster_weight / base.cluster_weight - scale).abs() < 1e-9);
+        let p: Vec<f64> = samples.iter().map(|s| r.probability(&s.0)).collect();
+        let q: Vec<f64> = samples.iter().map(|s| base.probability(&s.0)).collect();
+        let y: Vec<bool> = samples.iter().map(|s| s.1).collect();
+        assert!((roc_auc(&p, &y) - roc_auc(&q, &y)).abs() < 1e-12);
     }
 
     #[test]

@@ -10,9 +10,10 @@
 //! cloud, moved by the same odometry and weighed by the same scans, and the log odds of the two
 //! hypotheses add up: `ln kidnap_prior / (1 - kidnap_prior)` plus, each update, the difference of
 //! their `ln p(z_t | ...)`. If at the end the odds favour the challenger and its own estimate
-//! looks found (reliability at least `found`), it becomes the cloud; else it is dropped. One
-//! scan that a look-alike place explains better (a likelihood that counts correlated beams as
-//! independent is sure of itself by tens of nats) does not move the robot; a few in a row do. docs/models.md explains the choice.
+//! looks found (reliability at least `found`, and above the cloud's), it becomes the cloud; else
+//! it is dropped. One scan that a look-alike place explains better (a likelihood that counts
+//! correlated beams as independent is sure of itself by tens of nats) does not move the robot;
+//! a few in a row do. docs/models.md explains the choice.
 
 use rand::RngExt;
 use rand::rngs::StdRng;
@@ -25,10 +26,12 @@ use crate::scan_matcher::Candidate;
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub struct Relocalization {
-    /// Relocalize at an update whose reliability is below this (0.5).
+    /// Relocalize at an update whose reliability is below this
+    /// ([`FLAGGED_BELOW`](crate::FLAGGED_BELOW), 0.984).
     pub below: f64,
     /// A challenger replaces the cloud only when its own estimate's reliability is at least
-    /// this (0.8): the place it found must look found, not merely less bad.
+    /// this (0.993) and above the cloud's: the place it found must look found, not merely less
+    /// bad, and more so than where the cloud is.
     pub found: f64,
     /// The prior probability that the robot was carried off at an update it is run (0.01).
     pub kidnap_prior: f64,
@@ -44,8 +47,8 @@ pub struct Relocalization {
 impl Default for Relocalization {
     fn default() -> Self {
         Self {
-            below: 0.5,
-            found: 0.8,
+            below: crate::FLAGGED_BELOW,
+            found: 0.993,
             kidnap_prior: 0.01,
             particles: 1000,
             spread: (0.1, 0.05),

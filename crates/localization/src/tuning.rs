@@ -73,9 +73,9 @@ impl SelfTuned {
 }
 
 /// Whether an update's estimate may stand in for the truth in the fit: the filter judged it
-/// reliable (or had no scan matcher to judge by) and did not relocalize there.
+/// reliable (not flagged, or had no scan matcher to judge by) and did not relocalize there.
 fn trusted_update(step: &UpdateRecord) -> bool {
-    (step.reliability.is_nan() || step.reliability >= 0.5) && step.relocalized == 0
+    (step.reliability.is_nan() || step.reliability >= crate::FLAGGED_BELOW) && step.relocalized == 0
 }
 
 /// The mean `ln p(z_t | z_1..t-1)` per update of a run.

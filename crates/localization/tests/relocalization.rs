@@ -12,8 +12,8 @@ use sensor_models_core::{BeamSelection, Pose2};
 use sensor_models_localization::cut::{Cut, cut_log};
 use sensor_models_localization::replay::{LogRun, OdometryNoise, UpdateRecord, replay_odometry};
 use sensor_models_localization::{
-    FilterConfig, MatcherSettings, ModelKind, ModelSpec, ParticleFilter, Relocalization,
-    ScanMatcher,
+    FLAGGED_BELOW, FilterConfig, MatcherSettings, ModelKind, ModelSpec, ParticleFilter,
+    Relocalization, ScanMatcher,
 };
 use sensor_models_maps::office;
 use sensor_models_raycast::LoggedScan;
@@ -83,18 +83,24 @@ fn a_kidnapped_robot_is_flagged_and_found_again_within_a_few_updates() {
             "tracked before the jump"
         );
         assert!(
-            before[3..].iter().all(|s| s.reliability > 0.8),
+            before[3..].iter().all(|s| s.reliability >= FLAGGED_BELOW),
             "and knew it"
         );
         // The jump is flagged at once.
         let first = steps.iter().find(|s| s.index >= at).unwrap();
-        assert!(first.error > 0.5 && first.reliability < 0.5, "{first:?}");
+        assert!(
+            first.error > 0.5 && first.reliability < FLAGGED_BELOW,
+            "{first:?}"
+        );
     }
     let back = updates_to_recover(&with, at).expect("found again");
     assert!(back <= 5, "{back} updates to come back");
     assert!(with.iter().any(|s| s.relocalized > 0));
     let end = &with[with.len() - 20..];
-    assert!(end.iter().all(|s| s.error < 0.3 && s.reliability > 0.8));
+    assert!(
+        end.iter()
+            .all(|s| s.error < 0.3 && s.reliability >= FLAGGED_BELOW)
+    );
     // Without relocalization the filter is still lost well after.
     let lost = updates_to_recover(&without, at);
     assert!(lost.is_none_or(|k| k > 20), "{lost:?}");

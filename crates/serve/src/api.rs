@@ -94,13 +94,19 @@ pub async fn info(State(app): State<Arc<App>>) -> Json<Value> {
         "casters": casters,
         "heatmap_models": ModelKind::ALL.iter().map(|m| m.name()).chain(["landmarks"]).collect::<Vec<_>>(),
         "association_methods": ["ml", "nn", "gnn", "jcbb"],
+        "player": app.played_log().map(|l| json!({
+            "log": l.name, "scans": l.records.len(),
+            "flagged_below": sensor_models::localization::FLAGGED_BELOW,
+        })),
         "limits": {
             "density_points": limits::DENSITY_POINTS, "scan_beams": limits::SCAN_BEAMS,
             "grid_cells": limits::GRID_CELLS, "headings": limits::HEADINGS,
             "heatmap_poses": limits::HEATMAP_POSES,
             "heatmap_beam_evaluations": limits::HEATMAP_BEAM_EVALUATIONS,
             "measurements": limits::MEASUREMENTS, "particles": limits::PARTICLES,
-            "max_range": limits::MAX_RANGE,
+            "max_range": limits::MAX_RANGE, "player_updates": limits::PLAYER_UPDATES,
+            "player_particles_per_frame": limits::PLAYER_PARTICLES_PER_FRAME,
+            "player_sessions": limits::PLAYER_SESSIONS,
         },
     }))
 }

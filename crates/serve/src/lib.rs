@@ -25,6 +25,8 @@
 //! | `POST /api/heatmap` | a scan's log-likelihood over the map, best heading per position, for any model |
 //! | `POST /api/associate` | landmark measurements, the believed pose and its ellipse, the pairing of ml, nn, gnn, jcbb |
 //! | `POST /api/localize` | Monte Carlo localization on a simulated drive through the office: frames to step or play |
+//! | `POST /api/player/start` | a filter on the served log (`--carmen`, or simulated laps of the office): a session |
+//! | `POST /api/player/step` | the session a few updates on, kidnapping the robot first if asked: the cloud, truth, estimate and reliability of each update |
 
 #![deny(missing_docs)]
 
@@ -34,26 +36,34 @@ mod grids;
 mod landmarks;
 pub mod limits;
 mod localize;
+mod office_log;
+mod player;
 mod render;
 
 use std::collections::HashMap;
 use std::net::TcpListener;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use axum::Router;
 use axum::routing::{get, post};
+use sensor_models::localization::{MatcherSettings, ScanMatcher};
 use sensor_models::maps::{LandmarkMap, OccupancyGrid};
-use sensor_models::raycast::{CasterKind, CasterOptions, RangeCaster, build_caster};
+use sensor_models::raycast::{CasterKind, CasterOptions, LoggedScan, RangeCaster, build_caster};
 
 pub use error::ApiError;
+pub use player::PlayedLog;
 
-/// What the server serves: a map, its landmarks, and the casters built so far.
+/// What the server serves: a map, its landmarks, a log to play on it, and what was built from
+/// them so far (casters, the scan matcher, the player's sessions).
 pub struct App {
     grid: OccupancyGrid,
     landmarks: LandmarkMap,
     map_png: Vec<u8>,
     is_office: bool,
     casters: Mutex<HashMap<(CasterKind, u32), Arc<dyn RangeCaster>>>,
+    log: OnceLock<Option<PlayedLog>>,
+    matcher: OnceLock<Arc<ScanMatcher>>,
+    sessions: Mutex<player::Sessions>,
 }
 
 impl App {
@@ -76,7 +86,57 @@ impl App {
             map_png,
             is_office,
             casters: Mutex::new(HashMap::new()),
+            log: OnceLock::new(),
+            matcher: OnceLock::new(),
+            sessions: Mutex::new(player::Sessions::default()),
         }
+    }
+
+    /// The app with `records` for the player (a log with corrected poses on this map), called
+    /// `name`.
+    ///
+    /// # Errors
+    /// Fewer than two records.
+    pub fn with_log(self, name: &str, records: Vec<LoggedScan>) -> Result<Self, ApiError> {
+        if records.len() < 2 {
+            return Err(ApiError::bad(format!(
+                "{name}: {} scans: the player needs at least two",
+                records.len()
+            )));
+        }
+        let log = PlayedLog {
+            name: name.into(),
+            records,
+        };
+        // A fresh app's cell is empty; a second log replaces nothing already played.
+        let _ = self.log.set(Some(log));
+        Ok(self)
+    }
+
+    /// The log the player plays: the one given to [`App::with_log`], else on the office its
+    /// simulated laps (made at first use), else none.
+    pub fn played_log(&self) -> Option<&PlayedLog> {
+        self.log
+            .get_or_init(|| {
+                self.is_office.then(|| PlayedLog {
+                    name: office_log::OFFICE_LOG_NAME.into(),
+                    records: office_log::office_log(&self.grid),
+                })
+            })
+            .as_ref()
+    }
+
+    /// The map prepared for matching scans (built at first use).
+    ///
+    /// # Errors
+    /// A map without free space to match in.
+    pub fn scan_matcher(&self) -> Result<Arc<ScanMatcher>, ApiError> {
+        if let Some(m) = self.matcher.get() {
+            return Ok(Arc::clone(m));
+        }
+        let m = ScanMatcher::new(&self.grid, MatcherSettings::default())
+            .map_err(|e| ApiError::bad(format!("the scan matcher: {e}")))?;
+        Ok(Arc::clone(self.matcher.get_or_init(|| Arc::new(m))))
     }
 
     /// The map.
@@ -134,6 +194,8 @@ pub fn router(app: Arc<App>) -> Router {
         .route("/api/heatmap", post(grids::heatmap))
         .route("/api/associate", post(landmarks::associate_landmarks))
         .route("/api/localize", post(localize::localize))
+        .route("/api/player/start", post(player::start))
+        .route("/api/player/step", post(player::step))
         .fallback(api::not_found)
         .with_state(app)
 }

@@ -20,3 +20,9 @@ pub const PARTICLES: usize = 5000;
 pub const PARTICLES_PER_FRAME: usize = 500;
 /// Maximum range, metres.
 pub const MAX_RANGE: f64 = 100.0;
+/// Updates of one player step.
+pub const PLAYER_UPDATES: usize = 100;
+/// Particles the player sends back per update.
+pub const PLAYER_PARTICLES_PER_FRAME: usize = 300;
+/// Player sessions kept at once (the oldest is dropped).
+pub const PLAYER_SESSIONS: usize = 4;

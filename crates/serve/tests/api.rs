@@ -11,6 +11,7 @@ use sensor_models::core::{Pose2, ScanGeometry, ScanLayout};
 use sensor_models::likelihood_field::{
     AmclLikelihoodField, FieldOptions, LikelihoodField, LikelihoodFieldParams, UnknownSpace,
 };
+use sensor_models::localization::FLAGGED_BELOW;
 use sensor_models::maps::office;
 use sensor_models::raycast::{BeamSelection, CasterKind, CasterOptions, build_caster};
 use sensor_models_serve::App;
@@ -424,4 +425,151 @@ fn localization_tracks_the_office_drive() {
     let other = Server::start(App::new(office().grid, Default::default()));
     let e = post_json(other.addr, "/api/localize", &json!({}), 400);
     assert!(e["error"].as_str().unwrap().contains("office"));
+}
+
+/// Steps the player's `session` `updates` updates at a time until `stop` says so or the log
+/// ends; every frame seen.
+fn play(
+    addr: std::net::SocketAddr,
+    session: &Value,
+    first: Value,
+    stop: impl Fn(&[Value]) -> bool,
+) -> Vec<Value> {
+    let mut frames = Vec::new();
+    let mut request = first;
+    loop {
+        let v = post_json(addr, "/api/player/step", &request, 200);
+        frames.extend(v["frames"].as_array().unwrap().iter().cloned());
+        if v["done"].as_bool().unwrap() || stop(&frames) {
+            return frames;
+        }
+        request = json!({"session": session, "updates": 20});
+    }
+}
+
+#[test]
+fn the_player_tracks_the_laps_loses_the_kidnapped_robot_and_finds_it() {
+    let s = Server::start(App::office());
+    let started = post_json(s.addr, "/api/player/start", &json!({"seed": 2}), 200);
+    let session = started["session"].clone();
+    assert_eq!(started["scans"].as_u64().unwrap(), 397);
+    // The laps' odometry was derived with alphas 0.01 / 0.005: learned near them.
+    let alphas = floats(&started["alphas"]);
+    assert!(alphas.iter().all(|a| *a < 0.05), "{alphas:?}");
+    let tracked = play(
+        s.addr,
+        &session,
+        json!({"session": session, "updates": 20}),
+        |f| f.len() >= 40,
+    );
+    for f in &tracked[10..] {
+        assert!(f["error_m"].as_f64().unwrap() < 0.3, "{f}");
+    }
+    let before = tracked.last().unwrap()["reliability"].as_f64().unwrap();
+    assert!(before >= FLAGGED_BELOW, "{before}");
+    // Kidnap: the log cut ahead to a scan at least 6 m from the robot.
+    let v = post_json(
+        s.addr,
+        "/api/player/step",
+        &json!({"session": session, "updates": 1, "kidnap": true, "kidnap_m": 6.0}),
+        200,
+    );
+    let jump = &v["kidnapped"];
+    assert!(jump["jump_m"].as_f64().unwrap() >= 6.0, "{jump}");
+    let to = jump["to"].as_u64().unwrap();
+    assert!(to > jump["from"].as_u64().unwrap());
+    let mut after: Vec<Value> = v["frames"].as_array().unwrap().clone();
+    assert!(after.iter().all(|f| f["scan"].as_u64().unwrap() >= to));
+    after.extend(play(
+        s.addr,
+        &session,
+        json!({"session": session, "updates": 20}),
+        |f| f.len() >= 30,
+    ));
+    // Right after the jump the estimate is metres off and the filter flags it; within a few updates the
+    // relocalization has swapped the robot's true place in and the reliability is back.
+    let off = after[0]["error_m"].as_f64().unwrap();
+    assert!(off > 2.0, "{off}");
+    let low = after[..5]
+        .iter()
+        .map(|f| f["reliability"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(low < FLAGGED_BELOW, "{low}");
+    let found = after
+        .iter()
+        .position(|f| f["relocalized"].as_u64().unwrap() > 0)
+        .expect("a relocalization");
+    assert!(found <= 5, "relocalized at update {found} after the jump");
+    for f in &after[found + 1..] {
+        assert!(f["error_m"].as_f64().unwrap() < 0.5, "{f}");
+    }
+    assert!(after.last().unwrap()["reliability"].as_f64().unwrap() >= FLAGGED_BELOW);
+}
+
+#[test]
+fn the_player_refuses_what_it_cannot_do() {
+    let s = Server::start(App::office());
+    let e = post_json(s.addr, "/api/player/start", &json!({"model": "beam"}), 400);
+    assert!(
+        e["error"]
+            .as_str()
+            .unwrap()
+            .contains("likelihood-field or amcl-prob"),
+        "{e}"
+    );
+    let e = post_json(s.addr, "/api/player/step", &json!({"session": 99}), 400);
+    assert!(
+        e["error"].as_str().unwrap().contains("no such session"),
+        "{e}"
+    );
+    let session = post_json(s.addr, "/api/player/start", &json!({}), 200)["session"].clone();
+    let e = post_json(
+        s.addr,
+        "/api/player/step",
+        &json!({"session": session, "kidnap": true}),
+        400,
+    );
+    assert!(
+        e["error"]
+            .as_str()
+            .unwrap()
+            .contains("at least one scan first"),
+        "{e}"
+    );
+    let e = post_json(
+        s.addr,
+        "/api/player/step",
+        &json!({"session": session, "updates": 1000}),
+        413,
+    );
+    assert!(e["error"].as_str().unwrap().contains("updates"), "{e}");
+    let e = post_json(
+        s.addr,
+        "/api/player/step",
+        &json!({"session": session, "kidnap": true, "kidnap_m": 5000.0}),
+        400,
+    );
+    assert!(e["error"].as_str().unwrap().contains("kidnap_m"), "{e}");
+    post_json(
+        s.addr,
+        "/api/player/step",
+        &json!({"session": session, "updates": 1}),
+        200,
+    );
+    let e = post_json(
+        s.addr,
+        "/api/player/step",
+        &json!({"session": session, "kidnap": true, "kidnap_m": 500.0}),
+        400,
+    );
+    assert!(
+        e["error"].as_str().unwrap().contains("no scan ahead"),
+        "{e}"
+    );
+    // A map without a log has no player.
+    let other = Server::start(App::new(office().grid, Default::default()));
+    let e = post_json(other.addr, "/api/player/start", &json!({}), 400);
+    assert!(e["error"].as_str().unwrap().contains("--carmen"), "{e}");
+    let e = App::office().with_log("one.log", Vec::new()).err().unwrap();
+    assert!(e.to_string().contains("at least two"), "{e}");
 }

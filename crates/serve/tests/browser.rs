@@ -1,8 +1,8 @@
 //! The page in a real browser: headless Chromium driven by ChromeDriver over WebDriver (plain
 //! HTTP and JSON), against the server on loopback. Moves the z_hit slider with the keyboard and
 //! checks that the drawn peak changes by the model's own ratio, clicks the map and checks that
-//! a scan is drawn, switches the heat-map model, runs localization, and takes a screenshot of
-//! each panel (into `SENSOR_MODELS_SCREENSHOTS` when set, e.g. `docs/images`).
+//! a scan is drawn, switches the heat-map model, runs localization, plays the log player and
+//! kidnaps its robot, and takes a screenshot of each panel (into `SENSOR_MODELS_SCREENSHOTS` when set, e.g. `docs/images`).
 //!
 //! Without Chromium and ChromeDriver (Debian's `chromium` and `chromium-driver`) the test says
 //! it was skipped and why; with `SENSOR_MODELS_BROWSER_TESTS=required` (as `.ci/run` sets) a
@@ -18,6 +18,7 @@ use std::time::{Duration, Instant};
 
 use base64::Engine;
 use common::{Server, post_json};
+use sensor_models::localization::FLAGGED_BELOW;
 use sensor_models_serve::App;
 use serde_json::{Value, json};
 
@@ -143,7 +144,13 @@ impl Driver {
             if !(v.is_null() || v == json!(false)) {
                 return v;
             }
-            assert!(Instant::now() < deadline, "timed out waiting for {what}");
+            if Instant::now() >= deadline {
+                // What the page said went wrong, if anything.
+                let errors = self.script(
+                    "return [...document.querySelectorAll('.error')].map((e) => e.textContent).filter((t) => t).join(' | ')",
+                );
+                panic!("timed out waiting for {what} (the page's errors: {errors})");
+            }
             std::thread::sleep(Duration::from_millis(100));
         }
     }
@@ -360,6 +367,32 @@ fn the_page_draws_what_the_models_say() {
     );
     assert_eq!(frame, json!("3"));
     d.screenshot("#panel-localize", &shots.join("serve_localize.png"));
+    // 6. The log player (the office's simulated laps): play, kidnap, see the reliability
+    // fall below the flag and come back once the relocalization has found the robot.
+    d.click("#play-play");
+    d.wait_for(
+        "the player to play 30 updates",
+        "return Number(document.getElementById('play-canvas').dataset.updates) >= 30",
+    );
+    let flagged = FLAGGED_BELOW;
+    let before =
+        d.script("return Number(document.getElementById('play-canvas').dataset.reliability)");
+    assert!(before.as_f64().unwrap() >= flagged, "tracking: {before}");
+    // The corridor is 12 m long: a 6 m jump is always somewhere ahead in the laps.
+    d.keys("#play-jump", &"\u{E012}".repeat(4));
+    d.click("#play-kidnap");
+    let seen = d.wait_for(
+        "the kidnapped robot found again",
+        "const t = document.getElementById('play-trace').dataset, c = document.getElementById('play-canvas').dataset; \
+         return t.kidnaps === '1' && Number(t.relocalizedSinceKidnap) >= 1 && Number(t.errorNow) < 0.5 \
+         && [t.lowSinceKidnap, c.reliability, t.errorNow];",
+    );
+    d.click("#play-play");
+    let low: f64 = seen[0].as_str().unwrap().parse().unwrap();
+    let now: f64 = seen[1].as_str().unwrap().parse().unwrap();
+    assert!(low < flagged, "the reliability fell: lowest {low}");
+    assert!(now >= flagged, "and came back: {now}");
+    d.screenshot("#panel-player", &shots.join("serve_player.png"));
     eprintln!("screenshots in {}", shots.display());
     drop(d);
     let _ = std::fs::remove_dir_all(&profile);

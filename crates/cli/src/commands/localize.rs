@@ -85,7 +85,7 @@ pub struct LocalizeArgs {
     /// `off` with `--nav2` or `--nav2-params`, and for `--init global`.
     #[arg(long, allow_hyphen_values = true)]
     pub(super) motion_tail: Option<String>,
-    /// When an update's reliability falls below 0.5, match the scan against the whole map and
+    /// When an update's reliability falls below 0.984 (flagged), match the scan against the whole map and
     /// add the matches as the hypothesis that the robot was carried off
     /// (`localization::Relocalization`, kidnap prior 0.01): `on` (the default) or `off` (the
     /// default with `--nav2` or `--nav2-params`, whose recovery is augmented MCL's). Every
@@ -163,8 +163,8 @@ pub struct LocalizeArgs {
     #[arg(long)]
     pub(super) write_log: Option<PathBuf>,
     /// Draw the map, the true path (green), the estimated path (red), five particle clouds
-    /// along the way (blue) and the estimates the filter flagged as lost (reliability below
-    /// 0.5, orange), as a PNG or (named .svg) an SVG with the paths as vectors (the first run).
+    /// along the way (blue) and the estimates the filter flagged as possibly lost (reliability
+    /// below 0.984, orange), as a PNG or (named .svg) an SVG with the paths as vectors (the first run).
     #[arg(long)]
     pub(super) plot: Option<PathBuf>,
     #[command(flatten)]
@@ -570,7 +570,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         let estimate: Vec<Pose2> = runs[0].iter().map(|s| s.estimate).collect();
         let flagged: Vec<Pose2> = runs[0]
             .iter()
-            .filter(|s| s.reliability < 0.5)
+            .filter(|s| s.reliability < sensor_models::localization::FLAGGED_BELOW)
             .map(|s| s.estimate)
             .collect();
         crate::render::plot_localization(&grid, &truth, &estimate, &clouds, &flagged, path)?;

@@ -8,7 +8,8 @@ use serde_json::json;
 
 use sensor_models::core::InvalidValue;
 use sensor_models::localization::{
-    CalibrationBin, Reliability, ReliabilityFeatures, calibration_table, fit_reliability, roc_auc,
+    CalibrationBin, Reliability, ReliabilityFeatures, calibration_table, fit_reliability,
+    recalibrate_reliability, roc_auc,
 };
 
 use crate::args::JsonOutput;
@@ -40,6 +41,10 @@ pub struct ReliabilityFitArgs {
     /// and `cluster_weight` columns; updates without features are skipped).
     #[arg(long, required = true, num_args = 1..)]
     trajectory: Vec<PathBuf>,
+    /// The coefficients to judge and recalibrate, `INTERCEPT,AGREEMENT,LOG_SPREAD,
+    /// CLUSTER_WEIGHT` (default: the library's, `Reliability::default`).
+    #[arg(long, allow_hyphen_values = true)]
+    base: Option<String>,
     #[command(flatten)]
     output: JsonOutput,
 }
@@ -135,9 +140,18 @@ fn fit(a: &ReliabilityFitArgs) -> Result<(), CliError> {
         context: "--trajectory".into(),
         source,
     })?;
-    let shipped = Reliability::default();
+    let base = match &a.base {
+        Some(text) => base_of(text)?,
+        None => Reliability::default(),
+    };
+    let recalibrated =
+        recalibrate_reliability(&base, &samples).map_err(|source| CliError::Invalid {
+            context: "--trajectory".into(),
+            source,
+        })?;
     let (auc_fitted, table_fitted) = judge(&fitted, &updates);
-    let (auc_shipped, table_shipped) = judge(&shipped, &updates);
+    let (auc_base, table_base) = judge(&base, &updates);
+    let (auc_recalibrated, table_recalibrated) = judge(&recalibrated, &updates);
     let within = samples.iter().filter(|s| s.1).count();
     let over = updates.iter().filter(|u| u.1 > 1.0).count();
     if a.output.json {
@@ -146,8 +160,9 @@ fn fit(a: &ReliabilityFitArgs) -> Result<(), CliError> {
             json!({
                 "updates": updates.len(), "within_0_5_m": within, "over_1_m": over,
                 "fitted": fitted, "fitted_auc": auc_fitted, "fitted_calibration": table_fitted,
-                "default": shipped, "default_auc": auc_shipped,
-                "default_calibration": table_shipped,
+                "base": base, "base_auc": auc_base, "base_calibration": table_base,
+                "recalibrated": recalibrated, "recalibrated_auc": auc_recalibrated,
+                "recalibrated_calibration": table_recalibrated,
             })
         );
         return Ok(());
@@ -158,7 +173,22 @@ fn fit(a: &ReliabilityFitArgs) -> Result<(), CliError> {
     );
     for (name, r, auc, table) in [
         ("fitted", &fitted, auc_fitted, &table_fitted),
-        ("default", &shipped, auc_shipped, &table_shipped),
+        (
+            if a.base.is_some() {
+                "base"
+            } else {
+                "base (the default)"
+            },
+            &base,
+            auc_base,
+            &table_base,
+        ),
+        (
+            "base recalibrated",
+            &recalibrated,
+            auc_recalibrated,
+            &table_recalibrated,
+        ),
     ] {
         outln!(
             "{name}: intercept {:.3}, agreement {:.3}, log_spread {:.3}, cluster_weight {:.3}; AUC {:.4}",
@@ -180,4 +210,26 @@ fn fit(a: &ReliabilityFitArgs) -> Result<(), CliError> {
         }
     }
     Ok(())
+}
+
+/// `--base`: four finite coefficients.
+fn base_of(text: &str) -> Result<Reliability, CliError> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .ok()
+        .filter(|v: &Vec<f64>| v.len() == 4 && v.iter().all(|x| x.is_finite()))
+        .ok_or_else(|| CliError::Argument {
+            flag: "--base".into(),
+            message: format!(
+                "`{text}` is not INTERCEPT,AGREEMENT,LOG_SPREAD,CLUSTER_WEIGHT (four finite numbers)"
+            ),
+        })?;
+    Ok(Reliability {
+        intercept: v[0],
+        agreement: v[1],
+        log_spread: v[2],
+        cluster_weight: v[3],
+    })
 }

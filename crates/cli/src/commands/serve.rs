@@ -6,15 +6,21 @@ use std::path::PathBuf;
 use sensor_models::maps::{LandmarkMap, LoadOptions, load_map};
 use sensor_models_serve::{App, ctrl_c, serve};
 
+use crate::commands::shared::{ScanSubset, log_records_noted};
 use crate::error::CliError;
 
-/// `serve [--map MAP] [--landmarks LM] [--port P] [--bind ADDR] [--open]`.
+/// `serve [--map MAP] [--carmen LOG] [--landmarks LM] [--port P] [--bind ADDR] [--open]`.
 #[derive(clap::Args, Debug)]
 pub struct ServeArgs {
     /// A map (ROS map YAML or map JSON) instead of the built-in office; the localization panel
     /// needs the office.
     #[arg(long)]
     map: Option<PathBuf>,
+    /// A CARMEN log with corrected poses on --map, for the player: the filter runs over it,
+    /// and the page draws the cloud, the truth, the estimate and the reliability, and can
+    /// kidnap the robot. Without it the player plays simulated laps of the built-in office.
+    #[arg(long, requires = "map")]
+    carmen: Option<PathBuf>,
     /// Landmarks (`{"landmarks": [...]}` JSON); default the office's pillars, none with --map.
     #[arg(long)]
     landmarks: Option<PathBuf>,
@@ -40,11 +46,27 @@ pub fn run(a: &ServeArgs) -> Result<(), CliError> {
         Some(path) => Some(LandmarkMap::read(path)?),
         None => None,
     };
-    let app = match (grid, landmarks) {
+    let mut app = match (grid, landmarks) {
         (None, None) => App::office(),
         (None, Some(l)) => App::new(sensor_models::maps::office().grid, l),
         (Some(g), l) => App::new(g, l.unwrap_or_default()),
     };
+    if let Some(path) = &a.carmen {
+        let (records, _, notes) = log_records_noted(path, None, ScanSubset::All)?;
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into(),
+        );
+        app = app
+            .with_log(&name, records)
+            .map_err(|e| CliError::Argument {
+                flag: "--carmen".into(),
+                message: e.to_string(),
+            })?;
+        for note in notes {
+            eprintln!("{note}");
+        }
+    }
     let addr = SocketAddr::new(a.bind, a.port);
     let listener = TcpListener::bind(addr).map_err(|e| CliError::Argument {
         flag: "--port".into(),
