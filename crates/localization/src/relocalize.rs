@@ -39,7 +39,7 @@ pub struct Relocalization {
     pub particles: usize,
     /// Their spread around each match: metres (0.1) and radians (0.05).
     pub spread: (f64, f64),
-    /// Updates the challenger runs beside the cloud before the odds decide (3, the first
+    /// Updates the challenger runs beside the cloud before the odds decide (6, the first
     /// included).
     pub trial: usize,
 }
@@ -52,7 +52,7 @@ impl Default for Relocalization {
             kidnap_prior: 0.01,
             particles: 1000,
             spread: (0.1, 0.05),
-            trial: 3,
+            trial: 6,
         }
     }
 }

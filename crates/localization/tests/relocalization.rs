@@ -94,7 +94,8 @@ fn a_kidnapped_robot_is_flagged_and_found_again_within_a_few_updates() {
         );
     }
     let back = updates_to_recover(&with, at).expect("found again");
-    assert!(back <= 5, "{back} updates to come back");
+    // Flagged at once, then a six-update trial.
+    assert!(back <= 8, "{back} updates to come back");
     assert!(with.iter().any(|s| s.relocalized > 0));
     let end = &with[with.len() - 20..];
     assert!(

@@ -499,7 +499,8 @@ fn the_player_tracks_the_laps_loses_the_kidnapped_robot_and_finds_it() {
         .iter()
         .position(|f| f["relocalized"].as_u64().unwrap() > 0)
         .expect("a relocalization");
-    assert!(found <= 5, "relocalized at update {found} after the jump");
+    // Flagged at once, then a six-update trial.
+    assert!(found <= 8, "relocalized at update {found} after the jump");
     for f in &after[found + 1..] {
         assert!(f["error_m"].as_f64().unwrap() < 0.5, "{f}");
     }
