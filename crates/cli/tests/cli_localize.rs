@@ -1018,3 +1018,88 @@ fn trajectories_carry_the_reliability_that_reliability_fit_fits() {
         assert_bad_input(&run(&args), "--base");
     }
 }
+
+/// One TUM line: `t x y z qx qy qz qw`.
+fn tum_rows(path: &Path) -> Vec<[f64; 8]> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: Vec<f64> = l.split(' ').map(|x| x.parse().unwrap()).collect();
+            v.try_into().unwrap()
+        })
+        .collect()
+}
+
+/// `--trajectory est.tum` and `--truth-trajectory truth.tum`: the CSV's estimates and truth at
+/// the scans' stamps, the heading as a unit quaternion about z; the RMSE between the two files
+/// (as `evo_ape tum` computes it, no alignment) is the run's own.
+#[test]
+fn tum_trajectories_hold_the_run_s_estimates_and_truth() {
+    let (dir, log, map) = setup("localize_tum");
+    let (csv, est, truth) = (
+        dir.join("a.csv"),
+        dir.join("est.tum"),
+        dir.join("truth.tum"),
+    );
+    let base = ["--model", "likelihood-field", "--nav2", "--seed", "4"];
+    let out = localize(
+        &map,
+        &log,
+        &[&base[..], &["--trajectory", csv.to_str().unwrap()]].concat(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let extra = [
+        "--trajectory",
+        est.to_str().unwrap(),
+        "--truth-trajectory",
+        truth.to_str().unwrap(),
+        "--json",
+    ];
+    let out = localize(&map, &log, &[&base[..], &extra[..]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rmse = json_of(&out)["position_rmse_m"].as_f64().unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').take(10).map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let (e, t) = (tum_rows(&est), tum_rows(&truth));
+    assert_eq!(e.len(), rows.len());
+    assert_eq!(t.len(), rows.len());
+    let mut squares = 0.0;
+    for ((r, e), t) in rows.iter().zip(&e).zip(&t) {
+        for (tum, x, y, theta) in [(e, r[3], r[4], r[5]), (t, r[6], r[7], r[8])] {
+            assert!((tum[0] - r[2]).abs() < 1e-6, "stamp {tum:?} {r:?}");
+            assert!(
+                (tum[1] - x).abs() < 1e-4 && (tum[2] - y).abs() < 1e-4,
+                "{tum:?} {r:?}"
+            );
+            assert_eq!(&tum[3..6], &[0.0, 0.0, 0.0]);
+            let norm = tum[6].hypot(tum[7]);
+            assert!((norm - 1.0).abs() < 1e-8, "a unit quaternion: {tum:?}");
+            let yaw = 2.0 * tum[6].atan2(tum[7]);
+            let d = (yaw - theta + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            assert!(d.abs() < 1e-4, "heading {yaw} against {theta}");
+        }
+        squares += (e[1] - t[1]).powi(2) + (e[2] - t[2]).powi(2);
+    }
+    let from_files = (squares / rows.len() as f64).sqrt();
+    assert!(
+        (from_files - rmse).abs() < 1e-5,
+        "{from_files} against {rmse}"
+    );
+    // Neither may overwrite an input.
+    let args = [&base[..], &["--truth-trajectory", log.to_str().unwrap()]].concat();
+    assert_bad_input(&localize(&map, &log, &args), "sim.log");
+}

@@ -23,7 +23,9 @@ use sensor_models::raycast::LoggedScan;
 
 use crate::args::JsonOutput;
 use crate::commands::filter_model::ModelArgs;
-use crate::commands::localize_output::{RunFacts, report, write_trajectory};
+use crate::commands::localize_output::{
+    RunFacts, check_outputs, report, write_trajectory, write_tum,
+};
 use crate::commands::localize_settings::{
     AnnealEnd, Init, MotionNoise, Switch, filter_config, initial_filter, motion_params_of,
     odometry_noise_of, parse_init,
@@ -154,9 +156,13 @@ pub struct LocalizeArgs {
     /// localization's convergence rate.
     #[arg(long, default_value = "1")]
     pub(super) runs: NonZeroUsize,
-    /// Write the estimated path as CSV (update, t, x, y, theta, truth x, y, theta, error m).
+    /// Write the estimated path: named `.tum`, in TUM's format (`t x y z qx qy qz qw`, as
+    /// `evo` reads it); else as CSV (update, scan, t, x, y, theta, the truth, error, reliability).
     #[arg(long)]
     pub(super) trajectory: Option<PathBuf>,
+    /// Write the true (corrected) poses at the same stamps in TUM's format, for `evo_ape tum`.
+    #[arg(long)]
+    pub(super) truth_trajectory: Option<PathBuf>,
     /// Write the log the filter ran on (CARMEN FLASER lines, `.gz` compressed by name): the
     /// corrected poses kept, the odometry fields replaced by the odometry the filter saw, so
     /// that another localizer can run on exactly the same input.
@@ -188,30 +194,6 @@ impl LocalizeArgs {
                 || self.alphas.is_some()
                 || self.motion_params.is_some())
     }
-}
-
-/// The output flags: none may name an input, and the picture is a PNG or an SVG.
-fn check_outputs(args: &LocalizeArgs) -> Result<(), CliError> {
-    for out in [&args.trajectory, &args.plot, &args.write_log]
-        .into_iter()
-        .flatten()
-    {
-        crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
-    }
-    if let Some(p) = &args.plot
-        && !p
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("svg"))
-    {
-        return Err(CliError::Argument {
-            flag: "--plot".into(),
-            message: format!(
-                "{}: the picture is a PNG or an SVG (name it .png or .svg)",
-                p.display()
-            ),
-        });
-    }
-    Ok(())
 }
 
 /// The log as the filter runs on it: records mounted as asked and thinned, the odometry, the
@@ -564,6 +546,9 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     let (runs, clouds) = run_all(args, &setup, &replay, &filter_model, &beams)?;
     if let Some(path) = &args.trajectory {
         write_trajectory(path, &runs[0])?;
+    }
+    if let Some(path) = &args.truth_trajectory {
+        write_tum(path, runs[0].iter().map(|s| (s.timestamp, s.truth)))?;
     }
     if let Some(path) = &args.plot {
         let truth: Vec<Pose2> = replay.records.iter().map(|r| r.pose).collect();

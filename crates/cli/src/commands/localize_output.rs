@@ -5,6 +5,7 @@ use std::io::Write;
 
 use serde_json::json;
 
+use sensor_models::core::Pose2;
 use sensor_models::localization::motion_learn::MotionFit;
 use sensor_models::localization::replay::UpdateRecord;
 use sensor_models::localization::summary::{RunSummary, converged_at, median};
@@ -17,6 +18,12 @@ pub(super) fn write_trajectory(
     path: &std::path::Path,
     steps: &[UpdateRecord],
 ) -> Result<(), CliError> {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("tum"))
+    {
+        return write_tum(path, steps.iter().map(|s| (s.timestamp, s.estimate)));
+    }
     let mut text = String::from(
         "update,scan,t,x,y,theta,true_x,true_y,true_theta,error_m,\
          reliability,agreement,spread_m,cluster_weight,relocalized\n",
@@ -46,6 +53,52 @@ pub(super) fn write_trajectory(
             figure(s.spread, 4),
             figure(s.cluster_weight, 4),
             s.relocalized,
+        ));
+    }
+    sensor_models::core::write_atomically(path, text.as_bytes()).map_err(|e| CliError::io(path, e))
+}
+
+/// The output flags: none may name an input, and the picture is a PNG or an SVG.
+pub(super) fn check_outputs(args: &super::localize::LocalizeArgs) -> Result<(), CliError> {
+    for out in [
+        &args.trajectory,
+        &args.truth_trajectory,
+        &args.plot,
+        &args.write_log,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
+    }
+    if let Some(p) = &args.plot
+        && !p
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("svg"))
+    {
+        return Err(CliError::Argument {
+            flag: "--plot".into(),
+            message: format!(
+                "{}: the picture is a PNG or an SVG (name it .png or .svg)",
+                p.display()
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Stamped planar poses in TUM's trajectory format, one line each: `t x y z qx qy qz qw`
+/// (z = 0, the heading as a rotation about z), written atomically.
+pub(super) fn write_tum(
+    path: &std::path::Path,
+    poses: impl Iterator<Item = (f64, Pose2)>,
+) -> Result<(), CliError> {
+    let mut text = String::new();
+    for (t, p) in poses {
+        let (qz, qw) = (0.5 * p.theta).sin_cos();
+        text.push_str(&format!(
+            "{t:.6} {:.6} {:.6} 0 0 0 {qz:.9} {qw:.9}\n",
+            p.x, p.y
         ));
     }
     sensor_models::core::write_atomically(path, text.as_bytes()).map_err(|e| CliError::io(path, e))
