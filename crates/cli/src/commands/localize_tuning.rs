@@ -44,12 +44,15 @@ impl SelfTuningRun<'_> {
             beams: self.beams,
         };
         let first = replay.records[0].pose;
-        // The tuning's runs are the filter's own, seed included: the run with the kept noise is
-        // then the very run `localize` reports, the one the scans' evidence chose.
+        // The tuning's runs are the filter's own, seed included, but never relocalize: a swap
+        // moves the estimates the noise is fitted to (a look-alike swapped in and out again on
+        // Freiburg 079 taught one run alpha4 = 2.6). The run `localize` reports, with the kept
+        // noise and the relocalization, is then the scoring run the scans' evidence chose until
+        // its first swap, and on a log where it never swaps, the run without relocalization.
         let make = |motion| {
             initial_filter(
                 self.init,
-                self.config.with_motion(motion),
+                self.config.with_motion(motion).with_relocalize(None),
                 first,
                 self.free,
                 self.seed,
