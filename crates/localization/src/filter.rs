@@ -23,6 +23,10 @@ use crate::steps::{
     Annealing, OdometryGate, PilotDraws, Recovery, predict, resample, resample_due,
 };
 
+/// A challenger whose estimate is within this many metres of the cloud's found the place the
+/// cloud already is, and is dropped.
+const SAME_PLACE_M: f64 = 1.0;
+
 /// What one call of [`ParticleFilter::update`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UpdateReport {
@@ -451,9 +455,10 @@ impl ParticleFilter {
         0
     }
 
-    /// The end of a challenger's trial: it becomes the cloud when the odds favour it and its
-    /// own estimate's reliability with `scan` is at least `found` and above the cloud's; returns
-    /// its particles (0: it was dropped).
+    /// The end of a challenger's trial: it becomes the cloud when its estimate is elsewhere
+    /// (at least [`SAME_PLACE_M`] from the cloud's), the odds favour it, and its own estimate's
+    /// reliability with `scan` is at least `found` and above the cloud's; returns its particles
+    /// (0: it was dropped).
     fn decide(
         &mut self,
         challenger: Challenger,
@@ -463,8 +468,14 @@ impl ParticleFilter {
         found: f64,
     ) -> usize {
         let estimate = self.cloud_estimate(&challenger.poses, &challenger.log_weights);
+        let cloud = self.estimate();
+        // A challenger that found the place the cloud already is would change nothing but the
+        // particles' draws.
+        if estimate.pose.distance(&cloud.pose) < SAME_PLACE_M {
+            return 0;
+        }
         let challenger_reliability = self.reliability_of(matcher, scan, beams, &estimate);
-        let cloud_reliability = self.reliability_of(matcher, scan, beams, &self.estimate());
+        let cloud_reliability = self.reliability_of(matcher, scan, beams, &cloud);
         let looks_found =
             challenger_reliability >= found && challenger_reliability > cloud_reliability;
         if !looks_found || challenger.log_odds.is_nan() || challenger.log_odds <= 0.0 {

@@ -121,3 +121,24 @@ fn where_no_challenger_wins_the_run_is_the_run_without_relocalization() {
         assert_eq!(a.reliability, b.reliability);
     }
 }
+
+#[test]
+fn a_challenger_that_finds_where_the_cloud_is_changes_nothing() {
+    // Searching at every update (below 1: every update flagged), the odds always for the
+    // challenger (kidnap prior 1): the matches are where the tracking cloud already is, and some
+    // look more found than the cloud, but each is dropped, and the run is the run without
+    // relocalization.
+    let map = office();
+    let truth = laps();
+    let records = drive_scans(&map.grid, &truth);
+    let (odometry, _) = replay_odometry(&truth, None, &OdometryNoise::default(), 9);
+    let always = Relocalization::default()
+        .with_below(1.0)
+        .with_kidnap_prior(1.0);
+    let with = run(&records, &odometry, Some(always));
+    let without = run(&records, &odometry, None);
+    assert!(with.iter().all(|s| s.relocalized == 0));
+    for (a, b) in with.iter().zip(&without) {
+        assert_eq!(a.estimate, b.estimate);
+    }
+}
