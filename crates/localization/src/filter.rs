@@ -457,8 +457,7 @@ impl ParticleFilter {
 
     /// The end of a challenger's trial: it becomes the cloud when its estimate is elsewhere
     /// (at least [`SAME_PLACE_M`] from the cloud's), the odds favour it, and its own estimate's
-    /// reliability with `scan` is at least `found` and above the cloud's; returns its particles
-    /// (0: it was dropped).
+    /// reliability with `scan` is at least `found`; returns its particles (0: it was dropped).
     fn decide(
         &mut self,
         challenger: Challenger,
@@ -474,10 +473,7 @@ impl ParticleFilter {
         if estimate.pose.distance(&cloud.pose) < SAME_PLACE_M {
             return 0;
         }
-        let challenger_reliability = self.reliability_of(matcher, scan, beams, &estimate);
-        let cloud_reliability = self.reliability_of(matcher, scan, beams, &cloud);
-        let looks_found =
-            challenger_reliability >= found && challenger_reliability > cloud_reliability;
+        let looks_found = self.reliability_of(matcher, scan, beams, &estimate) >= found;
         if !looks_found || challenger.log_odds.is_nan() || challenger.log_odds <= 0.0 {
             return 0;
         }

@@ -125,9 +125,8 @@ fn where_no_challenger_wins_the_run_is_the_run_without_relocalization() {
 #[test]
 fn a_challenger_that_finds_where_the_cloud_is_changes_nothing() {
     // Searching at every update (below 1: every update flagged), the odds always for the
-    // challenger (kidnap prior 1): the matches are where the tracking cloud already is, and some
-    // look more found than the cloud, but each is dropped, and the run is the run without
-    // relocalization.
+    // challenger (kidnap prior 1): the matches are where the tracking cloud already is and look
+    // found, but each is dropped, and the run is the run without relocalization.
     let map = office();
     let truth = laps();
     let records = drive_scans(&map.grid, &truth);
