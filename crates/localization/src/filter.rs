@@ -411,22 +411,27 @@ impl ParticleFilter {
             ll.iter_mut().for_each(|l| *l *= exponent);
             ll
         };
+        let cloud_lost = !self.uniform_start
+            && self
+                .reliability_features(scan, beams)
+                .is_some_and(|f| self.reliability.probability(&f) < settings.below);
         if let Some(mut challenger) = self.challenger.take() {
             let ll = tempered(&challenger.poses);
             challenger.weigh(&ll, log_evidence, &mut self.relocalize_rng);
-            if challenger.updates < settings.trial {
-                self.challenger = Some(challenger);
-                return 0;
+            let estimate = self.cloud_estimate(&challenger.poses, &challenger.log_weights);
+            // Both flagged (a challenger started just before the robot was carried off is as
+            // lost as the cloud): it cannot win, and the scan is searched again now.
+            let both_lost = cloud_lost
+                && self.reliability_of(&matcher, scan, beams, &estimate) < settings.below;
+            if !both_lost {
+                if challenger.updates < settings.trial {
+                    self.challenger = Some(challenger);
+                    return 0;
+                }
+                return self.decide(challenger, &matcher, scan, beams, settings.found);
             }
-            return self.decide(challenger, &matcher, scan, beams, settings.found);
-        }
-        if !self.uniform_start {
-            let lost = self
-                .reliability_features(scan, beams)
-                .is_some_and(|f| self.reliability.probability(&f) < settings.below);
-            if !lost {
-                return 0;
-            }
+        } else if !self.uniform_start && !cloud_lost {
+            return 0;
         }
         let candidates = matcher.search(scan, beams);
         if candidates.is_empty() {
@@ -457,7 +462,8 @@ impl ParticleFilter {
 
     /// The end of a challenger's trial: it becomes the cloud when its estimate is elsewhere
     /// (at least [`SAME_PLACE_M`] from the cloud's), the odds favour it, and its own estimate's
-    /// reliability with `scan` is at least `found`; returns its particles (0: it was dropped).
+    /// reliability with `scan` is at least `found` and above the cloud's; returns its particles
+    /// (0: it was dropped).
     fn decide(
         &mut self,
         challenger: Challenger,
@@ -473,7 +479,10 @@ impl ParticleFilter {
         if estimate.pose.distance(&cloud.pose) < SAME_PLACE_M {
             return 0;
         }
-        let looks_found = self.reliability_of(matcher, scan, beams, &estimate) >= found;
+        let challenger_reliability = self.reliability_of(matcher, scan, beams, &estimate);
+        let cloud_reliability = self.reliability_of(matcher, scan, beams, &cloud);
+        let looks_found =
+            challenger_reliability >= found && challenger_reliability > cloud_reliability;
         if !looks_found || challenger.log_odds.is_nan() || challenger.log_odds <= 0.0 {
             return 0;
         }

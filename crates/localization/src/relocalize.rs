@@ -10,8 +10,10 @@
 //! cloud, moved by the same odometry and weighed by the same scans, and the log odds of the two
 //! hypotheses add up: `ln kidnap_prior / (1 - kidnap_prior)` plus, each update, the difference of
 //! their `ln p(z_t | ...)`. If at the end the challenger's estimate is elsewhere (1 m or more
-//! from the cloud's), the odds favour it and it looks found (reliability at least `found`), it
-//! becomes the cloud; else it is dropped. One scan that a look-alike place explains better (a likelihood that counts
+//! from the cloud's), the odds favour it and it looks found (reliability at least `found`, and
+//! above the cloud's), it becomes the cloud; else it is dropped. A challenger flagged at an
+//! update where the cloud is flagged too is dropped at once and the scan searched again (one
+//! started just before the robot was carried off is as lost as the cloud). One scan that a look-alike place explains better (a likelihood that counts
 //! correlated beams as independent is sure of itself by tens of nats) does not move the robot;
 //! a few in a row do. docs/models.md explains the choice.
 
@@ -30,7 +32,8 @@ pub struct Relocalization {
     /// ([`FLAGGED_BELOW`](crate::FLAGGED_BELOW), 0.984).
     pub below: f64,
     /// A challenger replaces the cloud only when its own estimate's reliability is at least
-    /// this (0.993): the place it found must look found, not merely less bad.
+    /// this (0.993) and above the cloud's: the place it found must look found, not merely less
+    /// bad, and more so than where the cloud is.
     pub found: f64,
     /// The prior probability that the robot was carried off at an update it is run (0.01).
     pub kidnap_prior: f64,
