@@ -1019,6 +1019,22 @@ fn trajectories_carry_the_reliability_that_reliability_fit_fits() {
     }
 }
 
+/// `evo_ape tum truth est`'s RMSE (no alignment), when `evo_ape` is on PATH.
+fn evo_ape_rmse(truth: &Path, est: &Path) -> Option<f64> {
+    let out = std::process::Command::new("evo_ape")
+        .args(["tum", truth.to_str()?, est.to_str()?])
+        .output()
+        .ok()?;
+    assert!(
+        out.status.success(),
+        "evo_ape: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let line = text.lines().find(|l| l.trim_start().starts_with("rmse"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
 /// One TUM line: `t x y z qx qy qz qw`.
 fn tum_rows(path: &Path) -> Vec<[f64; 8]> {
     std::fs::read_to_string(path)
@@ -1099,6 +1115,15 @@ fn tum_trajectories_hold_the_run_s_estimates_and_truth() {
         (from_files - rmse).abs() < 1e-5,
         "{from_files} against {rmse}"
     );
+    // And as evo computes it, where evo is installed (`.ci/run` installs it and requires it).
+    let required = std::env::var("SENSOR_MODELS_EVO").is_ok_and(|v| v == "required");
+    match evo_ape_rmse(&truth, &est) {
+        Some(evo) => assert!((evo - rmse).abs() < 1e-3, "evo_ape {evo} against {rmse}"),
+        None => assert!(
+            !required,
+            "SENSOR_MODELS_EVO=required but evo_ape is not on PATH"
+        ),
+    }
     // Neither may overwrite an input.
     let args = [&base[..], &["--truth-trajectory", log.to_str().unwrap()]].concat();
     assert_bad_input(&localize(&map, &log, &args), "sim.log");
