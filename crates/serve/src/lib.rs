@@ -17,7 +17,7 @@
 //! | route | what |
 //! |---|---|
 //! | `GET /` | the page |
-//! | `GET /api/info` | the map's geometry, the landmarks, the casters, the defaults and limits |
+//! | `GET /api/info` | the map's geometry, the landmarks, the casters, the defaults and limits, the player's log (its name, its scans, the reliability below which an update is flagged) |
 //! | `GET /api/map.png` | the map as a picture (free white, occupied black, unknown grey; row 0 at the top is the map's top) |
 //! | `POST /api/beam/density` | Table 6.1's mixture and each weighted component on `[0, max_range)`, the max-range spike |
 //! | `POST /api/scan` | the expected scan from a pose (any caster), a scan sampled from the beam model, its endpoints |
