@@ -9,6 +9,34 @@ use std::time::Duration;
 mod common;
 use common::{assert_bad_input, run, tmp};
 
+/// The `host:port` of the first stderr line (of the first five) that names an http URL.
+fn listening_at(stderr: &mut impl BufRead) -> String {
+    for _ in 0..5 {
+        let mut line = String::new();
+        stderr.read_line(&mut line).unwrap();
+        if let Some(u) = line.split_whitespace().find(|w| w.starts_with("http://")) {
+            return u
+                .trim_start_matches("http://")
+                .trim_end_matches('/')
+                .to_string();
+        }
+    }
+    panic!("the server did not say where it listens");
+}
+
+/// `GET /api/info`'s whole reply, head and body.
+fn get_info(addr: &str) -> String {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    s.write_all(
+        format!("GET /api/info HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
+    )
+    .unwrap();
+    let mut reply = String::new();
+    s.read_to_string(&mut reply).unwrap();
+    reply
+}
+
 #[test]
 fn serve_answers_and_stops_on_ctrl_c() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_sensor-models"))
@@ -18,25 +46,12 @@ fn serve_answers_and_stops_on_ctrl_c() {
         .spawn()
         .unwrap();
     let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let mut line = String::new();
-    stderr.read_line(&mut line).unwrap();
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("http://"))
-        .unwrap_or_else(|| panic!("no URL in {line:?}"));
-    let addr = url.trim_start_matches("http://").trim_end_matches('/');
+    let addr = listening_at(&mut stderr);
     assert!(
         addr.starts_with("127.0.0.1:"),
         "loopback by default: {addr}"
     );
-    let mut s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
-    s.write_all(
-        format!("GET /api/info HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
-    )
-    .unwrap();
-    let mut reply = String::new();
-    s.read_to_string(&mut reply).unwrap();
+    let reply = get_info(&addr);
     assert!(reply.starts_with("HTTP/1.1 200"), "{reply}");
     assert!(reply.contains("\"landmarks\""));
     if Command::new("kill")
@@ -98,28 +113,7 @@ fn serve_plays_a_log_on_its_map_and_refuses_one_it_cannot_read() {
         .spawn()
         .unwrap();
     let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let mut url = None;
-    for _ in 0..5 {
-        let mut line = String::new();
-        stderr.read_line(&mut line).unwrap();
-        if let Some(u) = line.split_whitespace().find(|w| w.starts_with("http://")) {
-            url = Some(
-                u.trim_start_matches("http://")
-                    .trim_end_matches('/')
-                    .to_string(),
-            );
-            break;
-        }
-    }
-    let addr = url.expect("the server says where it listens");
-    let mut s = TcpStream::connect(&addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
-    s.write_all(
-        format!("GET /api/info HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
-    )
-    .unwrap();
-    let mut reply = String::new();
-    s.read_to_string(&mut reply).unwrap();
+    let reply = get_info(&listening_at(&mut stderr));
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(reply.contains("\"log\":\"sim.log\""), "{reply}");

@@ -299,6 +299,21 @@ mod tests {
     use rand::rngs::StdRng;
     use rand::{RngExt, SeedableRng};
 
+    /// 20,000 random features, each labelled by a draw from `truth`'s probability.
+    fn labelled_samples(truth: &Reliability, seed: u64) -> Vec<(ReliabilityFeatures, bool)> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        (0..20_000)
+            .map(|_| {
+                let f = ReliabilityFeatures {
+                    agreement: rng.random_range(0.0..1.0),
+                    spread: (rng.random_range(-4.0..1.0f64)).exp(),
+                    cluster_weight: rng.random_range(0.2..1.0),
+                };
+                (f, rng.random_range(0.0..1.0) < truth.probability(&f))
+            })
+            .collect()
+    }
+
     #[test]
     fn the_fit_recovers_the_coefficients_that_made_the_labels() {
         let truth = Reliability {
@@ -307,18 +322,7 @@ mod tests {
             log_spread: -0.7,
             cluster_weight: 1.5,
         };
-        let mut rng = StdRng::seed_from_u64(3);
-        let samples: Vec<(ReliabilityFeatures, bool)> = (0..20_000)
-            .map(|_| {
-                let f = ReliabilityFeatures {
-                    agreement: rng.random_range(0.0..1.0),
-                    spread: (rng.random_range(-4.0..1.0f64)).exp(),
-                    cluster_weight: rng.random_range(0.2..1.0),
-                };
-                let y = rng.random_range(0.0..1.0) < truth.probability(&f);
-                (f, y)
-            })
-            .collect();
+        let samples = labelled_samples(&truth, 3);
         let fit = fit_reliability(&samples).unwrap();
         for (a, b, tol) in [
             (fit.intercept, truth.intercept, 0.4),
@@ -353,17 +357,7 @@ mod tests {
             log_spread: 0.4 * base.log_spread,
             cluster_weight: 0.4 * base.cluster_weight,
         };
-        let mut rng = StdRng::seed_from_u64(8);
-        let samples: Vec<(ReliabilityFeatures, bool)> = (0..20_000)
-            .map(|_| {
-                let f = ReliabilityFeatures {
-                    agreement: rng.random_range(0.0..1.0),
-                    spread: (rng.random_range(-4.0..1.0f64)).exp(),
-                    cluster_weight: rng.random_range(0.2..1.0),
-                };
-                (f, rng.random_range(0.0..1.0) < truth.probability(&f))
-            })
-            .collect();
+        let samples = labelled_samples(&truth, 8);
         let r = recalibrate_reliability(&base, &samples).unwrap();
         let scale = r.agreement / base.agreement;
         assert!((scale - 0.4).abs() < 0.03, "{r:?}");

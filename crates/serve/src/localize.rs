@@ -152,6 +152,16 @@ fn initial_filter(
     .map_err(|e| ApiError::bad(e.to_string()))
 }
 
+/// At most about `max` of `poses`, evenly strided, as `[x, y, theta]`.
+pub fn subsample(poses: &[Pose2], max: usize) -> Vec<[f64; 3]> {
+    let stride = poses.len().div_ceil(max).max(1);
+    poses
+        .iter()
+        .step_by(stride)
+        .map(|p| [p.x, p.y, p.theta])
+        .collect()
+}
+
 /// One frame of the answer: the poses, and a subsample of the particles.
 fn frame(
     truth: &Pose2,
@@ -160,12 +170,7 @@ fn frame(
     updated: bool,
     poses: &[Pose2],
 ) -> Value {
-    let stride = poses.len().div_ceil(limits::PARTICLES_PER_FRAME).max(1);
-    let cloud: Vec<[f64; 3]> = poses
-        .iter()
-        .step_by(stride)
-        .map(|p| [p.x, p.y, p.theta])
-        .collect();
+    let cloud = subsample(poses, limits::PARTICLES_PER_FRAME);
     let e = record.estimate;
     json!({
         "truth": [truth.x, truth.y, truth.theta],

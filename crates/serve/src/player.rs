@@ -275,15 +275,7 @@ impl Session {
 
 /// What the page draws of one update.
 fn frame(record: &UpdateRecord, poses: &[Pose2]) -> Value {
-    let stride = poses
-        .len()
-        .div_ceil(limits::PLAYER_PARTICLES_PER_FRAME)
-        .max(1);
-    let cloud: Vec<[f64; 3]> = poses
-        .iter()
-        .step_by(stride)
-        .map(|p| [p.x, p.y, p.theta])
-        .collect();
+    let cloud = crate::localize::subsample(poses, limits::PLAYER_PARTICLES_PER_FRAME);
     let (t, e) = (record.truth, record.estimate);
     json!({
         "scan": record.index,
