@@ -29,6 +29,9 @@ pub enum CliError {
     /// A scan or a caster could not be made.
     #[error(transparent)]
     Raycast(#[from] sensor_models::raycast::RaycastError),
+    /// A ROS 2 bag could not be read or written.
+    #[error(transparent)]
+    Bag(#[from] sensor_models::rosbag::BagError),
     /// A filter, its model or a nav2 parameters file could not be made or read.
     #[error(transparent)]
     Localization(#[from] sensor_models::localization::LocalizationError),

@@ -44,6 +44,8 @@ pub use sensor_models_likelihood_field as likelihood_field;
 pub use sensor_models_maps as maps;
 #[cfg(feature = "raycast")]
 pub use sensor_models_raycast as raycast;
+#[cfg(feature = "rosbag")]
+pub use sensor_models_rosbag as rosbag;
 
 #[cfg(feature = "beam")]
 pub use sensor_models_beam::BeamScanModel;

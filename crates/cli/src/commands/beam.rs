@@ -15,7 +15,9 @@ use sensor_models::raycast::{
 };
 
 use crate::args::{self, JsonOutput};
-use crate::commands::shared::{LearnPoses, ScanSubset, log_scans, print_log_likelihoods};
+use crate::commands::shared::{
+    BagArgs, LearnPoses, LogRef, ScanSubset, log_scans, print_log_likelihoods,
+};
 use crate::error::CliError;
 use crate::input::{read_json, read_poses};
 use crate::render::plot_beam_density;
@@ -29,8 +31,8 @@ pub enum BeamCommand {
     Score(ScoreArgs),
     /// A scan sampled from the model at a pose (the scan JSON S gives the geometry).
     Sample(SampleArgs),
-    /// Learn the parameters by EM: from (z, z*) pairs, or from a map and a CARMEN log.
-    Learn(LearnArgs),
+    /// Learn the parameters by EM: from (z, z*) pairs, or from a map and a log (CARMEN or a bag).
+    Learn(Box<LearnArgs>),
 }
 
 impl BeamCommand {
@@ -108,21 +110,28 @@ pub struct SampleArgs {
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Two modes:\n  \
     beam learn --pairs PAIRS.json --max-range R    from (z, z*) pairs [[z, z_star], ...]\n  \
-    beam learn --map MAP --carmen LOG [--scans S]  from a log with corrected poses (z* cast on MAP)")]
-#[group(id = "source", required = true, multiple = true, args = ["pairs", "carmen"])]
+    beam learn --map MAP --carmen LOG [--scans S]  from a log with corrected poses (z* cast on MAP)\n  \
+    beam learn --map MAP --bag BAG --truth-topic T  from a bag with its ground truth")]
+#[group(id = "source", required = true, multiple = true, args = ["pairs", "carmen", "bag"])]
 pub struct LearnArgs {
     /// Mode 1: JSON pairs [[z, z_star], ...] (needs --max-range).
-    #[arg(long, conflicts_with_all = ["map", "carmen"], requires = "max_range")]
+    #[arg(long, conflicts_with_all = ["map", "carmen", "bag"], requires = "max_range")]
     pairs: Option<PathBuf>,
     /// The sensor's maximum range, metres (required with --pairs; default 81.6 with --carmen).
     #[arg(long, value_parser = args::positive)]
     max_range: Option<f64>,
-    /// Mode 2: the map the log's poses refer to (with --carmen).
-    #[arg(long, requires = "carmen")]
+    /// Mode 2: the map the log's poses refer to (with --carmen or --bag).
+    #[arg(long)]
     map: Option<PathBuf>,
     /// Mode 2: a CARMEN log with corrected poses (with --map).
-    #[arg(long, requires = "map")]
+    #[arg(long, requires = "map", conflicts_with = "bag")]
     carmen: Option<PathBuf>,
+    /// Mode 2: a ROS 2 bag with its ground truth (with --map; docs/cli.md).
+    #[arg(long, requires = "map")]
+    bag: Option<PathBuf>,
+    /// Mode 2: how to read the bag.
+    #[command(flatten)]
+    bag_args: BagArgs,
     /// Mode 2: which scans of the log.
     #[arg(long, value_enum, default_value = "all")]
     scans: ScanSubset,
@@ -144,11 +153,16 @@ pub struct LearnArgs {
 }
 
 fn learn_cmd(a: &LearnArgs) -> Result<(), CliError> {
-    let source = match (&a.pairs, &a.map, &a.carmen) {
+    let log = match (&a.carmen, &a.bag) {
+        (Some(c), _) => Some(LogRef::Carmen(c)),
+        (None, Some(b)) => Some(LogRef::Bag(b, a.bag_args.options())),
+        (None, None) => None,
+    };
+    let source = match (&a.pairs, &a.map, log) {
         (Some(p), _, _) => LearnSource::Pairs(p),
-        (None, Some(m), Some(c)) => LearnSource::Log {
+        (None, Some(m), Some(log)) => LearnSource::Log {
             map: m,
-            carmen: c,
+            log,
             scans: a.scans,
             poses: &a.poses,
             unknown: a.unknown.into(),
@@ -156,7 +170,9 @@ fn learn_cmd(a: &LearnArgs) -> Result<(), CliError> {
         _ => {
             return Err(CliError::Argument {
                 flag: "--pairs".into(),
-                message: "give --pairs F --max-range R, or --map MAP with --carmen LOG".into(),
+                message:
+                    "give --pairs F --max-range R, or --map MAP with --carmen LOG or --bag BAG"
+                        .into(),
             });
         }
     };
@@ -333,12 +349,12 @@ pub fn sample(a: &SampleArgs) -> Result<(), CliError> {
 pub enum LearnSource<'a> {
     /// A JSON file of `[[z, z_star], ...]`.
     Pairs(&'a Path),
-    /// A map and a CARMEN log with corrected poses.
+    /// A map and a log with true poses (CARMEN, or a bag with its ground truth).
     Log {
         /// The map.
         map: &'a Path,
         /// The log.
-        carmen: &'a Path,
+        log: LogRef<'a>,
         /// Which scans.
         scans: ScanSubset,
         /// The poses the readings are explained from.
@@ -365,7 +381,7 @@ pub fn learn_params(
 ) -> Result<(), CliError> {
     let source_name = match &source {
         LearnSource::Pairs(path) => path.display().to_string(),
-        LearnSource::Log { carmen, .. } => carmen.display().to_string(),
+        LearnSource::Log { log, .. } => log.path().display().to_string(),
     };
     let (pairs, max_range) = match source {
         LearnSource::Pairs(path) => {
@@ -378,13 +394,13 @@ pub fn learn_params(
         }
         LearnSource::Log {
             map,
-            carmen,
+            log,
             scans,
             poses,
             unknown,
         } => {
             let grid = load_map(map, LoadOptions::default())?;
-            let (scans, range) = log_scans(carmen, max_range, scans)?;
+            let (scans, range) = log_scans(&log, max_range, scans)?;
             let scans = poses.apply(scans);
             let r = range;
             let caster = build_caster(

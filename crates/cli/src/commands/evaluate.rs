@@ -26,15 +26,15 @@ use sensor_models::{PreparedScan, ScanModel};
 
 use crate::args::{self, JsonOutput};
 use crate::commands::cached_caster::CachedCaster;
-use crate::commands::shared::{ScanSubset, log_scans};
+use crate::commands::shared::{LogInput, ScanSubset, log_scans};
 use crate::error::CliError;
 
-/// `map build --carmen LOG --resolution R [--scans ...] --out MAP.yaml`.
+/// `map build --carmen LOG|--bag BAG --resolution R [--scans ...] --out MAP.yaml`.
 #[derive(clap::Args, Debug)]
 pub struct MapBuildArgs {
-    /// The CARMEN log (FLASER / ROBOTLASER1; .gz allowed).
-    #[arg(long)]
-    carmen: PathBuf,
+    /// The log (CARMEN FLASER / ROBOTLASER1, .gz allowed; or a bag with its ground truth).
+    #[command(flatten)]
+    log: LogInput,
     /// Cell side, metres.
     #[arg(long, value_parser = args::positive)]
     resolution: f64,
@@ -54,8 +54,8 @@ pub struct MapBuildArgs {
 /// Runs `map build`.
 pub fn map_build(a: &MapBuildArgs) -> Result<(), CliError> {
     let (json, out) = (a.output.json, a.out.as_path());
-    crate::commands::map::refuse_overwriting_inputs(&[a.carmen.as_path()], out)?;
-    let (scans, _) = log_scans(&a.carmen, a.max_range, a.scans)?;
+    crate::commands::map::refuse_overwriting_inputs(&[a.log.path()], out)?;
+    let (scans, _) = log_scans(&a.log.source(), a.max_range, a.scans)?;
     let options = MapBuildOptions::default().with_resolution(a.resolution);
     let grid = build_map(&scans, &options).map_err(crate::error::raycast_flags)?;
     save_map(&grid, out)?;
@@ -105,15 +105,15 @@ fn beams_counted(
 /// The beam model learns from at most this many (z, z*) pairs per caster in `evaluate`.
 const MAX_LEARNING_PAIRS: usize = 200_000;
 
-/// `evaluate --map MAP --carmen LOG`.
+/// `evaluate --map MAP --carmen LOG|--bag BAG`.
 #[derive(clap::Args, Debug)]
 pub struct EvaluateArgs {
     /// The map (built from other scans of the same log, e.g. `map build --scans even`).
     #[arg(long)]
     map: PathBuf,
-    /// The CARMEN log with corrected poses.
-    #[arg(long)]
-    carmen: PathBuf,
+    /// The log with its true poses (a CARMEN log's corrected poses, or a bag's ground truth).
+    #[command(flatten)]
+    log: LogInput,
     /// Which scans to evaluate; the others train the learned parameters.
     #[arg(long = "scans", value_enum, default_value = "odd")]
     subset: ScanSubset,
@@ -494,7 +494,7 @@ fn print_report(report: &serde_json::Value, split: &Split, args: &EvaluateArgs, 
 /// EM on the other half of the scans.
 pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     let grid: OccupancyGrid = load_map(&args.map, LoadOptions::default())?;
-    let (all, max_range) = log_scans(&args.carmen, args.max_range, ScanSubset::All)?;
+    let (all, max_range) = log_scans(&args.log.source(), args.max_range, ScanSubset::All)?;
     let split = split_scans(args, &all)?;
     let beam_default = BeamParams::typical(max_range);
     let lf_default = LikelihoodFieldParams::typical(max_range);
@@ -566,7 +566,7 @@ pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     bar.finish_and_clear();
     let report = json!({
         "map": args.map.display().to_string(),
-        "log": args.carmen.display().to_string(),
+        "log": args.log.path().display().to_string(),
         "scans_evaluated": split.held_out.len(),
         "every": split.every,
         "scans_for_learning": split.training.len(),

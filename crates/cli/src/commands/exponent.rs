@@ -14,18 +14,18 @@ use sensor_models::maps::{LoadOptions, load_map};
 
 use crate::args::{self, JsonOutput};
 use crate::commands::filter_model::ModelArgs;
-use crate::commands::shared::{ScanSubset, log_records};
+use crate::commands::shared::{LogInput, ScanSubset, log_records};
 use crate::error::CliError;
 
-/// `likelihood-exponent --map MAP --carmen LOG --model M [--scans even]`.
+/// `likelihood-exponent --map MAP --carmen LOG|--bag BAG --model M [--scans even]`.
 #[derive(clap::Args, Debug)]
 pub struct ExponentArgs {
     /// The map the log's corrected poses refer to.
     #[arg(long)]
     map: PathBuf,
-    /// A CARMEN log with corrected poses.
-    #[arg(long)]
-    carmen: PathBuf,
+    /// The log with its true poses (a CARMEN log's corrected poses, or a bag's ground truth).
+    #[command(flatten)]
+    log: LogInput,
     /// Which scans of the log (default the even ones: learn on them, localize over the whole
     /// log, as docs/evaluation.md does).
     #[arg(long, value_enum, default_value = "even")]
@@ -69,10 +69,10 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
         eprintln!("sensor-models: warning: {w}");
     }
     let grid = load_map(&a.map, LoadOptions::default())?;
-    let (records, max_range) = log_records(&a.carmen, None, a.scans)?;
+    let (records, max_range) = log_records(&a.log.source(), None, a.scans)?;
     let Some(first) = records.first() else {
         return Err(CliError::Argument {
-            flag: a.carmen.display().to_string(),
+            flag: a.log.path().display().to_string(),
             message: "no scans in the subset asked for".into(),
         });
     };
@@ -97,7 +97,7 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
         steps,
     )
     .map_err(|source| CliError::Invalid {
-        context: format!("{}: likelihood exponent", a.carmen.display()),
+        context: format!("{}: likelihood exponent", a.log.path().display()),
         source,
     })?;
     if a.output.json {

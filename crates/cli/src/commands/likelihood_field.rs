@@ -11,7 +11,9 @@ use sensor_models::maps::{LoadOptions, Pose2, load_map};
 use sensor_models::raycast::{BeamSelection, RangeScan, Reading};
 
 use crate::args::{self, JsonOutput};
-use crate::commands::shared::{LearnPoses, ScanSubset, log_scans, print_log_likelihoods};
+use crate::commands::shared::{
+    LearnPoses, LogInput, LogRef, ScanSubset, log_scans, print_log_likelihoods,
+};
 use crate::error::CliError;
 use crate::input::read_poses;
 
@@ -20,7 +22,7 @@ use crate::input::read_poses;
 pub enum LikelihoodFieldCommand {
     /// Log-likelihood of a scan at each of a list of poses.
     Score(ScoreArgs),
-    /// Learn z_hit, z_rand, sigma_hit by EM from a CARMEN log with corrected poses.
+    /// Learn z_hit, z_rand, sigma_hit by EM from a log with true poses (CARMEN or a bag).
     Learn(LearnArgs),
 }
 
@@ -31,7 +33,7 @@ impl LikelihoodFieldCommand {
             LikelihoodFieldCommand::Score(a) => score(&a),
             LikelihoodFieldCommand::Learn(a) => learn(
                 &a.map,
-                &a.carmen,
+                &a.log.source(),
                 a.max_range,
                 a.scans,
                 &a.poses,
@@ -57,15 +59,15 @@ pub struct ScoreArgs {
     output: JsonOutput,
 }
 
-/// `likelihood-field learn --map MAP --carmen LOG`.
+/// `likelihood-field learn --map MAP --carmen LOG|--bag BAG`.
 #[derive(clap::Args, Debug)]
 pub struct LearnArgs {
     /// The map the log's poses refer to.
     #[arg(long)]
     map: PathBuf,
-    /// The CARMEN log (FLASER / ROBOTLASER1; .gz allowed).
-    #[arg(long)]
-    carmen: PathBuf,
+    /// The log (CARMEN FLASER / ROBOTLASER1, .gz allowed; or a bag with its ground truth).
+    #[command(flatten)]
+    log: LogInput,
     /// Readings at or beyond this (metres) are max range; default 81.6 (the SICK's
     /// no-return sentinel is 81.83).
     #[arg(long, value_parser = args::positive)]
@@ -159,22 +161,22 @@ pub fn score(args: &ScoreArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `likelihood-field learn --map MAP --carmen LOG`.
+/// `likelihood-field learn --map MAP --carmen LOG|--bag BAG`.
 pub fn learn(
     map: &Path,
-    carmen: &Path,
+    log: &LogRef<'_>,
     max_range: Option<f64>,
     scans: ScanSubset,
     poses: &LearnPoses,
     json: bool,
 ) -> Result<(), CliError> {
     let grid = load_map(map, LoadOptions::default())?;
-    let (logged, range_max) = log_scans(carmen, max_range, scans)?;
+    let (logged, range_max) = log_scans(log, max_range, scans)?;
     let logged = poses.apply(logged);
     let learned =
         learn_from_scans(&grid, &logged, range_max, LearnOptions::default()).map_err(|e| {
             CliError::Argument {
-                flag: carmen.display().to_string(),
+                flag: log.path().display().to_string(),
                 message: e.to_string(),
             }
         })?;

@@ -31,18 +31,19 @@ use crate::commands::localize_settings::{
     odometry_noise_of, parse_init,
 };
 use crate::commands::localize_tuning::{SelfTuningRun, model_candidates, note_kept_model};
-use crate::commands::shared::{ScanSubset, log_records_noted, write_carmen_log};
+use crate::commands::shared::{LogInput, ScanSubset, log_records_noted, write_carmen_log};
 use crate::error::CliError;
 
-/// `localize --map MAP --carmen LOG --model M`.
+/// `localize --map MAP --carmen LOG|--bag BAG --model M`.
 #[derive(clap::Args, Debug)]
 pub struct LocalizeArgs {
     /// The map (ROS YAML or map JSON).
     #[arg(long)]
     pub(super) map: PathBuf,
-    /// The CARMEN log (its corrected poses are the ground truth).
-    #[arg(long)]
-    pub(super) carmen: PathBuf,
+    /// The log: CARMEN (its corrected poses are the ground truth) or a ROS 2 bag (with
+    /// --truth-topic or --truth for the ground truth).
+    #[command(flatten)]
+    pub(super) log: LogInput,
     /// The measurement model and its parameters.
     #[command(flatten)]
     pub model_args: ModelArgs,
@@ -215,9 +216,10 @@ fn replay_of(args: &LocalizeArgs, notes: &mut Vec<String>) -> Result<Replay, Cli
             source,
         })?,
     };
-    let (records, max_range, read_notes) = log_records_noted(&args.carmen, None, ScanSubset::All)?;
+    let (records, max_range, read_notes) =
+        log_records_noted(&args.log.source(), None, ScanSubset::All)?;
     notes.extend(read_notes);
-    let name = args.carmen.display().to_string();
+    let name = args.log.path().display().to_string();
     let mounted = mount_laser(records, offset, &name)?;
     notes.extend(mounted.notes.iter().map(|n| format!("sensor-models: {n}")));
     let records: Vec<LoggedScan> = mounted

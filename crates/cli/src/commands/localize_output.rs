@@ -69,7 +69,7 @@ pub(super) fn check_outputs(args: &super::localize::LocalizeArgs) -> Result<(), 
     .into_iter()
     .flatten()
     {
-        crate::commands::map::refuse_overwriting_inputs(&[&args.map, &args.carmen], out)?;
+        crate::commands::map::refuse_overwriting_inputs(&[&args.map, args.log.path()], out)?;
     }
     if let Some(p) = &args.plot
         && !p

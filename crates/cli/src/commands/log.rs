@@ -1,4 +1,5 @@
-//! `sensor-models log cut`: a kidnapped-robot log made from a CARMEN log (`localization::cut`).
+//! `sensor-models log cut`: a kidnapped-robot log made from a log (`localization::cut`); `log
+//! to-bag` is in `to_bag`.
 
 use std::path::PathBuf;
 
@@ -8,7 +9,7 @@ use sensor_models::localization::cut::{Cut, cut_log};
 use sensor_models::maps::Pose2;
 
 use crate::args::JsonOutput;
-use crate::commands::shared::{ScanSubset, log_records_noted, write_carmen_log};
+use crate::commands::shared::{LogInput, ScanSubset, log_records_noted, write_carmen_log};
 use crate::error::CliError;
 
 /// `log ...`.
@@ -16,6 +17,9 @@ use crate::error::CliError;
 pub enum LogCommand {
     /// Cut scans out of a log, its odometry continuing across each cut: a kidnapped robot.
     Cut(LogCutArgs),
+    /// Write a CARMEN log as a ROS 2 bag (MCAP): scans, /tf odometry, the laser's mount on
+    /// /tf_static and the corrected poses as a ground-truth topic.
+    ToBag(crate::commands::to_bag::ToBagArgs),
 }
 
 impl LogCommand {
@@ -26,6 +30,7 @@ impl LogCommand {
     pub fn run(&self) -> Result<(), CliError> {
         match self {
             LogCommand::Cut(a) => cut(a),
+            LogCommand::ToBag(a) => crate::commands::to_bag::to_bag(a),
         }
     }
 }
@@ -33,10 +38,10 @@ impl LogCommand {
 /// `log cut --carmen LOG --from A --to B [--from A --to B ...] --out OUT`.
 #[derive(clap::Args, Debug)]
 pub struct LogCutArgs {
-    /// The CARMEN log (its corrected poses stay the truth; its odometry fields, or the corrected
-    /// poses where it has none, are the odometry).
-    #[arg(long)]
-    carmen: PathBuf,
+    /// The log (its true poses stay the truth; its odometry, or the true poses where it has
+    /// none, are the odometry): CARMEN, or a bag with its ground truth.
+    #[command(flatten)]
+    log: LogInput,
     /// The first scan of a cut (0-based, in the log's order); one per `--to`, in order.
     #[arg(long, required = true)]
     from: Vec<usize>,
@@ -61,8 +66,8 @@ fn cut(a: &LogCutArgs) -> Result<(), CliError> {
             ),
         });
     }
-    crate::commands::map::refuse_overwriting_inputs(&[&a.carmen], &a.out)?;
-    let (records, _, notes) = log_records_noted(&a.carmen, None, ScanSubset::All)?;
+    crate::commands::map::refuse_overwriting_inputs(&[a.log.path()], &a.out)?;
+    let (records, _, notes) = log_records_noted(&a.log.source(), None, ScanSubset::All)?;
     let odometry: Vec<Pose2> = records
         .iter()
         .map(|r| r.odometry.unwrap_or(r.pose))
@@ -106,7 +111,7 @@ fn cut(a: &LogCutArgs) -> Result<(), CliError> {
     }
     outln!(
         "{}: {} of {} scans kept, written to {}",
-        a.carmen.display(),
+        a.log.path().display(),
         out.records.len(),
         records.len(),
         a.out.display()

@@ -19,3 +19,4 @@ pub mod raycast;
 pub mod reliability;
 pub mod serve;
 pub mod shared;
+pub mod to_bag;

@@ -2,8 +2,6 @@
 //! systematic scale) learned by maximum likelihood from a log's odometry against its corrected
 //! poses (`localization::motion_learn`).
 
-use std::path::PathBuf;
-
 use serde_json::json;
 
 use sensor_models::localization::motion_learn::{MotionLearnOptions, learn_motion};
@@ -14,7 +12,7 @@ use sensor_models::maps::Pose2;
 
 use crate::args::JsonOutput;
 use crate::commands::localize_settings::noise_from_text;
-use crate::commands::shared::{ScanSubset, log_records_noted};
+use crate::commands::shared::{LogInput, ScanSubset, log_records_noted};
 use crate::error::CliError;
 
 /// `motion ...`.
@@ -36,12 +34,13 @@ impl MotionCommand {
     }
 }
 
-/// `motion learn --carmen LOG`.
+/// `motion learn --carmen LOG|--bag BAG`.
 #[derive(clap::Args, Debug)]
 pub struct MotionLearnArgs {
-    /// The CARMEN log: its corrected poses are the truth, its odometry fields the odometry.
-    #[arg(long)]
-    carmen: PathBuf,
+    /// The log: a CARMEN log (its corrected poses the truth, its odometry fields the odometry)
+    /// or a bag (its ground truth, and its odometry from /tf or --odom-topic).
+    #[command(flatten)]
+    log: LogInput,
     /// When the log's odometry equals its corrected poses (corrected logs carry no raw
     /// odometry): the noise of the odometry derived from them, alpha1..alpha4, as `localize`
     /// derives it.
@@ -77,8 +76,8 @@ fn learn(a: &MotionLearnArgs) -> Result<(), CliError> {
             source,
         })?,
     };
-    let (records, _, notes) = log_records_noted(&a.carmen, None, ScanSubset::All)?;
-    let name = a.carmen.display().to_string();
+    let (records, _, notes) = log_records_noted(&a.log.source(), None, ScanSubset::All)?;
+    let name = a.log.path().display().to_string();
     let mounted = mount_laser(records, offset, &name)?;
     let (odometry, source) = replay_log_odometry(&mounted.records, &noise, a.seed);
     let truth: Vec<Pose2> = mounted.records.iter().map(|r| r.pose).collect();

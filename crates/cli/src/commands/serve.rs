@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use sensor_models::maps::{LandmarkMap, LoadOptions, load_map};
 use sensor_models_serve::{App, ctrl_c, serve};
 
-use crate::commands::shared::{ScanSubset, log_records_noted};
+use crate::commands::shared::{LogRef, ScanSubset, log_records_noted};
 use crate::error::CliError;
 
 /// `serve [--map MAP] [--carmen LOG] [--landmarks LM] [--port P] [--bind ADDR] [--open]`.
@@ -52,7 +52,7 @@ pub fn run(a: &ServeArgs) -> Result<(), CliError> {
         (Some(g), l) => App::new(g, l.unwrap_or_default()),
     };
     if let Some(path) = &a.carmen {
-        let (records, _, notes) = log_records_noted(path, None, ScanSubset::All)?;
+        let (records, _, notes) = log_records_noted(&LogRef::Carmen(path), None, ScanSubset::All)?;
         let name = path.file_name().map_or_else(
             || path.display().to_string(),
             |n| n.to_string_lossy().into(),

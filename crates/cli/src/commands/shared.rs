@@ -1,6 +1,6 @@
 //! Pieces that several command groups use: printing per-pose scores, reading a log's scans.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
@@ -8,6 +8,8 @@ use sensor_models::maps::Pose2;
 use sensor_models::raycast::{
     CarmenOptions, LoggedScan, RangeScan, find_no_return, read_carmen, with_range_max,
 };
+
+use sensor_models::rosbag::{BagOptions, Truth, read_bag};
 
 use crate::error::CliError;
 
@@ -33,16 +35,120 @@ impl ScanSubset {
     }
 }
 
-/// The scans of a CARMEN log at their corrected poses, the subset asked for, and the max range
-/// used: `--max-range` when given, else the log's own no-return value found in its readings
-/// ([`find_no_return`]), else the reader's default (81.6 m). Says on stderr what it chose, and
-/// warns when a given `--max-range` disagrees with the readings.
+/// Where a command reads its log: `--carmen LOG` or `--bag BAG`, and the bag's topics and
+/// frames.
+#[derive(clap::Args, Debug, Clone)]
+pub struct LogInput {
+    /// The log file.
+    #[command(flatten)]
+    pub file: LogFile,
+    /// How to read a bag.
+    #[command(flatten)]
+    pub bag: BagArgs,
+}
+
+/// `--carmen` or `--bag`, one of them.
+#[derive(clap::Args, Debug, Clone)]
+#[group(required = true, multiple = false)]
+pub struct LogFile {
+    /// The CARMEN log (its corrected poses are the ground truth).
+    #[arg(long)]
+    pub carmen: Option<PathBuf>,
+    /// A ROS 2 bag: its folder (with metadata.yaml) or one .mcap or .db3 file, recorded with
+    /// `ros2 bag record /scan /tf /tf_static` (docs/cli.md: frames, odometry, ground truth).
+    #[arg(long)]
+    pub bag: Option<PathBuf>,
+}
+
+/// How to read a bag: topics and frames by nav2's names, the ground truth when there is one.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct BagArgs {
+    /// The bag's LaserScan topic (nav2's scan_topic).
+    #[arg(long, requires = "bag", value_name = "TOPIC")]
+    pub scan_topic: Option<String>,
+    /// The odometry frame of /tf (nav2's odom_frame_id).
+    #[arg(long, requires = "bag", value_name = "FRAME")]
+    pub odom_frame: Option<String>,
+    /// The robot's base frame (nav2's base_frame_id).
+    #[arg(long, requires = "bag", value_name = "FRAME")]
+    pub base_frame: Option<String>,
+    /// Read the odometry from this nav_msgs/Odometry topic instead of /tf.
+    #[arg(long, requires = "bag", value_name = "TOPIC")]
+    pub odom_topic: Option<String>,
+    /// The ground truth: a PoseStamped, PoseWithCovarianceStamped or Odometry topic of the bag
+    /// (the base frame's pose in the map: motion capture, or a SLAM run).
+    #[arg(long, requires = "bag", conflicts_with = "truth", value_name = "TOPIC")]
+    pub truth_topic: Option<String>,
+    /// The ground truth as a TUM trajectory file (`timestamp x y z qx qy qz qw`).
+    #[arg(long, requires = "bag", value_name = "FILE.tum")]
+    pub truth: Option<PathBuf>,
+}
+
+/// A log to read.
+#[derive(Clone, Debug)]
+pub enum LogRef<'a> {
+    /// A CARMEN log.
+    Carmen(&'a Path),
+    /// A bag and how to read it.
+    Bag(&'a Path, BagOptions),
+}
+
+impl BagArgs {
+    /// The reader's options: nav2's names where a flag is not given.
+    pub fn options(&self) -> BagOptions {
+        let d = BagOptions::default();
+        BagOptions::default()
+            .with_scan_topic(self.scan_topic.clone().unwrap_or(d.scan_topic))
+            .with_odom_frame(self.odom_frame.clone().unwrap_or(d.odom_frame))
+            .with_base_frame(self.base_frame.clone().unwrap_or(d.base_frame))
+            .with_odom_topic(self.odom_topic.clone())
+            .with_truth(match (&self.truth_topic, &self.truth) {
+                (Some(t), _) => Truth::Topic(t.clone()),
+                (None, Some(f)) => Truth::Tum(f.clone()),
+                (None, None) => Truth::None,
+            })
+    }
+}
+
+impl LogInput {
+    /// The log the flags name.
+    pub fn source(&self) -> LogRef<'_> {
+        match (&self.file.carmen, &self.file.bag) {
+            (_, Some(bag)) => LogRef::Bag(bag, self.bag.options()),
+            (Some(carmen), None) => LogRef::Carmen(carmen),
+            (None, None) => unreachable!("clap requires --carmen or --bag"),
+        }
+    }
+
+    /// The log's path.
+    pub fn path(&self) -> &Path {
+        match (&self.file.bag, &self.file.carmen) {
+            (Some(p), _) | (None, Some(p)) => p,
+            (None, None) => unreachable!("clap requires --carmen or --bag"),
+        }
+    }
+}
+
+impl LogRef<'_> {
+    /// The file or folder.
+    pub fn path(&self) -> &Path {
+        match self {
+            LogRef::Carmen(p) | LogRef::Bag(p, _) => p,
+        }
+    }
+}
+
+/// The scans of a log at their true poses, the subset asked for, and the max range used: for a
+/// CARMEN log `--max-range` when given, else the log's own no-return value found in its
+/// readings ([`find_no_return`]), else the reader's default (81.6 m); for a bag `--max-range`
+/// or the scans' own `range_max`. Says on stderr what it chose, and warns when a given
+/// `--max-range` disagrees with the readings. A bag without ground truth is refused.
 pub fn log_scans(
-    carmen: &Path,
+    log: &LogRef<'_>,
     max_range: Option<f64>,
     subset: ScanSubset,
 ) -> Result<(Vec<(Pose2, RangeScan)>, f64), CliError> {
-    let (logged, chosen) = log_records(carmen, max_range, subset)?;
+    let (logged, chosen) = log_records(log, max_range, subset)?;
     Ok((
         logged.into_iter().map(|s| (s.pose, s.scan)).collect(),
         chosen,
@@ -51,11 +157,11 @@ pub fn log_scans(
 
 /// [`log_scans`] with each scan's whole record (line, timestamp, raw odometry).
 pub fn log_records(
-    carmen: &Path,
+    log: &LogRef<'_>,
     max_range: Option<f64>,
     subset: ScanSubset,
 ) -> Result<(Vec<LoggedScan>, f64), CliError> {
-    let (records, chosen, notes) = log_records_noted(carmen, max_range, subset)?;
+    let (records, chosen, notes) = log_records_noted(log, max_range, subset)?;
     for note in notes {
         eprintln!("{note}");
     }
@@ -65,17 +171,76 @@ pub fn log_records(
 /// [`log_records`], returning what it would say on stderr instead of saying it (for commands
 /// that check more before they speak, so that a refusal stays one line).
 pub fn log_records_noted(
-    carmen: &Path,
+    log: &LogRef<'_>,
     max_range: Option<f64>,
     subset: ScanSubset,
 ) -> Result<(Vec<LoggedScan>, f64, Vec<String>), CliError> {
-    let mut notes = Vec::new();
     if let Some(r) = max_range {
         CarmenOptions::default()
             .with_range_max(r)
             .validate()
             .map_err(crate::error::raycast_flags)?;
     }
+    let (logged, chosen, notes) = match log {
+        LogRef::Carmen(path) => carmen_records(path, max_range)?,
+        LogRef::Bag(path, options) => bag_records(path, options, max_range)?,
+    };
+    let name = log.path().display();
+    let mut scans = Vec::new();
+    for (i, s) in logged.into_iter().enumerate() {
+        if subset.keeps(i) {
+            let scan = with_range_max(&s.scan, chosen).map_err(|source| CliError::Invalid {
+                context: format!("{name}:{}", s.line),
+                source,
+            })?;
+            scans.push(LoggedScan { scan, ..s });
+        }
+    }
+    Ok((scans, chosen, notes))
+}
+
+/// A bag's records (refused without ground truth) and its max range: `--max-range`, else the
+/// smallest `range_max` of its scans.
+fn bag_records(
+    path: &Path,
+    options: &BagOptions,
+    max_range: Option<f64>,
+) -> Result<(Vec<LoggedScan>, f64, Vec<String>), CliError> {
+    let log = read_bag(path, options)?;
+    if !log.has_truth {
+        return Err(CliError::Argument {
+            flag: path.display().to_string(),
+            message: "the bag has no ground truth: give --truth-topic TOPIC (a pose topic of the bag) or --truth FILE.tum".into(),
+        });
+    }
+    let mut notes: Vec<String> = log
+        .notes
+        .iter()
+        .map(|n| format!("sensor-models: {n}"))
+        .collect();
+    let own = log
+        .scans
+        .iter()
+        .map(|s| s.scan.geometry().range_max())
+        .fold(f64::INFINITY, f64::min);
+    let chosen = match max_range {
+        Some(r) => r,
+        None => {
+            notes.push(format!(
+                "sensor-models: {}: max range {own} m, the scans' range_max (--max-range overrides)",
+                path.display()
+            ));
+            own
+        }
+    };
+    Ok((log.scans, chosen, notes))
+}
+
+fn carmen_records(
+    carmen: &Path,
+    max_range: Option<f64>,
+) -> Result<(Vec<LoggedScan>, f64, Vec<String>), CliError> {
+    let mut notes = Vec::new();
     // Read with no limit first: the no-return readings must be seen as they are.
     let open = CarmenOptions::default().with_range_max(sensor_models::core::MAX_DISTANCE);
     let logged = read_carmen(carmen, open)?;
@@ -112,17 +277,7 @@ pub fn log_records_noted(
             r
         }
     };
-    let mut scans = Vec::new();
-    for (i, s) in logged.into_iter().enumerate() {
-        if subset.keeps(i) {
-            let scan = with_range_max(&s.scan, chosen).map_err(|source| CliError::Invalid {
-                context: format!("{name}:{}", s.line),
-                source,
-            })?;
-            scans.push(LoggedScan { scan, ..s });
-        }
-    }
-    Ok((scans, chosen, notes))
+    Ok((logged, chosen, notes))
 }
 
 /// Prints one log-likelihood per pose: `{"log_likelihoods": [...]}` (`null` where not finite:
