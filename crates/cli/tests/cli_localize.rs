@@ -8,33 +8,10 @@ use std::process::Output;
 use sensor_models::maps::{Pose2, office, save_map};
 
 mod common;
-use common::{assert_bad_input, json_of, run, simulated_log_along, tmp};
-
-/// East along the corridor south of the pillars, then north through the meeting room's door,
-/// facing the way it drives: 0.15 m steps.
-fn drive() -> Vec<Pose2> {
-    let mut path = Vec::new();
-    for i in 0..55 {
-        path.push(Pose2::new(1.5 + 0.15 * i as f64, 7.0, 0.0));
-    }
-    let corner = *path.last().unwrap();
-    for i in 1..=8 {
-        let t = i as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
-        path.push(Pose2::new(
-            corner.x + 0.6 * t.sin(),
-            corner.y + 0.6 * (1.0 - t.cos()),
-            t,
-        ));
-    }
-    let turn = *path.last().unwrap();
-    for i in 1..=20 {
-        path.push(Pose2::new(turn.x, turn.y + 0.15 * i as f64, turn.theta));
-    }
-    path
-}
+use common::{assert_bad_input, evo_ape_rmse, json_of, run, simulated_log_along, tmp};
 
 fn simulated_log() -> String {
-    simulated_log_along(&drive())
+    simulated_log_along(&common::drive())
 }
 
 /// Runs `COMMAND --map MAP --carmen LOG` with more arguments.
@@ -70,7 +47,11 @@ fn setup(name: &str) -> (std::path::PathBuf, std::path::PathBuf, std::path::Path
 fn max_beams_follows_nav2s_rule_on_a_361_beam_log() {
     let dir = tmp("localize_361");
     let log = dir.join("sim361.log");
-    std::fs::write(&log, common::simulated_log_with_beams(&drive(), 361)).unwrap();
+    std::fs::write(
+        &log,
+        common::simulated_log_with_beams(&common::drive(), 361),
+    )
+    .unwrap();
     let map = dir.join("office.json");
     save_map(&office().grid, &map).unwrap();
     for (max_beams, expected) in [("60", 61), ("2", 2), ("361", 361)] {
@@ -492,7 +473,7 @@ fn the_corrupted_log_is_written_and_runs_the_same() {
 fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
     let (dir, log, map) = setup("localize_exponent");
     let learn = |extra: &[&str]| on_log("likelihood-exponent", &map, &log, extra);
-    let scans = drive().len().div_ceil(2) as u64;
+    let scans = common::drive().len().div_ceil(2) as u64;
     let mut exponents = Vec::new();
     for model in ["beam", "likelihood-field", "amcl-prob"] {
         let v = json_of(&learn(&["--model", model, "--json"]));
@@ -561,7 +542,10 @@ fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
     );
     // Every scan is all odd or all even: the odd half gives its own, similar estimate.
     let odd = json_of(&learn(&["--model", "beam", "--scans", "odd", "--json"]));
-    assert_eq!(odd["scans"].as_u64(), Some(drive().len() as u64 / 2));
+    assert_eq!(
+        odd["scans"].as_u64(),
+        Some(common::drive().len() as u64 / 2)
+    );
     let text = String::from_utf8(learn(&["--model", "beam"]).stdout).unwrap();
     assert!(text.contains("--likelihood-exponent"), "{text}");
     assert_bad_input(
@@ -581,7 +565,7 @@ fn the_likelihood_exponent_is_learned_from_the_even_scans_and_feeds_localize() {
 /// [`drive`] as its laser logs it when mounted 0.15 m ahead of the axle (the log still says
 /// 0), with turns on the spot at the end of the north leg.
 fn laser_ahead_of_the_axle() -> Vec<Pose2> {
-    let mut robot = drive();
+    let mut robot = common::drive();
     let end = *robot.last().unwrap();
     for t in [0.4, 0.8, 0.4, 0.0, -0.4, 0.0] {
         robot.push(Pose2::new(end.x, end.y, end.theta + t));
@@ -875,7 +859,7 @@ fn log_cut_makes_a_kidnapped_robot_log_that_localize_runs_on() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v = json_of(&out);
-    let scans = drive().len();
+    let scans = common::drive().len();
     assert_eq!(v["scans_in"], scans);
     assert_eq!(v["scans_out"], scans - 20);
     // Twenty 0.15 m steps of the straight drive cut, and one more into the scan after.
@@ -1020,21 +1004,6 @@ fn trajectories_carry_the_reliability_that_reliability_fit_fits() {
 }
 
 /// `evo_ape tum truth est`'s RMSE (no alignment), when `evo_ape` is on PATH.
-fn evo_ape_rmse(truth: &Path, est: &Path) -> Option<f64> {
-    let out = std::process::Command::new("evo_ape")
-        .args(["tum", truth.to_str()?, est.to_str()?])
-        .output()
-        .ok()?;
-    assert!(
-        out.status.success(),
-        "evo_ape: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout).to_string();
-    let line = text.lines().find(|l| l.trim_start().starts_with("rmse"))?;
-    line.split_whitespace().nth(1)?.parse().ok()
-}
-
 /// One TUM line: `t x y z qx qy qz qw`.
 fn tum_rows(path: &Path) -> Vec<[f64; 8]> {
     std::fs::read_to_string(path)

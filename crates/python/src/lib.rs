@@ -21,6 +21,7 @@ mod casters;
 mod exponent;
 mod features;
 mod localization;
+mod logs;
 mod maps;
 mod models;
 mod motion;
@@ -53,6 +54,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<spec::FilterModel>()?;
     m.add_function(wrap_pyfunction!(exponent::likelihood_exponent, m)?)?;
     m.add_function(wrap_pyfunction!(localization::rotation_centre, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::read_carmen, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::read_bag, m)?)?;
     let compat = PyModule::new(m.py(), "range_libc")?;
     range_libc::register(&compat)?;
     m.add_submodule(&compat)?;

@@ -431,3 +431,75 @@ def test_the_filter_scores_scans_from_the_sensor_mounted_on_the_robot():
         rmse[mount[0]] = np.sqrt(np.mean(np.square(errors)))
     # Mounted right, the particles are the robot's poses; mounted wrong, they sit 0.2 m off.
     assert rmse[0.2] < 0.1 and rmse[0.0] > 0.12, rmse
+
+
+def test_a_bag_reads_into_the_arrays_of_its_carmen_log(tmp_path):
+    """A bag rosbags writes (scans, /tf odometry) and the CARMEN log of the same numbers read
+    into the same arrays: scans, poses, stamps, geometry; the bag without truth says so."""
+    rosbags = pytest.importorskip("rosbags")
+    del rosbags
+    from rosbags.rosbag2 import Writer, StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    n, beams = 30, 90
+    rng = np.random.default_rng(5)
+    ranges = rng.uniform(0.5, 8.0, size=(n, beams)).astype(np.float32)
+    poses = np.column_stack([0.1 * np.arange(n), 0.02 * np.arange(n), 0.01 * np.arange(n)])
+    amin, inc = np.float32(-1.5), np.float32(3.0 / (beams - 1))
+    log = tmp_path / "drive.log"
+    lines = []
+    for i in range(n):
+        x, y, t = (float(v) for v in poses[i])
+        r = " ".join(repr(float(v)) for v in ranges[i])
+        # ROBOTLASER1: the laser at the robot's pose, its geometry the bag's float32 numbers.
+        lines.append(
+            f"ROBOTLASER1 0 {float(amin)!r} 3.0 {float(inc)!r} 20.0 0.01 0 {beams} {r} 0 "
+            f"{x!r} {y!r} {t!r} {x!r} {y!r} {t!r} 0 0 0 0 0 {i + 1.5} host {i + 1.5}"
+        )
+    log.write_text("\n".join(lines) + "\n")
+
+    def header(i, frame):
+        return T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=i + 1, nanosec=500_000_000), frame_id=frame
+        )
+
+    def tf(i, parent, child, x, y, yaw):
+        q = T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+        v = T["geometry_msgs/msg/Vector3"](x=x, y=y, z=0.0)
+        return T["geometry_msgs/msg/TransformStamped"](
+            header=header(i, parent), child_frame_id=child,
+            transform=T["geometry_msgs/msg/Transform"](translation=v, rotation=q),
+        )
+
+    bag = tmp_path / "drive_bag"
+    tf_type, scan_type = "tf2_msgs/msg/TFMessage", "sensor_msgs/msg/LaserScan"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c_tf = w.add_connection("/tf", tf_type, typestore=ts)
+        c_scan = w.add_connection("/scan", scan_type, typestore=ts)
+        for i in range(n):
+            t = (i + 1) * 1_000_000_000 + 500_000_000
+            msg = T[tf_type](transforms=[tf(i, "odom", "base_footprint", *(float(v) for v in poses[i]))])
+            w.write(c_tf, t, ts.serialize_cdr(msg, tf_type))
+            scan = T[scan_type](
+                header=header(i, "base_footprint"), angle_min=amin, angle_max=amin + (beams - 1) * inc,
+                angle_increment=inc, time_increment=0.0, scan_time=0.0, range_min=0.0,
+                range_max=20.0, ranges=ranges[i], intensities=np.array([], dtype=np.float32),
+            )
+            w.write(c_scan, t, ts.serialize_cdr(scan, scan_type))
+    got = sm.read_bag(bag)
+    want = sm.read_carmen(log)
+    assert not got["has_truth"] and want["has_truth"]
+    np.testing.assert_array_equal(got["ranges"], want["ranges"])
+    np.testing.assert_allclose(got["poses"], want["poses"], atol=1e-12)
+    np.testing.assert_allclose(got["odometry"], poses, atol=1e-12)
+    np.testing.assert_allclose(got["timestamps"], want["timestamps"], atol=1e-9)
+    assert got["angle_min"] == want["angle_min"] == float(amin)
+    assert got["angle_increment"] == want["angle_increment"]
+    assert got["sensor_pose"] == (0.0, 0.0, 0.0)
+    # A bad bag is a ValueError naming it; a missing one an OSError.
+    with pytest.raises(ValueError, match="no topic /base_scan"):
+        sm.read_bag(bag, scan_topic="/base_scan")
+    with pytest.raises(OSError, match="nowhere"):
+        sm.read_bag(tmp_path / "nowhere")

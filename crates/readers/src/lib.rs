@@ -96,3 +96,35 @@ pub fn carmen(data: &[u8]) -> bool {
         sensor_models::raycast::parse_carmen(t, Path::new(FUZZ_PATH), Default::default()).is_ok()
     })
 }
+
+/// A ROS 2 bag as one MCAP file (chunks, zstd and lz4, CRCs; the CDR of every message on the
+/// topics a log needs), read as a log with its ground truth on `/ground_truth`; a bag of at most
+/// 16 MiB of messages.
+pub fn mcap(data: &[u8]) -> bool {
+    use sensor_models::rosbag::{BagOptions, Truth, read_mcap};
+    let options = BagOptions::default()
+        .with_truth(Truth::Topic("/ground_truth".into()))
+        .with_max_bytes(1 << 24);
+    read_mcap(data, Path::new(FUZZ_PATH), &options).is_ok()
+}
+
+/// One CDR message as each type a bag's log needs (LaserScan, TFMessage, and the three pose
+/// types); when one decodes, its encoding decodes to the same message.
+pub fn cdr(data: &[u8]) -> bool {
+    use sensor_models::rosbag::messages::{LaserScan, POSE_TYPES, StampedPose, TfMessage};
+    let mut any = false;
+    if let Ok(scan) = LaserScan::from_cdr(data) {
+        let back = LaserScan::from_cdr(&scan.to_cdr()).expect("a scan written here reads back");
+        assert!(back.ranges.len() == scan.ranges.len() && back.header == scan.header);
+        any = true;
+    }
+    if let Ok(tf) = TfMessage::from_cdr(data) {
+        let back = TfMessage::from_cdr(&tf.to_cdr()).expect("a TFMessage written here reads back");
+        assert_eq!(back.transforms.len(), tf.transforms.len());
+        any = true;
+    }
+    for type_name in POSE_TYPES {
+        any |= StampedPose::from_cdr(type_name, data).is_ok();
+    }
+    any
+}

@@ -19,6 +19,8 @@ fn readers() -> Vec<(&'static str, Reader)> {
         ("params_json", readers::params_json),
         ("landmarks_json", readers::landmarks_json),
         ("carmen", readers::carmen),
+        ("mcap", readers::mcap),
+        ("cdr", readers::cdr),
     ]
 }
 

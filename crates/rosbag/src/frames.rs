@@ -64,9 +64,12 @@ impl Transform3 {
         let q = self.rotation;
         let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
         let finite = self.translation.iter().chain(&q).all(|v| v.is_finite());
+        // A quaternion of length 1 to rounding stays as written (dividing by its length would
+        // move it by an ulp).
+        let scale = if (n - 1.0).abs() < 1e-12 { 1.0 } else { n };
         (finite && n > 1e-9).then(|| Self {
             translation: self.translation,
-            rotation: q.map(|v| v / n),
+            rotation: q.map(|v| v / scale),
         })
     }
 
@@ -124,6 +127,17 @@ impl Transform3 {
     /// axis in the parent's ground plane (for an upside-down child its x axis still points
     /// the way it faces).
     pub fn to_pose2(&self) -> Pose2 {
+        let [x, y, z, w] = self.rotation;
+        if x == 0.0 && y == 0.0 {
+            // A yaw alone: read back as written (2 atan2(z, w) returns the yaw a writer's
+            // sin and cos of its half came from, where the general formula is an ulp off).
+            let yaw = 2.0 * z.atan2(w);
+            return Pose2::new(
+                self.translation[0],
+                self.translation[1],
+                sensor_models_core::wrap_angle(yaw),
+            );
+        }
         let ax = self.rotate([1.0, 0.0, 0.0]);
         Pose2::new(self.translation[0], self.translation[1], ax[1].atan2(ax[0]))
     }

@@ -66,6 +66,6 @@ pub mod tum;
 mod write;
 
 pub use error::BagError;
-pub use read::{BagLog, BagOptions, Truth, range_scan, read_bag};
+pub use read::{BagLog, BagOptions, Truth, range_scan, read_bag, read_mcap};
 pub use sensor_models_raycast::LoggedScan;
 pub use write::{WriteOptions, WriteSummary, laser_scan, write_bag};

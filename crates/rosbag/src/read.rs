@@ -64,7 +64,8 @@ impl Default for BagOptions {
 /// A bag read as a log.
 #[derive(Clone, Debug)]
 pub struct BagLog {
-    /// One record per scan covered by the odometry (and the truth, when given), in stamp order:
+    /// One record per scan covered by the odometry (and the truth, when given), in the order
+    /// the recorder received them (as a live filter sees them, whatever their stamps):
     /// `line` the scan's 1-based message number on its topic, `pose` the ground truth (the
     /// odometry when there is none), `odometry` the odometry, `timestamp` the scan's stamp.
     pub scans: Vec<LoggedScan>,
@@ -123,6 +124,27 @@ pub fn read_bag(path: impl AsRef<Path>, options: &BagOptions) -> Result<BagLog, 
     for_each_message(path, options.max_bytes, &mut |m| {
         collect(path, options, &mut c, m)
     })?;
+    finish(path, options, c)
+}
+
+/// [`read_bag`] over an MCAP stream (a file already open, bytes in memory); `name` names it in
+/// errors. A TUM truth file is still read from its path.
+///
+/// # Errors
+/// As [`read_bag`].
+pub fn read_mcap(
+    source: impl std::io::Read,
+    name: &Path,
+    options: &BagOptions,
+) -> Result<BagLog, BagError> {
+    let mut c = Collected::default();
+    crate::storage::for_each_mcap_message(source, name, options.max_bytes, &mut |m| {
+        collect(name, options, &mut c, m)
+    })?;
+    finish(name, options, c)
+}
+
+fn finish(path: &Path, options: &BagOptions, mut c: Collected) -> Result<BagLog, BagError> {
     if c.scans.is_empty() {
         return Err(BagError::MissingTopic {
             path: path.to_path_buf(),
@@ -285,12 +307,11 @@ fn mount_of(
 fn resolve(
     path: &Path,
     options: &BagOptions,
-    mut scans: Vec<PendingScan>,
+    scans: Vec<PendingScan>,
     statics: &StaticTree,
     odometry: &TransformSeries,
     truth: Option<(TransformSeries, PathBuf)>,
 ) -> Result<BagLog, BagError> {
-    scans.sort_by_key(|s| s.stamp);
     let mut notes = Vec::new();
     let mut mounts: BTreeMap<String, Transform3> = BTreeMap::new();
     let mut out = Vec::with_capacity(scans.len());

@@ -176,10 +176,46 @@ fn read_mcap(
         path: file.to_path_buf(),
         source,
     })?;
+    read_mcap_from(BufReader::new(f), file, max_bytes, counted, visit)
+}
+
+/// Calls `visit` on every message of the MCAP stream `source` (`name` names it in errors), with
+/// the limits of [`for_each_message`].
+///
+/// # Errors
+/// As [`for_each_message`].
+pub fn for_each_mcap_message(
+    source: impl std::io::Read,
+    name: &Path,
+    max_bytes: u64,
+    visit: &mut dyn FnMut(RawMessage<'_>) -> Result<(), BagError>,
+) -> Result<(), BagError> {
+    let mut total = 0u64;
+    let mut counted = |file: &Path, len: usize| {
+        total = total.saturating_add(len as u64);
+        if total > max_bytes {
+            Err(BagError::TooLarge {
+                path: file.to_path_buf(),
+                limit: max_bytes,
+            })
+        } else {
+            Ok(())
+        }
+    };
+    read_mcap_from(source, name, max_bytes, &mut counted, visit)
+}
+
+fn read_mcap_from(
+    source: impl std::io::Read,
+    file: &Path,
+    max_bytes: u64,
+    counted: &mut Counter<'_>,
+    visit: &mut dyn FnMut(RawMessage<'_>) -> Result<(), BagError>,
+) -> Result<(), BagError> {
     // No record (a chunk, decompressed) larger than the limit is allocated.
     let limit = usize::try_from(max_bytes).unwrap_or(usize::MAX);
     let options = mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(limit);
-    let reader = mcap::io::MessageReader::new_with_options(BufReader::new(f), options);
+    let reader = mcap::io::MessageReader::new_with_options(source, options);
     for message in reader {
         let message = message.map_err(|e| match e {
             mcap::McapError::RecordTooLarge { .. } | mcap::McapError::ChunkTooLarge(_) => {

@@ -54,8 +54,9 @@ pub struct WriteSummary {
     pub mcap: PathBuf,
     /// Messages written, all topics.
     pub messages: usize,
-    /// Stamps moved forward (1 microsecond past the one before) because the log's went back.
-    pub stamps_moved: usize,
+    /// How often the log's time went back: the scans keep their stamps, and are logged 1
+    /// microsecond after the message before.
+    pub stamps_back: usize,
 }
 
 /// rosbag2's QoS profile of a recorded topic; `/tf_static` is transient local (durability 1) so
@@ -69,11 +70,14 @@ fn qos(durability: u8) -> String {
     )
 }
 
-/// The stamps of the records: each record's timestamp to the nanosecond, moved 1 microsecond
-/// past the one before where the log's time goes back (bags are read in stamp order).
-fn stamps(path: &Path, records: &[LoggedScan]) -> Result<(Vec<Time>, usize), BagError> {
-    let mut out: Vec<Time> = Vec::with_capacity(records.len());
-    let mut moved = 0;
+/// The stamps of the records (each record's timestamp to the nanosecond) and the times the
+/// messages are logged at: the stamp, or 1 microsecond past the message before where the log's
+/// time goes back (a recorder's clock does not, and a bag is replayed in logged order); with
+/// how many went back.
+fn stamps(path: &Path, records: &[LoggedScan]) -> Result<(Vec<Time>, Vec<u64>, usize), BagError> {
+    let mut stamps: Vec<Time> = Vec::with_capacity(records.len());
+    let mut logged: Vec<u64> = Vec::with_capacity(records.len());
+    let mut back = 0;
     for r in records {
         let t = Time::from_seconds(r.timestamp).ok_or_else(|| BagError::Invalid {
             path: path.to_path_buf(),
@@ -83,20 +87,18 @@ fn stamps(path: &Path, records: &[LoggedScan]) -> Result<(Vec<Time>, usize), Bag
                 "must lie between 1970 and 2038 to be a ROS 2 stamp",
             ),
         })?;
-        let t = match out.last() {
-            Some(prev) if t.nanoseconds() <= prev.nanoseconds() => {
-                moved += 1;
-                let ns = prev.nanoseconds() + 1000;
-                Time {
-                    sec: (ns / 1_000_000_000) as i32,
-                    nanosec: (ns % 1_000_000_000) as u32,
-                }
+        let ns = t.nanoseconds() as u64;
+        let at = match logged.last() {
+            Some(&prev) if ns <= prev => {
+                back += usize::from(stamps.last().is_some_and(|p| t < *p));
+                prev + 1000
             }
-            _ => t,
+            _ => ns,
         };
-        out.push(t);
+        stamps.push(t);
+        logged.push(at);
     }
-    Ok((out, moved))
+    Ok((stamps, logged, back))
 }
 
 /// The scan of a record as a LaserScan (its angles and range limits rounded to `f32`).
@@ -216,7 +218,7 @@ fn write_into(
         path: mcap_path.clone(),
         message: format!("writing MCAP: {e}"),
     };
-    let (stamps, moved) = stamps(dir, records)?;
+    let (stamps, logged, back) = stamps(dir, records)?;
     let file = std::fs::File::create(&mcap_path).map_err(io(&mcap_path))?;
     let mut writer = mcap::WriteOptions::new()
         .profile("ros2")
@@ -255,12 +257,11 @@ fn write_into(
     let mut sequence = 0u32;
     let mut put = |writer: &mut mcap::Writer<BufWriter<std::fs::File>>,
                    topic: &str,
-                   stamp: Time,
+                   ns: u64,
                    data: &[u8]|
      -> Result<(), BagError> {
         sequence += 1;
         *counts.entry(topic.to_string()).or_default() += 1;
-        let ns = stamp.nanoseconds() as u64;
         writer
             .write_to_known_channel(
                 &mcap::records::MessageHeader {
@@ -281,8 +282,8 @@ fn write_into(
             mount,
         )],
     };
-    put(&mut writer, "/tf_static", stamps[0], &tf_static.to_cdr())?;
-    for (r, &stamp) in records.iter().zip(&stamps) {
+    put(&mut writer, "/tf_static", logged[0], &tf_static.to_cdr())?;
+    for ((r, &stamp), &at) in records.iter().zip(&stamps).zip(&logged) {
         let odom = r.odometry.unwrap_or(r.pose);
         let tf = TfMessage {
             transforms: vec![transform(
@@ -292,9 +293,9 @@ fn write_into(
                 odom,
             )],
         };
-        put(&mut writer, "/tf", stamp, &tf.to_cdr())?;
+        put(&mut writer, "/tf", at, &tf.to_cdr())?;
         let scan = laser_scan(r, stamp, &options.laser_frame);
-        put(&mut writer, &options.scan_topic, stamp, &scan.to_cdr())?;
+        put(&mut writer, &options.scan_topic, at, &scan.to_cdr())?;
         if let Some(t) = &options.truth_topic {
             let truth = StampedPose {
                 header: Header {
@@ -304,7 +305,7 @@ fn write_into(
                 child_frame_id: String::new(),
                 pose: Transform3::from_pose2(r.pose),
             };
-            put(&mut writer, t, stamp, &truth.to_cdr())?;
+            put(&mut writer, t, at, &truth.to_cdr())?;
         }
     }
     writer.finish().map_err(mcap_error)?;
@@ -314,15 +315,15 @@ fn write_into(
     })?;
     file.sync_all().map_err(io(&mcap_path))?;
     let messages: usize = counts.values().sum();
-    let start = stamps[0].nanoseconds();
-    let duration = stamps[stamps.len() - 1].nanoseconds() - start;
+    let start = logged[0] as i64;
+    let duration = logged[logged.len() - 1] as i64 - start;
     let yaml = metadata_yaml(&file_name, &topics, &counts, start, duration);
     let yaml_path = dir.join("metadata.yaml");
     std::fs::write(&yaml_path, yaml).map_err(io(&yaml_path))?;
     Ok(WriteSummary {
         mcap: mcap_path,
         messages,
-        stamps_moved: moved,
+        stamps_back: back,
     })
 }
 

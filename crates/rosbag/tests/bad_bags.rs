@@ -139,10 +139,11 @@ fn a_good_bag_reads_and_interpolates_the_odometry() {
     let log = read_bag(&path, &BagOptions::default()).unwrap();
     assert!(!log.has_truth);
     assert_eq!(log.scans.len(), 11);
-    let half = &log.scans[1];
+    // In the order they were logged, not their stamps'.
+    let half = &log.scans[10];
     assert!((half.timestamp - 1.05).abs() < 1e-12);
     assert!((half.odometry.unwrap().x - 0.05).abs() < 1e-12);
-    assert!((log.scans[10].odometry.unwrap().x - 0.9).abs() < 1e-12);
+    assert!((log.scans[9].odometry.unwrap().x - 0.9).abs() < 1e-12);
     assert!((half.scan.geometry().sensor_pose().x - 0.1).abs() < 1e-12);
 }
 

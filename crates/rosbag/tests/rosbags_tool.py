@@ -75,9 +75,11 @@ def write(spec_path, out):
                 ]
             )
             w.write(static, t0, STORE.serialize_cdr(msg, tf_type))
+        received = t0
         for s, odom, truth in zip(spec["scans"], spec["odometry"], spec["truth"]):
-            t = s["sec"] * 1_000_000_000 + s["nanosec"]
-            ts = t + shift
+            ts = s["sec"] * 1_000_000_000 + s["nanosec"] + shift
+            # The recorder's clock never goes back, whatever the stamps do.
+            received = t = max(received + 1, s["sec"] * 1_000_000_000 + s["nanosec"])
             msg = T[tf_type](
                 transforms=[
                     transform(ts // 1_000_000_000, ts % 1_000_000_000, f["odom"], f["base"], *odom)

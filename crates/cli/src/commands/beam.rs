@@ -154,9 +154,15 @@ pub struct LearnArgs {
 
 fn learn_cmd(a: &LearnArgs) -> Result<(), CliError> {
     let log = match (&a.carmen, &a.bag) {
-        (Some(c), _) => Some(LogRef::Carmen(c)),
+        (Some(c), _) => {
+            a.bag_args.refuse_without_bag()?;
+            Some(LogRef::Carmen(c))
+        }
         (None, Some(b)) => Some(LogRef::Bag(b, a.bag_args.options())),
-        (None, None) => None,
+        (None, None) => {
+            a.bag_args.refuse_without_bag()?;
+            None
+        }
     };
     let source = match (&a.pairs, &a.map, log) {
         (Some(p), _, _) => LearnSource::Pairs(p),

@@ -55,7 +55,7 @@ pub struct MapBuildArgs {
 pub fn map_build(a: &MapBuildArgs) -> Result<(), CliError> {
     let (json, out) = (a.output.json, a.out.as_path());
     crate::commands::map::refuse_overwriting_inputs(&[a.log.path()], out)?;
-    let (scans, _) = log_scans(&a.log.source(), a.max_range, a.scans)?;
+    let (scans, _) = log_scans(&a.log.source()?, a.max_range, a.scans)?;
     let options = MapBuildOptions::default().with_resolution(a.resolution);
     let grid = build_map(&scans, &options).map_err(crate::error::raycast_flags)?;
     save_map(&grid, out)?;
@@ -494,7 +494,7 @@ fn print_report(report: &serde_json::Value, split: &Split, args: &EvaluateArgs, 
 /// EM on the other half of the scans.
 pub fn evaluate(args: &EvaluateArgs) -> Result<(), CliError> {
     let grid: OccupancyGrid = load_map(&args.map, LoadOptions::default())?;
-    let (all, max_range) = log_scans(&args.log.source(), args.max_range, ScanSubset::All)?;
+    let (all, max_range) = log_scans(&args.log.source()?, args.max_range, ScanSubset::All)?;
     let split = split_scans(args, &all)?;
     let beam_default = BeamParams::typical(max_range);
     let lf_default = LikelihoodFieldParams::typical(max_range);

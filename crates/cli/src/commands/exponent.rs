@@ -69,7 +69,7 @@ pub fn run(a: &ExponentArgs) -> Result<(), CliError> {
         eprintln!("sensor-models: warning: {w}");
     }
     let grid = load_map(&a.map, LoadOptions::default())?;
-    let (records, max_range) = log_records(&a.log.source(), None, a.scans)?;
+    let (records, max_range) = log_records(&a.log.source()?, None, a.scans)?;
     let Some(first) = records.first() else {
         return Err(CliError::Argument {
             flag: a.log.path().display().to_string(),

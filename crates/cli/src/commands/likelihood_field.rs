@@ -33,7 +33,7 @@ impl LikelihoodFieldCommand {
             LikelihoodFieldCommand::Score(a) => score(&a),
             LikelihoodFieldCommand::Learn(a) => learn(
                 &a.map,
-                &a.log.source(),
+                &a.log.source()?,
                 a.max_range,
                 a.scans,
                 &a.poses,

@@ -217,7 +217,7 @@ fn replay_of(args: &LocalizeArgs, notes: &mut Vec<String>) -> Result<Replay, Cli
         })?,
     };
     let (records, max_range, read_notes) =
-        log_records_noted(&args.log.source(), None, ScanSubset::All)?;
+        log_records_noted(&args.log.source()?, None, ScanSubset::All)?;
     notes.extend(read_notes);
     let name = args.log.path().display().to_string();
     let mounted = mount_laser(records, offset, &name)?;

@@ -67,7 +67,7 @@ fn cut(a: &LogCutArgs) -> Result<(), CliError> {
         });
     }
     crate::commands::map::refuse_overwriting_inputs(&[a.log.path()], &a.out)?;
-    let (records, _, notes) = log_records_noted(&a.log.source(), None, ScanSubset::All)?;
+    let (records, _, notes) = log_records_noted(&a.log.source()?, None, ScanSubset::All)?;
     let odometry: Vec<Pose2> = records
         .iter()
         .map(|r| r.odometry.unwrap_or(r.pose))

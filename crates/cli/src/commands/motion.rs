@@ -76,7 +76,7 @@ fn learn(a: &MotionLearnArgs) -> Result<(), CliError> {
             source,
         })?,
     };
-    let (records, _, notes) = log_records_noted(&a.log.source(), None, ScanSubset::All)?;
+    let (records, _, notes) = log_records_noted(&a.log.source()?, None, ScanSubset::All)?;
     let name = a.log.path().display().to_string();
     let mounted = mount_laser(records, offset, &name)?;
     let (odometry, source) = replay_log_odometry(&mounted.records, &noise, a.seed);

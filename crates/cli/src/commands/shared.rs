@@ -64,23 +64,23 @@ pub struct LogFile {
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct BagArgs {
     /// The bag's LaserScan topic (nav2's scan_topic).
-    #[arg(long, requires = "bag", value_name = "TOPIC")]
+    #[arg(long, value_name = "TOPIC")]
     pub scan_topic: Option<String>,
     /// The odometry frame of /tf (nav2's odom_frame_id).
-    #[arg(long, requires = "bag", value_name = "FRAME")]
+    #[arg(long, value_name = "FRAME")]
     pub odom_frame: Option<String>,
     /// The robot's base frame (nav2's base_frame_id).
-    #[arg(long, requires = "bag", value_name = "FRAME")]
+    #[arg(long, value_name = "FRAME")]
     pub base_frame: Option<String>,
     /// Read the odometry from this nav_msgs/Odometry topic instead of /tf.
-    #[arg(long, requires = "bag", value_name = "TOPIC")]
+    #[arg(long, value_name = "TOPIC")]
     pub odom_topic: Option<String>,
     /// The ground truth: a PoseStamped, PoseWithCovarianceStamped or Odometry topic of the bag
     /// (the base frame's pose in the map: motion capture, or a SLAM run).
-    #[arg(long, requires = "bag", conflicts_with = "truth", value_name = "TOPIC")]
+    #[arg(long, conflicts_with = "truth", value_name = "TOPIC")]
     pub truth_topic: Option<String>,
     /// The ground truth as a TUM trajectory file (`timestamp x y z qx qy qz qw`).
-    #[arg(long, requires = "bag", value_name = "FILE.tum")]
+    #[arg(long, value_name = "FILE.tum")]
     pub truth: Option<PathBuf>,
 }
 
@@ -94,6 +94,29 @@ pub enum LogRef<'a> {
 }
 
 impl BagArgs {
+    /// Refuses a bag's flag given without `--bag` (clap's `requires` does not reach across the
+    /// flattened groups).
+    ///
+    /// # Errors
+    /// The first bag flag given.
+    pub fn refuse_without_bag(&self) -> Result<(), CliError> {
+        let given = [
+            ("--scan-topic", self.scan_topic.is_some()),
+            ("--odom-frame", self.odom_frame.is_some()),
+            ("--base-frame", self.base_frame.is_some()),
+            ("--odom-topic", self.odom_topic.is_some()),
+            ("--truth-topic", self.truth_topic.is_some()),
+            ("--truth", self.truth.is_some()),
+        ];
+        match given.iter().find(|(_, g)| *g) {
+            Some((flag, _)) => Err(CliError::Argument {
+                flag: (*flag).into(),
+                message: "reads a bag: give it with --bag".into(),
+            }),
+            None => Ok(()),
+        }
+    }
+
     /// The reader's options: nav2's names where a flag is not given.
     pub fn options(&self) -> BagOptions {
         let d = BagOptions::default();
@@ -112,10 +135,16 @@ impl BagArgs {
 
 impl LogInput {
     /// The log the flags name.
-    pub fn source(&self) -> LogRef<'_> {
+    ///
+    /// # Errors
+    /// A bag's flag (`--scan-topic`, `--truth-topic`, ...) given with `--carmen`.
+    pub fn source(&self) -> Result<LogRef<'_>, CliError> {
         match (&self.file.carmen, &self.file.bag) {
-            (_, Some(bag)) => LogRef::Bag(bag, self.bag.options()),
-            (Some(carmen), None) => LogRef::Carmen(carmen),
+            (_, Some(bag)) => Ok(LogRef::Bag(bag, self.bag.options())),
+            (Some(carmen), None) => {
+                self.bag.refuse_without_bag()?;
+                Ok(LogRef::Carmen(carmen))
+            }
             (None, None) => unreachable!("clap requires --carmen or --bag"),
         }
     }

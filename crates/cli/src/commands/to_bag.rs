@@ -51,11 +51,11 @@ pub fn to_bag(a: &ToBagArgs) -> Result<(), CliError> {
     for note in notes {
         eprintln!("{note}");
     }
-    if written.stamps_moved > 0 {
+    if written.stamps_back > 0 {
         eprintln!(
-            "sensor-models: {}: {} timestamps went back in the log: each was moved 1 us past the one before (a bag is read in stamp order)",
+            "sensor-models: {}: the log's time goes back {} times: the scans keep their stamps and are logged in the log's order",
             a.carmen.display(),
-            written.stamps_moved
+            written.stamps_back
         );
     }
     if a.output.json {
@@ -65,7 +65,7 @@ pub fn to_bag(a: &ToBagArgs) -> Result<(), CliError> {
                 "scans": records.len(),
                 "messages": written.messages,
                 "max_range": max_range,
-                "stamps_moved": written.stamps_moved,
+                "stamps_back": written.stamps_back,
                 "out": a.out.display().to_string(),
                 "mcap": written.mcap.display().to_string(),
             })

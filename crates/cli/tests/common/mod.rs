@@ -130,3 +130,43 @@ pub fn simulated_log_with_beams(path: &[Pose2], beams: usize) -> String {
     }
     log
 }
+
+/// evo_ape's RMSE between two TUM files (`evo_ape tum TRUTH EST`, no alignment), or `None`
+/// where evo is not installed.
+pub fn evo_ape_rmse(truth: &Path, est: &Path) -> Option<f64> {
+    let out = std::process::Command::new("evo_ape")
+        .args(["tum", truth.to_str()?, est.to_str()?])
+        .output()
+        .ok()?;
+    assert!(
+        out.status.success(),
+        "evo_ape: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let line = text.lines().find(|l| l.trim_start().starts_with("rmse"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// East along the corridor south of the pillars, then north through the meeting room's door,
+/// facing the way it drives: 0.15 m steps.
+pub fn drive() -> Vec<Pose2> {
+    let mut path = Vec::new();
+    for i in 0..55 {
+        path.push(Pose2::new(1.5 + 0.15 * i as f64, 7.0, 0.0));
+    }
+    let corner = *path.last().unwrap();
+    for i in 1..=8 {
+        let t = i as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
+        path.push(Pose2::new(
+            corner.x + 0.6 * t.sin(),
+            corner.y + 0.6 * (1.0 - t.cos()),
+            t,
+        ));
+    }
+    let turn = *path.last().unwrap();
+    for i in 1..=20 {
+        path.push(Pose2::new(turn.x, turn.y + 0.15 * i as f64, turn.theta));
+    }
+    path
+}

@@ -31,6 +31,8 @@ from ._native import (
     low_variance_resample,
     normalize_log_weights,
     office,
+    read_bag,
+    read_carmen,
     rotation_centre,
 )
 from . import range_libc
@@ -55,6 +57,8 @@ __all__ = [
     "normalize_log_weights",
     "office",
     "range_libc",
+    "read_bag",
+    "read_carmen",
     "rotation_centre",
     "__version__",
 ]

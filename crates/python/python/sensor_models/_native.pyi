@@ -10,7 +10,7 @@ from . import range_libc as range_libc
 
 __version__: str
 
-_Path = Union[str, PathLike]
+_Path = _Path
 
 class Map:
     @staticmethod
@@ -223,6 +223,16 @@ def likelihood_exponent(
     steps: Tuple[float, float] = ...,
 ) -> Dict[str, Union[float, int, list]]: ...
 def rotation_centre(poses: npt.NDArray[np.float64]) -> Optional[dict]: ...
+def read_carmen(path: _Path) -> Dict[str, object]: ...
+def read_bag(
+    path: _Path,
+    scan_topic: str = ...,
+    odom_frame: str = ...,
+    base_frame: str = ...,
+    odom_topic: Optional[str] = ...,
+    truth_topic: Optional[str] = ...,
+    truth: Optional[_Path] = ...,
+) -> Dict[str, object]: ...
 def low_variance_resample(
     log_weights: npt.NDArray[np.float64], count: Optional[int] = ..., seed: int = ...
 ) -> npt.NDArray[np.uint64]: ...

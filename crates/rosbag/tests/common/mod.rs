@@ -82,7 +82,9 @@ pub fn rosbags_python() -> Option<String> {
 
 /// Runs `rosbags_tool.py COMMAND A B`.
 pub fn rosbags_tool(python: &str, command: &str, a: &Path, b: &Path) {
-    let tool = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/rosbags_tool.py");
+    // From the workspace's root, so that the CLI's tests (which include this file) find it too.
+    let tool =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../crates/rosbag/tests/rosbags_tool.py");
     let out = Command::new(python)
         .arg(tool)
         .arg(command)
