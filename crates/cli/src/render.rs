@@ -306,7 +306,8 @@ pub fn plot_localization(
     let svg = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    let picture = LocalizationPicture::new(grid, truth);
+    // Framed on the true path, or on the estimate where there is no truth.
+    let picture = LocalizationPicture::new(grid, if truth.is_empty() { estimate } else { truth });
     if !svg {
         return picture.png(truth, estimate, clouds, flagged, path);
     }

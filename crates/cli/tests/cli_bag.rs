@@ -212,6 +212,51 @@ fn tum_trajectories_of_a_to_bag_run_give_evo_the_run_s_rmse() {
             "SENSOR_MODELS_EVO=required but evo_ape is not on PATH"
         ),
     }
+    // Without the truth: the trajectory and the reliability, no error figures.
+    let start = common::drive()[0];
+    let init = format!("{},{},{}", start.x, start.y, start.theta);
+    let (blind, csv) = localize(
+        &map,
+        &["--bag", bag.to_str().unwrap(), "--init", &init],
+        &dir.join("blind.csv"),
+        &base,
+    );
+    assert_eq!(blind["ground_truth"], false);
+    assert!(blind["position_rmse_m"].is_null());
+    // The bag's odometry is the robot's path exactly (a corrected log's): the filter ends
+    // near where the robot does (within half a metre: the last room is short on features).
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .take(5)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let end = *common::drive().last().unwrap();
+    assert!(
+        (last[3] - end.x).hypot(last[4] - end.y) < 0.5,
+        "ends at {last:?}, the robot at {end:?}"
+    );
+    assert!(blind["flagged_updates"].as_u64().unwrap() < 5, "{blind}");
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(&row[6..10], &["", "", "", ""], "no truth columns: {row:?}");
+    assert!(!row[10].is_empty(), "the reliability is there: {row:?}");
+    // The commands that learn from true poses refuse a bag without them.
+    let x = dir.join("x.json");
+    assert_bad_input(
+        &run(&[
+            "map",
+            "build",
+            "--bag",
+            bag.to_str().unwrap(),
+            "--resolution",
+            "0.1",
+            "--out",
+            x.to_str().unwrap(),
+        ]),
+        "no ground truth: give --truth-topic",
+    );
     // Every command that reads a log takes the bag.
     let even = dir.join("even.json");
     let built = json_of(&run(&[
@@ -264,7 +309,21 @@ fn bad_bags_and_flags_are_refused_in_one_line() {
     let truth = ["--truth-topic", "/ground_truth"];
     for (extra, says) in [
         // No ground truth asked for; a truth topic, a TUM file, a scan topic not there.
-        (vec!["--bag", b], "no ground truth: give --truth-topic"),
+        (
+            vec!["--bag", b],
+            "has no ground truth to start from: give --init",
+        ),
+        (
+            vec![
+                "--bag",
+                b,
+                "--init",
+                "1.5,7,0",
+                "--truth-trajectory",
+                "t.tum",
+            ],
+            "give --truth-topic or --truth to write one",
+        ),
         (
             vec!["--bag", b, "--truth-topic", "/mocap"],
             "no topic /mocap in the bag",

@@ -31,7 +31,7 @@ use crate::commands::localize_settings::{
     odometry_noise_of, parse_init,
 };
 use crate::commands::localize_tuning::{SelfTuningRun, model_candidates, note_kept_model};
-use crate::commands::shared::{LogInput, ScanSubset, log_records_noted, write_carmen_log};
+use crate::commands::shared::{LogInput, ScanSubset, log_records_read, write_carmen_log};
 use crate::error::CliError;
 
 /// `localize --map MAP --carmen LOG|--bag BAG --model M`.
@@ -205,6 +205,9 @@ pub(super) struct Replay {
     pub(super) max_range: f64,
     pub(super) laser_offset: f64,
     pub(super) offset_estimate: Option<(f64, f64)>,
+    /// Whether the records' poses are a ground truth (a bag without one: they are its
+    /// odometry, and the run reports no error figures).
+    pub(super) has_truth: bool,
 }
 
 fn replay_of(args: &LocalizeArgs, notes: &mut Vec<String>) -> Result<Replay, CliError> {
@@ -216,10 +219,13 @@ fn replay_of(args: &LocalizeArgs, notes: &mut Vec<String>) -> Result<Replay, Cli
             source,
         })?,
     };
-    let (records, max_range, read_notes) =
-        log_records_noted(&args.log.source()?, None, ScanSubset::All)?;
-    notes.extend(read_notes);
+    let read = log_records_read(&args.log.source()?, None, ScanSubset::All, false)?;
+    notes.extend(read.notes);
+    let (records, max_range) = (read.records, read.max_range);
     let name = args.log.path().display().to_string();
+    if !read.has_truth {
+        return replay_without_truth(args, records, max_range, offset, notes);
+    }
     let mounted = mount_laser(records, offset, &name)?;
     notes.extend(mounted.notes.iter().map(|n| format!("sensor-models: {n}")));
     let records: Vec<LoggedScan> = mounted
@@ -253,6 +259,69 @@ fn replay_of(args: &LocalizeArgs, notes: &mut Vec<String>) -> Result<Replay, Cli
         max_range,
         laser_offset: mounted.offset,
         offset_estimate: mounted.estimate.map(|e| (e.offset, e.standard_error)),
+        has_truth: true,
+    })
+}
+
+/// A bag without ground truth: its odometry as recorded (nothing to derive it from, nothing to
+/// learn the laser's offset from), the mount from `/tf_static`.
+fn replay_without_truth(
+    args: &LocalizeArgs,
+    records: Vec<LoggedScan>,
+    max_range: f64,
+    offset: LaserOffset,
+    notes: &mut Vec<String>,
+) -> Result<Replay, CliError> {
+    let name = args.log.path().display().to_string();
+    let refuse = |flag: &str, message: &str| {
+        Err(CliError::Argument {
+            flag: flag.into(),
+            message: format!("{name} has no ground truth: {message}"),
+        })
+    };
+    if !matches!(offset, LaserOffset::Logged) {
+        return refuse(
+            "--laser-offset",
+            "the laser's place comes from its /tf_static (give --truth-topic or --truth to learn it)",
+        );
+    }
+    if args.truth_trajectory.is_some() {
+        return refuse(
+            "--truth-trajectory",
+            "give --truth-topic or --truth to write one",
+        );
+    }
+    if args.write_log.is_some() {
+        return refuse(
+            "--write-log",
+            "a CARMEN log holds corrected poses (give --truth-topic or --truth)",
+        );
+    }
+    let records: Vec<LoggedScan> = records.into_iter().step_by(args.every.get()).collect();
+    if records.len() < 2 {
+        return Err(CliError::Argument {
+            flag: name,
+            message: format!("{} scans: localization needs at least two", records.len()),
+        });
+    }
+    let odometry: Vec<Pose2> = records
+        .iter()
+        .map(|r| r.odometry.unwrap_or(r.pose))
+        .collect();
+    let odometry = match motion_params_of(args)? {
+        Some((_, scale)) => unscale_odometry(&odometry, scale),
+        None => odometry,
+    };
+    notes.push(format!(
+        "sensor-models: {name}: no ground truth: the bag's own odometry is used, and the run reports its trajectory and reliability, not its error"
+    ));
+    Ok(Replay {
+        laser_offset: records[0].scan.geometry().sensor_pose().x,
+        records,
+        odometry,
+        max_range,
+        offset_estimate: None,
+        has_truth: false,
     })
 }
 
@@ -450,7 +519,18 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     let grid = load_map(&args.map, LoadOptions::default())?;
     let mut notes = Vec::new();
     let replay = replay_of(args, &mut notes)?;
-    check_map(args, &grid, &replay.records, &init, &mut notes)?;
+    if !replay.has_truth && matches!(init, Init::Truth) {
+        return Err(CliError::Argument {
+            flag: "--init".into(),
+            message: format!(
+                "{} has no ground truth to start from: give --init x,y,theta or --init global",
+                args.log.path().display()
+            ),
+        });
+    }
+    if replay.has_truth {
+        check_map(args, &grid, &replay.records, &init, &mut notes)?;
+    }
     notes.extend(
         nav2.iter()
             .flat_map(|n| &n.warnings)
@@ -547,13 +627,17 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
     };
     let (runs, clouds) = run_all(args, &setup, &replay, &filter_model, &beams)?;
     if let Some(path) = &args.trajectory {
-        write_trajectory(path, &runs[0])?;
+        write_trajectory(path, &runs[0], replay.has_truth)?;
     }
     if let Some(path) = &args.truth_trajectory {
         write_tum(path, runs[0].iter().map(|s| (s.timestamp, s.truth)))?;
     }
     if let Some(path) = &args.plot {
-        let truth: Vec<Pose2> = replay.records.iter().map(|r| r.pose).collect();
+        let truth: Vec<Pose2> = if replay.has_truth {
+            replay.records.iter().map(|r| r.pose).collect()
+        } else {
+            Vec::new()
+        };
         let estimate: Vec<Pose2> = runs[0].iter().map(|s| s.estimate).collect();
         let flagged: Vec<Pose2> = runs[0]
             .iter()
@@ -580,6 +664,7 @@ pub fn localize(args: &LocalizeArgs) -> Result<(), CliError> {
         learned: tuned.as_ref().map(|(t, _)| t),
         model_candidates: tuned.as_ref().map_or(&[][..], |(_, c)| c.as_slice()),
         global,
+        has_truth: replay.has_truth,
         json: args.output.json,
     };
     report(&facts, &runs);

@@ -14,9 +14,12 @@ use sensor_models::localization::{ModelKind, ModelSpec};
 
 use crate::error::CliError;
 
+/// The trajectory: TUM by extension, else CSV (the truth and error columns empty without a
+/// ground truth).
 pub(super) fn write_trajectory(
     path: &std::path::Path,
     steps: &[UpdateRecord],
+    has_truth: bool,
 ) -> Result<(), CliError> {
     if path
         .extension()
@@ -37,17 +40,21 @@ pub(super) fn write_trajectory(
         }
     };
     for (k, s) in steps.iter().enumerate() {
+        let truth = if has_truth {
+            format!(
+                "{:.4},{:.4},{:.5},{:.4}",
+                s.truth.x, s.truth.y, s.truth.theta, s.error
+            )
+        } else {
+            ",,,".to_string()
+        };
         text.push_str(&format!(
-            "{k},{},{},{:.4},{:.4},{:.5},{:.4},{:.4},{:.5},{:.4},{},{},{},{},{}\n",
+            "{k},{},{},{:.4},{:.4},{:.5},{truth},{},{},{},{},{}\n",
             s.index,
             s.timestamp,
             s.estimate.x,
             s.estimate.y,
             s.estimate.theta,
-            s.truth.x,
-            s.truth.y,
-            s.truth.theta,
-            s.error,
             figure(s.reliability, 4),
             figure(s.agreement, 4),
             figure(s.spread, 4),
@@ -124,6 +131,8 @@ pub(super) struct RunFacts<'a> {
     /// The models the self-tuning chose among, with their log evidence per update.
     pub(super) model_candidates: &'a [(ModelSpec, f64)],
     pub(super) global: bool,
+    /// Whether the log has a ground truth (else no error figures).
+    pub(super) has_truth: bool,
     pub(super) json: bool,
 }
 
@@ -141,6 +150,7 @@ pub(super) fn report(facts: &RunFacts<'_>, runs: &[Vec<UpdateRecord>]) {
         learned,
         model_candidates,
         global,
+        has_truth,
         json: as_json,
     } = *facts;
     let s = RunSummary::of(&runs[0], exponent);
@@ -187,20 +197,49 @@ pub(super) fn report(facts: &RunFacts<'_>, runs: &[Vec<UpdateRecord>]) {
             "updates_to_converge": runs.iter().map(|r| converged_at(r).map(|k| k + 1)).collect::<Vec<_>>(),
         });
     }
+    if !has_truth {
+        // Nothing to score against: the trajectory and the reliability are the run's report.
+        for key in [
+            "position_rmse_m",
+            "position_median_m",
+            "heading_rmse_deg",
+            "share_within_0_2_m",
+            "divergences",
+            "global",
+        ] {
+            out[key] = serde_json::Value::Null;
+        }
+        let flagged = runs[0]
+            .iter()
+            .filter(|s| s.reliability < sensor_models::localization::FLAGGED_BELOW)
+            .count();
+        out["flagged_updates"] = json!(flagged);
+        out["ground_truth"] = json!(false);
+    }
     if as_json {
         outln!("{out}");
         return;
     }
-    outln!(
-        "{} over {} updates: position RMSE {:.3} m (median {:.3} m), heading RMSE {:.2} deg, {:.1}% within 0.2 m, {} updates over 1 m off",
-        model.name(),
-        s.updates,
-        s.position_rmse_m,
-        s.position_median_m,
-        s.heading_rmse_deg,
-        100.0 * s.share_within_0_2_m,
-        s.divergences
-    );
+    if has_truth {
+        outln!(
+            "{} over {} updates: position RMSE {:.3} m (median {:.3} m), heading RMSE {:.2} deg, {:.1}% within 0.2 m, {} updates over 1 m off",
+            model.name(),
+            s.updates,
+            s.position_rmse_m,
+            s.position_median_m,
+            s.heading_rmse_deg,
+            100.0 * s.share_within_0_2_m,
+            s.divergences
+        );
+    } else {
+        outln!(
+            "{} over {} updates, no ground truth: {} updates flagged (reliability below {})",
+            model.name(),
+            s.updates,
+            out["flagged_updates"],
+            sensor_models::localization::FLAGGED_BELOW
+        );
+    }
     outln!(
         "{ms:.2} ms per update (motion {:.2}, sensor {:.2}, resampling {:.2}), {:.0} particles on average",
         parts[0],

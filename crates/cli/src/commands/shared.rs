@@ -204,15 +204,42 @@ pub fn log_records_noted(
     max_range: Option<f64>,
     subset: ScanSubset,
 ) -> Result<(Vec<LoggedScan>, f64, Vec<String>), CliError> {
+    let read = log_records_read(log, max_range, subset, true)?;
+    Ok((read.records, read.max_range, read.notes))
+}
+
+/// A log as read: its records, the max range chosen, what to say, whether the poses are a
+/// ground truth (a bag without one has its odometry there).
+pub struct LogRead {
+    /// The records of the subset.
+    pub records: Vec<LoggedScan>,
+    /// The max range chosen.
+    pub max_range: f64,
+    /// What to say on stderr.
+    pub notes: Vec<String>,
+    /// Whether the records' poses are a ground truth.
+    pub has_truth: bool,
+}
+
+/// [`log_records_noted`], a bag without ground truth accepted unless `require_truth`.
+pub fn log_records_read(
+    log: &LogRef<'_>,
+    max_range: Option<f64>,
+    subset: ScanSubset,
+    require_truth: bool,
+) -> Result<LogRead, CliError> {
     if let Some(r) = max_range {
         CarmenOptions::default()
             .with_range_max(r)
             .validate()
             .map_err(crate::error::raycast_flags)?;
     }
-    let (logged, chosen, notes) = match log {
-        LogRef::Carmen(path) => carmen_records(path, max_range)?,
-        LogRef::Bag(path, options) => bag_records(path, options, max_range)?,
+    let (logged, chosen, notes, has_truth) = match log {
+        LogRef::Carmen(path) => {
+            let (records, chosen, notes) = carmen_records(path, max_range)?;
+            (records, chosen, notes, true)
+        }
+        LogRef::Bag(path, options) => bag_records(path, options, max_range, require_truth)?,
     };
     let name = log.path().display();
     let mut scans = Vec::new();
@@ -225,18 +252,25 @@ pub fn log_records_noted(
             scans.push(LoggedScan { scan, ..s });
         }
     }
-    Ok((scans, chosen, notes))
+    Ok(LogRead {
+        records: scans,
+        max_range: chosen,
+        notes,
+        has_truth,
+    })
 }
 
-/// A bag's records (refused without ground truth) and its max range: `--max-range`, else the
-/// smallest `range_max` of its scans.
+/// A bag's records (refused without ground truth when `require_truth`), its max range
+/// (`--max-range`, else the smallest `range_max` of its scans), notes, and whether it has a
+/// ground truth.
 fn bag_records(
     path: &Path,
     options: &BagOptions,
     max_range: Option<f64>,
-) -> Result<(Vec<LoggedScan>, f64, Vec<String>), CliError> {
+    require_truth: bool,
+) -> Result<(Vec<LoggedScan>, f64, Vec<String>, bool), CliError> {
     let log = read_bag(path, options)?;
-    if !log.has_truth {
+    if require_truth && !log.has_truth {
         return Err(CliError::Argument {
             flag: path.display().to_string(),
             message: "the bag has no ground truth: give --truth-topic TOPIC (a pose topic of the bag) or --truth FILE.tum".into(),
@@ -262,7 +296,7 @@ fn bag_records(
             own
         }
     };
-    Ok((log.scans, chosen, notes))
+    Ok((log.scans, chosen, notes, log.has_truth))
 }
 
 fn carmen_records(
