@@ -118,4 +118,54 @@ fn serve_plays_a_log_on_its_map_and_refuses_one_it_cannot_read() {
     child.wait().unwrap();
     assert!(reply.contains("\"log\":\"sim.log\""), "{reply}");
     assert!(reply.contains("\"scans\":80"), "{reply}");
+    // The same log as a bag, with its ground truth; a bag flag without a bag is refused.
+    let bag = dir.join("sim_bag");
+    let out = run(&[
+        "log",
+        "to-bag",
+        "--carmen",
+        log.to_str().unwrap(),
+        "--out",
+        bag.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let args = [
+        "serve",
+        "--map",
+        map,
+        "--carmen",
+        log.to_str().unwrap(),
+        "--truth-topic",
+        "/t",
+    ];
+    assert_bad_input(
+        &run(&[&args[..], &["--port", "0"]].concat()),
+        "--truth-topic",
+    );
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sensor-models"))
+        .args([
+            "serve",
+            "--port",
+            "0",
+            "--map",
+            map,
+            "--truth-topic",
+            "/ground_truth",
+            "--bag",
+        ])
+        .arg(&bag)
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let reply = get_info(&listening_at(&mut stderr));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(reply.contains("\"log\":\"sim_bag\""), "{reply}");
+    assert!(reply.contains("\"scans\":80"), "{reply}");
 }

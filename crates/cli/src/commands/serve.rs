@@ -6,10 +6,10 @@ use std::path::PathBuf;
 use sensor_models::maps::{LandmarkMap, LoadOptions, load_map};
 use sensor_models_serve::{App, ctrl_c, serve};
 
-use crate::commands::shared::{LogRef, ScanSubset, log_records_noted};
+use crate::commands::shared::{BagArgs, LogRef, ScanSubset, log_records_noted};
 use crate::error::CliError;
 
-/// `serve [--map MAP] [--carmen LOG] [--landmarks LM] [--port P] [--bind ADDR] [--open]`.
+/// `serve [--map MAP] [--carmen LOG | --bag BAG] [--landmarks LM] [--port P] [--bind ADDR] [--open]`.
 #[derive(clap::Args, Debug)]
 pub struct ServeArgs {
     /// A map (ROS map YAML or map JSON) instead of the built-in office; the localization panel
@@ -19,8 +19,15 @@ pub struct ServeArgs {
     /// A CARMEN log with corrected poses on --map, for the player: the filter runs over it,
     /// and the page draws the cloud, the truth, the estimate and the reliability, and can
     /// kidnap the robot. Without it the player plays simulated laps of the built-in office.
-    #[arg(long, requires = "map")]
+    #[arg(long, requires = "map", conflicts_with = "bag")]
     carmen: Option<PathBuf>,
+    /// A ROS 2 bag with its ground truth (--truth-topic or --truth) on --map, for the player,
+    /// as --carmen.
+    #[arg(long, requires = "map")]
+    bag: Option<PathBuf>,
+    /// How to read the bag.
+    #[command(flatten)]
+    bag_args: BagArgs,
     /// Landmarks (`{"landmarks": [...]}` JSON); default the office's pillars, none with --map.
     #[arg(long)]
     landmarks: Option<PathBuf>,
@@ -51,8 +58,19 @@ pub fn run(a: &ServeArgs) -> Result<(), CliError> {
         (None, Some(l)) => App::new(sensor_models::maps::office().grid, l),
         (Some(g), l) => App::new(g, l.unwrap_or_default()),
     };
-    if let Some(path) = &a.carmen {
-        let (records, _, notes) = log_records_noted(&LogRef::Carmen(path), None, ScanSubset::All)?;
+    let log = match (&a.carmen, &a.bag) {
+        (Some(path), _) => {
+            a.bag_args.refuse_without_bag()?;
+            Some((path, LogRef::Carmen(path), "--carmen"))
+        }
+        (None, Some(path)) => Some((path, LogRef::Bag(path, a.bag_args.options()), "--bag")),
+        (None, None) => {
+            a.bag_args.refuse_without_bag()?;
+            None
+        }
+    };
+    if let Some((path, log, flag)) = log {
+        let (records, _, notes) = log_records_noted(&log, None, ScanSubset::All)?;
         let name = path.file_name().map_or_else(
             || path.display().to_string(),
             |n| n.to_string_lossy().into(),
@@ -60,7 +78,7 @@ pub fn run(a: &ServeArgs) -> Result<(), CliError> {
         app = app
             .with_log(&name, records)
             .map_err(|e| CliError::Argument {
-                flag: "--carmen".into(),
+                flag: flag.into(),
                 message: e.to_string(),
             })?;
         for note in notes {
