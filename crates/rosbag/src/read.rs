@@ -317,7 +317,13 @@ fn resolve(
     let mut out = Vec::with_capacity(scans.len());
     let (mut no_odometry, mut no_truth) = (0usize, 0usize);
     let mut upside_down = false;
-    for s in &scans {
+    let scan_span = format!(
+        "{:.3} to {:.3} s",
+        scans.first().map_or(0.0, |s| s.stamp as f64 * 1e-9),
+        scans.last().map_or(0.0, |s| s.stamp as f64 * 1e-9)
+    );
+    // By value: each scan's readings move into its record rather than being copied.
+    for s in scans {
         let frame = &s.message.header.frame_id;
         let mount = match mounts.get(frame) {
             Some(m) => *m,
@@ -343,7 +349,8 @@ fn resolve(
             None => odom,
         };
         upside_down |= mount.is_upside_down();
-        let scan = range_scan(&s.message, &mount).map_err(|source| BagError::Invalid {
+        let timestamp = s.message.header.stamp.seconds();
+        let scan = scan_of(s.message, &mount).map_err(|source| BagError::Invalid {
             path: path.to_path_buf(),
             source,
         })?;
@@ -351,7 +358,7 @@ fn resolve(
             line: s.index,
             pose,
             scan,
-            timestamp: s.message.header.stamp.seconds(),
+            timestamp,
             odometry: Some(odom),
         });
     }
@@ -365,11 +372,6 @@ fn resolve(
         None => format!("/tf's {} -> {}", options.odom_frame, options.base_frame),
     };
     if no_odometry > 0 {
-        let scan_span = format!(
-            "{:.3} to {:.3} s",
-            scans[0].stamp as f64 * 1e-9,
-            scans[scans.len() - 1].stamp as f64 * 1e-9
-        );
         if out.is_empty() && no_truth == 0 {
             return Err(BagError::Frames {
                 path: path.to_path_buf(),
@@ -424,6 +426,14 @@ pub fn range_scan(
     message: &LaserScan,
     mount: &Transform3,
 ) -> Result<RangeScan, sensor_models_core::InvalidValue> {
+    scan_of(message.clone(), mount)
+}
+
+/// [`range_scan`], the message's readings moved into the scan.
+fn scan_of(
+    message: LaserScan,
+    mount: &Transform3,
+) -> Result<RangeScan, sensor_models_core::InvalidValue> {
     let sign = if mount.is_upside_down() { -1.0 } else { 1.0 };
     let geometry = ScanGeometry::new(ScanLayout {
         angle_min: sign * f64::from(message.angle_min),
@@ -433,7 +443,7 @@ pub fn range_scan(
         range_max: f32_as_f64(message.range_max),
         sensor_pose: mount.to_pose2(),
     })?;
-    RangeScan::new(geometry, message.ranges.clone())
+    RangeScan::new(geometry, message.ranges)
 }
 
 sensor_models_core::option_setters!(BagOptions {
