@@ -4,7 +4,7 @@ use nalgebra::{Matrix3, Vector3};
 use sensor_models_maps::{LandmarkMap, Pose2};
 
 use crate::chi2::{JointGates, chi_square_quantile};
-use crate::jcbb::{Jcbb, Joint, JointProblem};
+use crate::jcbb::{JointProblem, jcbb};
 use crate::model::{FeatureModel, Measurement, mahalanobis_squared};
 use crate::relinearize::Relinearized;
 
@@ -22,7 +22,8 @@ pub enum AssociationMethod {
     GlobalNearestNeighbor,
     /// Joint Compatibility Branch and Bound (Neira & Tardos 2001): the largest set of pairings
     /// that is jointly compatible (the joint chi-square test at every node), ties broken by the
-    /// joint distance; past the node budget, the global nearest neighbour.
+    /// joint distance; past the budget of work, the global nearest neighbour cut to its
+    /// jointly compatible part.
     Jcbb,
 }
 
@@ -70,13 +71,20 @@ pub struct AssociationOptions {
     pub joint_gate_probability: Option<f64>,
     /// The robot pose's covariance (zero: a known pose).
     pub pose_covariance: Matrix3<f64>,
-    /// JCBB's node budget before it falls back to the global nearest neighbour.
-    pub node_budget: usize,
+    /// JCBB's budget of work before it searches cluster by cluster, and past eight of them
+    /// falls back to the global nearest neighbour: in pairings evaluated (a node visited or a
+    /// pairing tried with the linear test is one; with the relinearized test, one per pairing
+    /// in each Gauss-Newton pass). About 30-60 ns a unit on one core.
+    pub work_budget: usize,
     /// JCBB's joint test at each hypothesis' own pose estimate (Gauss-Newton on the pairings
     /// and the pose prior, [`JointTest::Relinearized`], the default) or linearised once at the
     /// believed pose ([`JointTest::Linear`], Neira & Tardos' original).
     pub joint_test: JointTest,
 }
+
+/// JCBB's default budget of work ([`AssociationOptions::work_budget`]): a few tens of
+/// milliseconds a search.
+pub const DEFAULT_WORK_BUDGET: usize = 1_000_000;
 
 /// JCBB's joint gate probability unless [`AssociationOptions::joint_gate_probability`] says
 /// otherwise (or the individual gates are wider).
@@ -102,7 +110,10 @@ pub enum JointTest {
     Linear,
     /// The minimum over the pose of `(x - x0)^T P^-1 (x - x0) + sum nu_i(x)^T Q^-1 nu_i(x)`,
     /// by Gauss-Newton warm-started from the parent hypothesis' estimate: the same statistic
-    /// with the linearisation error removed. Costs O(k) per Gauss-Newton step for k pairings.
+    /// with the linearisation error removed. A pairing tried is added against the parent's
+    /// quadratic summary (O(1)); the whole hypothesis is relinearized (O(k) a step for k
+    /// pairings) while it is small, when its size has doubled since it last was, and after a
+    /// large step.
     #[default]
     Relinearized,
 }
@@ -114,7 +125,7 @@ impl Default for AssociationOptions {
             gate_probability: 0.95,
             joint_gate_probability: None,
             pose_covariance: Matrix3::zeros(),
-            node_budget: 100_000,
+            work_budget: DEFAULT_WORK_BUDGET,
             joint_test: JointTest::default(),
         }
     }
@@ -127,6 +138,9 @@ pub struct Association {
     pub correspondences: Vec<Option<u32>>,
     /// JCBB's nodes visited (0 for the other methods).
     pub nodes: usize,
+    /// JCBB's work done, in the units of [`AssociationOptions::work_budget`] (0 for the other
+    /// methods).
+    pub work: usize,
     /// JCBB exceeded its budget and answered with the global nearest neighbour.
     pub fell_back: bool,
 }
@@ -151,16 +165,21 @@ pub(crate) struct Candidate {
 /// cheap operations; pairs outside the gate by range or bearing alone are dropped before their
 /// covariance is formed, exactly). The gated methods then work on the pairs inside the gate
 /// only: GNN and JCBB split the measurements into clusters that share no candidate landmark and
-/// solve each alone (exact for GNN, whose assignment problem separates; for JCBB see below), and
-/// JCBB's joint test is incremental, a 3 x 3 solve per node whatever the hypothesis' size.
+/// solve each alone (exact for GNN, whose assignment problem separates; for JCBB see below).
+/// JCBB's linear joint test is incremental, a 3 x 3 solve per pairing tried whatever the
+/// hypothesis' size; the relinearized test adds a pairing against the parent hypothesis'
+/// quadratic summary (a few 3 x 3 Gauss-Newton steps) and relinearizes the whole hypothesis only
+/// when that summary may not hold (small hypotheses, sizes doubled, large steps): O(1) a
+/// pairing tried, O(k) a pairing accepted, amortised.
 ///
 /// JCBB: the largest jointly compatible hypothesis over all measurements (ties broken by the
-/// joint distance), by branch and bound within `node_budget` nodes; past the budget, cluster by
+/// joint distance), by branch and bound within `work_budget`; past the budget, cluster by
 /// cluster, each the largest hypothesis jointly compatible with the pairings already chosen in
 /// the clusters before it (exact within a cluster, greedy across clusters; with a known pose,
 /// `P = 0`, clusters are independent and this is exact too). A cluster whose search exceeds
-/// `node_budget` nodes, and every cluster once 8 x `node_budget` nodes have been visited in
-/// all, is answered by GNN (`fell_back`).
+/// `work_budget`, and every cluster once 8 x `work_budget` has been spent in all, is answered
+/// by the better of the search's best so far and GNN's assignment cut to its jointly
+/// compatible part (`fell_back`).
 pub fn associate(
     model: &FeatureModel,
     map: &LandmarkMap,
@@ -175,6 +194,7 @@ pub fn associate(
     let plain = |correspondences| Association {
         correspondences,
         nodes: 0,
+        work: 0,
         fell_back: false,
     };
     if options.method == AssociationMethod::MaximumLikelihood {
@@ -223,8 +243,6 @@ pub fn associate(
                 .noise()
                 .try_inverse()
                 .unwrap_or_else(Matrix3::zeros);
-            let mut out = vec![None; measurements.len()];
-            let mut fell_back = false;
             let gates = JointGates::new(options.joint_gate());
             let relinearized = match options.joint_test {
                 JointTest::Relinearized => {
@@ -232,65 +250,19 @@ pub fn associate(
                 }
                 JointTest::Linear => None,
             };
-            let relin = relinearized.as_ref();
-            let groups = clusters(&candidates, landmarks.len());
-            // First the exact search over every measurement at once (cluster after cluster, so
-            // that the shared pose couples all pairings), within the budget.
-            let everyone: Vec<usize> = groups.concat();
             let problem = JointProblem {
                 pose_cov: p,
                 noise_inverse: &noise_inverse,
                 gates: &gates,
-                relinearized: relin,
-                prior: *pose,
+                relinearized: relinearized.as_ref(),
             };
-            let mut whole = Jcbb::new(&candidates, &everyone, &problem, options.node_budget);
-            whole.run(Joint::EMPTY, &[]);
-            let mut nodes = whole.nodes;
-            if nodes <= options.node_budget {
-                for (&i, j) in everyone.iter().zip(&whole.best) {
-                    out[i] = j.map(|j| ids[j]);
-                }
-                return Association {
-                    correspondences: out,
-                    nodes,
-                    fell_back,
-                };
-            }
-            // Past the budget: cluster by cluster, each search starting from the pairings the
-            // clusters before it chose, so that every pairing made is jointly compatible with
-            // all the others; a cluster past its own budget, or any once 8 budgets are spent,
-            // takes GNN.
-            let total_budget = options.node_budget.saturating_mul(8);
-            let (mut decided, mut decided_pairs) = (Joint::EMPTY, Vec::<(usize, usize)>::new());
-            for cluster in groups {
-                let budget = options.node_budget.min(total_budget.saturating_sub(nodes));
-                let mut search = Jcbb::new(&candidates, &cluster, &problem, budget);
-                search.run(decided, &decided_pairs);
-                nodes += search.nodes;
-                let chosen: Vec<(usize, Option<usize>)> = if search.nodes > budget {
-                    fell_back = true;
-                    global_nearest(&candidates, &cluster, gate)
-                } else {
-                    cluster
-                        .iter()
-                        .copied()
-                        .zip(search.best.iter().copied())
-                        .collect()
-                };
-                for (i, j) in chosen {
-                    out[i] = j.map(|j| ids[j]);
-                    if let Some(c) = j.and_then(|j| candidates[i].iter().find(|c| c.landmark == j))
-                    {
-                        decided = decided.with(c, &noise_inverse);
-                        decided_pairs.push((i, c.landmark));
-                    }
-                }
-            }
+            let groups = clusters(&candidates, landmarks.len());
+            let found = jcbb(&candidates, &groups, &problem, options.work_budget, gate);
             Association {
-                correspondences: out,
-                nodes,
-                fell_back,
+                correspondences: found.pairings.iter().map(|j| j.map(|j| ids[j])).collect(),
+                nodes: found.nodes,
+                work: found.work,
+                fell_back: found.fell_back,
             }
         }
     }
@@ -384,7 +356,7 @@ fn clusters(candidates: &[Vec<Candidate>], landmark_count: usize) -> Vec<Vec<usi
 
 /// GNN within one cluster: the one-to-one assignment of least total d^2 over the cluster's
 /// measurements x (its landmarks + one "none" per measurement, priced at the gate).
-fn global_nearest(
+pub(crate) fn global_nearest(
     candidates: &[Vec<Candidate>],
     cluster: &[usize],
     gate: f64,
@@ -485,13 +457,14 @@ sensor_models_core::option_setters!(AssociationOptions {
     with_gate_probability => gate_probability: f64,
     with_joint_gate_probability => joint_gate_probability: Option<f64>,
     with_pose_covariance => pose_covariance: Matrix3<f64>,
-    with_node_budget => node_budget: usize,
+    with_work_budget => work_budget: usize,
     with_joint_test => joint_test: JointTest,
 });
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::jcbb::Joint;
     use nalgebra::DMatrix;
     use rand::{RngExt, SeedableRng};
 

@@ -17,9 +17,33 @@ use sensor_models_maps::Landmark;
 
 use crate::model::{FeatureModel, Measurement};
 
-/// The most Gauss-Newton steps per hypothesis (warm-started from the parent's estimate it
-/// usually needs one or two).
+/// The most Gauss-Newton steps per minimisation (warm-started it usually needs one or two).
 const MAX_STEPS: usize = 12;
+
+/// Hypotheses of at most this many pairings are relinearized whole at every extension: with
+/// few pairings the pose is loosely held and a step moves it far (the sharp sensor's first
+/// pairings against a wide prior), and the whole solve costs little.
+const ALWAYS_RELINEARIZE: usize = 3;
+
+/// A step that raises the other pairings' cost (their quadratic summary) by more than this is
+/// checked by relinearizing them all: the summary is a second-order expansion around the
+/// parent's pose and may not hold that far from it.
+const STEP_LIMIT: f64 = 1.0;
+
+/// A hypothesis' relinearized solution: the pose minimising `J`, `J` there, and `J`'s
+/// Gauss-Newton information at that pose, `A = P^-1 + sum H_i^T Q^-1 H_i`. Around its pose the
+/// solution summarises all its pairings as the quadratic `J + dx^T A dx` (second order: the
+/// gradient vanishes at the minimum), which is what lets a pairing be added in O(1).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Solution {
+    /// The minimising pose.
+    pub(crate) pose: Pose2,
+    /// `J` at `pose`: the joint squared Mahalanobis distance.
+    pub(crate) cost: f64,
+    information: Matrix3<f64>,
+    /// The hypothesis' size when its pairings were last relinearized all at once.
+    relinearized_at: usize,
+}
 
 /// The relinearized joint test for one association problem.
 pub(crate) struct Relinearized<'a> {
@@ -29,6 +53,11 @@ pub(crate) struct Relinearized<'a> {
     prior: Pose2,
     p_inv: Matrix3<f64>,
     q_inv: Matrix3<f64>,
+}
+
+/// `a - b` on the pose manifold: components, heading wrapped.
+fn difference(a: &Pose2, b: &Pose2) -> Vector3<f64> {
+    Vector3::new(a.x - b.x, a.y - b.y, wrap_angle(a.theta - b.theta))
 }
 
 impl<'a> Relinearized<'a> {
@@ -53,73 +82,174 @@ impl<'a> Relinearized<'a> {
         })
     }
 
-    fn prior_residual(&self, x: &Pose2) -> Vector3<f64> {
-        Vector3::new(
-            x.x - self.prior.x,
-            x.y - self.prior.y,
-            wrap_angle(x.theta - self.prior.theta),
-        )
+    /// The empty hypothesis: the prior itself.
+    pub(crate) fn empty(&self) -> Solution {
+        Solution {
+            pose: self.prior,
+            cost: 0.0,
+            information: self.p_inv,
+            relinearized_at: 0,
+        }
+    }
+
+    /// The pairing's whitened cost `nu(x)^T Q^-1 nu(x)`.
+    fn pairing_cost(&self, (i, l): (usize, usize), x: &Pose2) -> f64 {
+        let z = &self.measurements[i];
+        let nu = self
+            .model
+            .innovation(z, &self.model.expected(x, &self.landmarks[l]));
+        nu.dot(&(self.q_inv * nu))
     }
 
     /// `J(x)` for the pairings `(measurement index, landmark index)`.
+    #[cfg(test)]
     pub(crate) fn cost(&self, pairs: &[(usize, usize)], x: &Pose2) -> f64 {
-        let e = self.prior_residual(x);
-        let mut j = e.dot(&(self.p_inv * e));
-        for &(i, l) in pairs {
-            let z = &self.measurements[i];
-            let lm = &self.landmarks[l];
-            let nu = self.model.innovation(z, &self.model.expected(x, lm));
-            j += nu.dot(&(self.q_inv * nu));
-        }
-        j
+        self.objective(&self.prior, &self.p_inv, pairs, x)
     }
 
-    /// The pose minimising `J` for `pairs`, from `start`, and `J` there: Gauss-Newton with
-    /// step halving (every accepted step lowers `J`). `None` if the normal equations are
-    /// singular.
-    pub(crate) fn solve(&self, pairs: &[(usize, usize)], start: Pose2) -> Option<(Pose2, f64)> {
+    /// `(x - centre)^T a (x - centre) + sum over pairs of nu^T Q^-1 nu`.
+    fn objective(
+        &self,
+        centre: &Pose2,
+        a: &Matrix3<f64>,
+        pairs: &[(usize, usize)],
+        x: &Pose2,
+    ) -> f64 {
+        let e = difference(x, centre);
+        e.dot(&(a * e))
+            + pairs
+                .iter()
+                .map(|&pair| self.pairing_cost(pair, x))
+                .sum::<f64>()
+    }
+
+    /// The objective's Gauss-Newton normal matrix and right-hand side at `x`.
+    fn normal_equations(
+        &self,
+        centre: &Pose2,
+        a: &Matrix3<f64>,
+        pairs: &[(usize, usize)],
+        x: &Pose2,
+    ) -> (Matrix3<f64>, Vector3<f64>) {
+        let mut n = *a;
+        let mut g = -(a * difference(x, centre));
+        for &(i, l) in pairs {
+            let lm = &self.landmarks[l];
+            let h = self.model.jacobian_pose(x, lm);
+            let nu = self
+                .model
+                .innovation(&self.measurements[i], &self.model.expected(x, lm));
+            let ht_q = h.transpose() * self.q_inv;
+            n += ht_q * h;
+            g += ht_q * nu;
+        }
+        (n, g)
+    }
+
+    /// Minimises [`Self::objective`] from `start`: Gauss-Newton with step halving (every
+    /// accepted step lowers it). Returns the pose, the objective there, the normal matrix there
+    /// and the work done (pairings evaluated). `None` if the normal equations are singular.
+    fn minimise(
+        &self,
+        centre: &Pose2,
+        a: &Matrix3<f64>,
+        pairs: &[(usize, usize)],
+        start: Pose2,
+    ) -> Option<(Pose2, f64, Matrix3<f64>, usize)> {
+        let per_pass = pairs.len().max(1);
+        let mut work = per_pass;
         let mut x = start;
-        let mut j = self.cost(pairs, &x);
+        let mut j = self.objective(centre, a, pairs, &x);
         for _ in 0..MAX_STEPS {
-            let e = self.prior_residual(&x);
-            let mut a = self.p_inv;
-            let mut g = -(self.p_inv * e);
-            for &(i, l) in pairs {
-                let z = &self.measurements[i];
-                let lm = &self.landmarks[l];
-                let h = self.model.jacobian_pose(&x, lm);
-                let nu = self.model.innovation(z, &self.model.expected(&x, lm));
-                let ht_q = h.transpose() * self.q_inv;
-                a += ht_q * h;
-                g += ht_q * nu;
+            let (n, g) = self.normal_equations(centre, a, pairs, &x);
+            work += per_pass;
+            let delta = n.cholesky()?.solve(&g);
+            // The Gauss-Newton model's decrease, g^T delta: below this the minimum is reached
+            // to far better than any gate needs.
+            if g.dot(&delta) <= 1e-10 * (1.0 + j) {
+                break;
             }
-            let delta = a.cholesky()?.solve(&g);
             let mut step = 1.0;
             let mut accepted = false;
+            let mut converged = false;
             for _ in 0..20 {
                 let next = Pose2::new(
                     x.x + step * delta[0],
                     x.y + step * delta[1],
                     wrap_angle(x.theta + step * delta[2]),
                 );
-                let jn = self.cost(pairs, &next);
+                let jn = self.objective(centre, a, pairs, &next);
+                work += per_pass;
                 if jn <= j {
-                    let converged = j - jn <= 1e-12 * (1.0 + j);
+                    converged = j - jn <= 1e-12 * (1.0 + j);
                     x = next;
                     j = jn;
                     accepted = true;
-                    if converged {
-                        return Some((x, j));
-                    }
                     break;
                 }
                 step *= 0.5;
             }
-            if !accepted || delta.norm() * step < 1e-12 {
+            if converged || !accepted || delta.norm() * step < 1e-12 {
                 break;
             }
         }
-        Some((x, j))
+        let (n, _) = self.normal_equations(centre, a, pairs, &x);
+        Some((x, j, n, work + per_pass))
+    }
+
+    /// The pose minimising `J` for `pairs`, from `start`, and `J` there, every pairing
+    /// relinearized; and the work done. `None` if the normal equations are singular.
+    pub(crate) fn solve(
+        &self,
+        pairs: &[(usize, usize)],
+        start: Pose2,
+    ) -> Option<(Solution, usize)> {
+        let (pose, cost, information, work) =
+            self.minimise(&self.prior, &self.p_inv, pairs, start)?;
+        Some((
+            Solution {
+                pose,
+                cost,
+                information,
+                relinearized_at: pairs.len(),
+            },
+            work,
+        ))
+    }
+
+    /// The hypothesis `pairs` whose last pairing is new, from `from`, the solution of the
+    /// others; and the work done. The new pairing's residual is minimised exactly against
+    /// `from`'s quadratic summary of the others (O(1)); then every pairing is relinearized at
+    /// once (O(k) a step) when the summary may not hold: after a step that moved the others'
+    /// cost by more than [`STEP_LIMIT`] (far from where the summary was taken, it can overstate
+    /// the cost as well as understate it), and for a small hypothesis
+    /// ([`ALWAYS_RELINEARIZE`]) or one twice the size it had when last relinearized (so that
+    /// along any branch the whole solves cost O(k) a pairing added, in all) unless the
+    /// summary's cost already exceeds `reject_above` (the caller's gate rejects it).
+    pub(crate) fn add(
+        &self,
+        from: &Solution,
+        pairs: &[(usize, usize)],
+        reject_above: f64,
+    ) -> Option<(Solution, usize)> {
+        let (&new, _) = pairs.split_last()?;
+        let (pose, added, information, work) =
+            self.minimise(&from.pose, &from.information, &[new], from.pose)?;
+        let extended = Solution {
+            pose,
+            cost: from.cost + added,
+            information,
+            relinearized_at: from.relinearized_at,
+        };
+        let moved = difference(&pose, &from.pose);
+        let far = moved.dot(&(from.information * moved)) > STEP_LIMIT;
+        let k = pairs.len();
+        let due = far || k <= ALWAYS_RELINEARIZE || k >= 2 * from.relinearized_at;
+        if !due || (!far && extended.cost > reject_above) {
+            return Some((extended, work));
+        }
+        let (solved, more) = self.solve(pairs, pose)?;
+        Some((solved, work + more))
     }
 }
 
@@ -177,7 +307,8 @@ mod tests {
         let q_inv = model.params().noise().try_inverse().unwrap();
         let r = Relinearized::new(&model, &z, &landmarks, prior, &p, q_inv).unwrap();
         let pairs: Vec<(usize, usize)> = (0..4).map(|i| (i, i)).collect();
-        let (x, j) = r.solve(&pairs, prior).unwrap();
+        let (solved, _) = r.solve(&pairs, prior).unwrap();
+        let (x, j) = (solved.pose, solved.cost);
         assert!(x.distance(&truth) < 0.01, "{x:?}");
         let mut best = f64::INFINITY;
         for a in -20..=20 {
@@ -230,7 +361,73 @@ mod tests {
         let linear = (nu.transpose() * s.try_inverse().unwrap() * &nu)[(0, 0)];
         let r = Relinearized::new(&model, &z, &landmarks, prior, &p, q_inv).unwrap();
         let pairs: Vec<(usize, usize)> = (0..n).map(|i| (i, i)).collect();
-        let (_, relinearized) = r.solve(&pairs, prior).unwrap();
+        let relinearized = r.solve(&pairs, prior).unwrap().0.cost;
         assert!(linear > 3.0 * relinearized, "{linear} vs {relinearized}");
+    }
+
+    /// A hypothesis grown one pairing at a time (`add`: mostly against the parent's quadratic
+    /// summary, relinearized whole only now and then) against every pairing relinearized at
+    /// once (`solve`, itself checked against brute force above), at every size: the same
+    /// minimum and pose, to the summary's error. Thirty landmarks, a sharp sensor, noisy measurements and a prior 0.5 m
+    /// and 0.1 rad off.
+    #[test]
+    fn pairings_added_one_at_a_time_reach_the_minimum_of_all_at_once() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let (model, _, truth, _, prior, p) = setup();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(30);
+        let spread = Normal::new(0.0, 6.0).unwrap();
+        let landmarks: Vec<Landmark> = (0..30)
+            .map(|id| Landmark {
+                id,
+                x: spread.sample(&mut rng),
+                y: spread.sample(&mut rng),
+                signature: 0.0,
+            })
+            .collect();
+        let (nr, nb) = (
+            Normal::new(0.0, 0.05).unwrap(),
+            Normal::new(0.0, 0.01).unwrap(),
+        );
+        let z: Vec<Measurement> = landmarks
+            .iter()
+            .map(|l| {
+                let e = model.expected(&truth, l);
+                Measurement {
+                    range: e.range + nr.sample(&mut rng),
+                    bearing: e.bearing + nb.sample(&mut rng),
+                    signature: 0.0,
+                }
+            })
+            .collect();
+        let q_inv = model.params().noise().try_inverse().unwrap();
+        let r = Relinearized::new(&model, &z, &landmarks, prior, &p, q_inv).unwrap();
+        let mut grown = r.empty();
+        let mut pairs = Vec::new();
+        let mut incremental_only = 0;
+        for i in 0..landmarks.len() {
+            pairs.push((i, i));
+            let before = grown.relinearized_at;
+            grown = r.add(&grown, &pairs, f64::INFINITY).unwrap().0;
+            incremental_only += usize::from(grown.relinearized_at == before);
+            let (whole, _) = r.solve(&pairs, prior).unwrap();
+            // Within 0.02 of the joint distance (the gate rises about 3 a pairing): the
+            // summary's third-order error where a step is not relinearized.
+            assert!(
+                (grown.cost - whole.cost).abs() <= 0.02,
+                "{} pairings: {} added against {} at once",
+                pairs.len(),
+                grown.cost,
+                whole.cost
+            );
+            assert!(
+                grown.pose.distance(&whole.pose) < 5e-4,
+                "{} pairings",
+                pairs.len()
+            );
+            assert!(wrap_angle(grown.pose.theta - whole.pose.theta).abs() < 5e-5);
+        }
+        // Most of the additions were the O(1) kind (sizes 5-7, 9-15, 17-29 here).
+        assert!(incremental_only >= 20, "{incremental_only}");
     }
 }

@@ -382,7 +382,7 @@ fn jcbb_rejects_what_is_individually_but_not_jointly_compatible() {
         "the nearest neighbour is fooled here"
     );
     // A tiny budget falls back to the global nearest neighbour.
-    let tiny = associate(&model, &map, &estimate, &z, &options.with_node_budget(1));
+    let tiny = associate(&model, &map, &estimate, &z, &options.with_work_budget(1));
     assert!(tiny.fell_back);
 }
 
@@ -471,10 +471,10 @@ fn global_nearest_neighbour_equals_brute_force() {
 }
 
 #[test]
-fn large_associations_stay_within_their_node_bound_and_pair_everything() {
+fn large_associations_stay_within_their_work_bound_and_pair_everything() {
     // 400 landmarks on a 2 m grid, each measured once from the centre, the pose known to 0.3 m
-    // and 3 degrees: the work is bounded (a node count of at most 9 budgets: one for the whole
-    // search, eight for the clusters after it) and every measurement is paired, rightly.
+    // and 3 degrees: the work is bounded (at most 9 budgets: one for the whole search, eight for
+    // the clusters after it) and every measurement is paired, rightly.
     let model = FeatureModel::new(
         LandmarkParams {
             sigma_range: 0.05,
@@ -516,9 +516,11 @@ fn large_associations_stay_within_their_node_bound_and_pair_everything() {
         let options = AssociationOptions::default()
             .with_method(method)
             .with_pose_covariance(cov)
-            .with_node_budget(20_000);
+            .with_work_budget(200_000);
         let a = associate(&model, &map, &estimate, &z, &options);
-        assert!(a.nodes <= 9 * 20_000 + 1, "{method:?}: {} nodes", a.nodes);
+        // The whole search's budget, then eight across the clusters (each overrun by at most the
+        // one pairing it stopped on).
+        assert!(a.work <= 10 * 200_000, "{method:?}: {} work", a.work);
         let right = a
             .correspondences
             .iter()
@@ -526,6 +528,94 @@ fn large_associations_stay_within_their_node_bound_and_pair_everything() {
             .filter(|(i, c)| **c == Some(*i as u32))
             .count();
         assert!(right >= 390, "{method:?}: {right} of 400 paired rightly");
+    }
+}
+
+/// 1500 landmarks uniform over the plane (one per 9.6 m^2), all measured from the centre by a
+/// sharp sensor (0.1 m, 0.01 rad) with a shared pose uncertainty (0.2 m, 0.2 m, 0.03 rad): far
+/// landmarks' gates span their neighbours, the whole search runs past its budget and the big
+/// cluster past its own. Both joint tests stay within their work bound and keep what the
+/// clusters decided jointly compatible: they pair nearly every measurement (a GNN fallback
+/// added unchecked once made every later cluster's search fail, 196 of 1500 paired) and
+/// nearly all rightly, more than GNN alone.
+#[test]
+fn a_uniform_field_of_1500_landmarks_is_associated_within_the_work_bound() {
+    let model = FeatureModel::new(
+        LandmarkParams {
+            sigma_range: 0.1,
+            sigma_bearing: 0.01,
+            sigma_signature: 1.0,
+        },
+        Pose2::IDENTITY,
+    )
+    .unwrap();
+    let n = 1500;
+    let mut rng = StdRng::seed_from_u64(2500);
+    let side = (9.6 * n as f64).sqrt();
+    let landmarks: Vec<Landmark> = (0..n)
+        .map(|id| Landmark {
+            id,
+            x: rng.random_range(0.0..side),
+            y: rng.random_range(0.0..side),
+            signature: 0.0,
+        })
+        .collect();
+    let truth = Pose2::new(side / 2.0, side / 2.0, 0.3);
+    let (nr, nb) = (
+        Normal::new(0.0, 0.1).unwrap(),
+        Normal::new(0.0, 0.01).unwrap(),
+    );
+    let z: Vec<Measurement> = landmarks
+        .iter()
+        .map(|l| {
+            let e = model.expected(&truth, l);
+            Measurement {
+                range: e.range + nr.sample(&mut rng),
+                bearing: e.bearing + nb.sample(&mut rng),
+                signature: 0.0,
+            }
+        })
+        .collect();
+    let map = LandmarkMap::new(landmarks).unwrap();
+    let sigma = Vector3::new(0.2, 0.2, 0.03);
+    let cov = Matrix3::from_diagonal(&sigma.component_mul(&sigma));
+    let estimate = Pose2::new(truth.x + 0.15, truth.y - 0.1, truth.theta + 0.02);
+    let count = |a: &sensor_models_features::Association| {
+        let paired = a.correspondences.iter().flatten().count();
+        let right = a
+            .correspondences
+            .iter()
+            .enumerate()
+            .filter(|(i, c)| **c == Some(*i as u32))
+            .count();
+        (paired, right)
+    };
+    let options = AssociationOptions::default().with_pose_covariance(cov);
+    let gnn = associate(
+        &model,
+        &map,
+        &estimate,
+        &z,
+        &options.with_method(AssociationMethod::GlobalNearestNeighbor),
+    );
+    let (_, gnn_right) = count(&gnn);
+    for test in [JointTest::Relinearized, JointTest::Linear] {
+        let a = associate(&model, &map, &estimate, &z, &options.with_joint_test(test));
+        assert!(
+            a.work <= 10 * options.work_budget,
+            "{test:?}: {} work",
+            a.work
+        );
+        let (paired, right) = count(&a);
+        assert!(paired >= n as usize * 95 / 100, "{test:?}: {paired} paired");
+        assert!(
+            right * 100 >= paired * 97,
+            "{test:?}: {right} of {paired} right"
+        );
+        assert!(
+            right > gnn_right,
+            "{test:?}: {right} right, GNN {gnn_right}"
+        );
     }
 }
 

@@ -118,7 +118,7 @@ fn run(model: &FeatureModel, s: &Setting) -> Tally {
             let options = AssociationOptions::default()
                 .with_method(*method)
                 .with_pose_covariance(cov)
-                .with_node_budget(20_000)
+                .with_work_budget(200_000)
                 .with_gate_probability(s.gate)
                 .with_joint_gate_probability(joint.then_some(s.gate))
                 .with_joint_test(*test);

@@ -6,6 +6,10 @@
 //!   degree (its covariance given to the methods).
 //! - the cluster: 400 landmarks, 40 of them packed 0.2 m apart in one corner, all 40 measured:
 //!   one cluster of 40 mutually gated measurements.
+//! - the uniform field: n landmarks uniform over a square of 9.6 n m^2 (one per 9.6 m^2), all
+//!   measured from its centre (0.1 m, 0.01 rad noise), the pose estimate drawn from its
+//!   covariance (0.2 m, 0.2 m, 0.03 rad): far landmarks' bearing uncertainty spans several
+//!   neighbours, so the candidate graph is one large cluster.
 
 use std::time::Instant;
 
@@ -14,7 +18,8 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use sensor_models::features::{
-    AssociationMethod, AssociationOptions, FeatureModel, LandmarkParams, Measurement, associate,
+    AssociationMethod, AssociationOptions, FeatureModel, JointTest, LandmarkParams, Measurement,
+    associate,
 };
 use sensor_models::maps::{Landmark, LandmarkMap, Pose2};
 
@@ -52,6 +57,21 @@ fn scene(
     (LandmarkMap::new(landmarks).expect("unique ids"), z)
 }
 
+/// The columns: every method, JCBB with both joint tests.
+const COLUMNS: [(AssociationMethod, JointTest); 5] = [
+    (
+        AssociationMethod::MaximumLikelihood,
+        JointTest::Relinearized,
+    ),
+    (AssociationMethod::NearestNeighbor, JointTest::Relinearized),
+    (
+        AssociationMethod::GlobalNearestNeighbor,
+        JointTest::Relinearized,
+    ),
+    (AssociationMethod::Jcbb, JointTest::Relinearized),
+    (AssociationMethod::Jcbb, JointTest::Linear),
+];
+
 fn time(
     label: &str,
     model: &FeatureModel,
@@ -59,20 +79,57 @@ fn time(
     estimate: &Pose2,
     z: &[Measurement],
     cov: Matrix3<f64>,
+    measured: &[usize],
 ) {
     let mut row = format!("| {label} |");
-    for method in AssociationMethod::ALL {
+    for (method, test) in COLUMNS {
         let options = AssociationOptions::default()
             .with_method(method)
+            .with_joint_test(test)
             .with_pose_covariance(cov);
         let started = Instant::now();
         let a = associate(model, map, estimate, z, &options);
         let ms = started.elapsed().as_secs_f64() * 1e3;
+        let right = a
+            .correspondences
+            .iter()
+            .enumerate()
+            .filter(|(i, c)| **c == Some(measured[*i] as u32))
+            .count();
         let paired = a.correspondences.iter().filter(|c| c.is_some()).count();
         let fell = if a.fell_back { ", fell back" } else { "" };
-        row.push_str(&format!(" {ms:.1} ms ({paired} paired{fell}) |"));
+        row.push_str(&format!(" {ms:.1} ms ({right}/{paired} right{fell}) |"));
     }
     println!("{row}");
+}
+
+/// The uniform field of `n` landmarks, every one measured from the centre.
+fn uniform_field(n: usize, model: &FeatureModel) {
+    let mut rng = StdRng::seed_from_u64(1000 + n as u64);
+    let side = (9.6 * n as f64).sqrt();
+    let positions: Vec<(f64, f64)> = (0..n)
+        .map(|_| (rng.random_range(0.0..side), rng.random_range(0.0..side)))
+        .collect();
+    let truth = Pose2::new(side / 2.0, side / 2.0, 0.3);
+    let all: Vec<usize> = (0..n).collect();
+    let (map, z) = scene(&positions, &all, truth, model, &mut rng);
+    let sigma = Vector3::new(0.2, 0.2, 0.03);
+    let unit = Normal::new(0.0, 1.0).expect("valid");
+    let estimate = Pose2::new(
+        truth.x + sigma[0] * unit.sample(&mut rng),
+        truth.y + sigma[1] * unit.sample(&mut rng),
+        truth.theta + sigma[2] * unit.sample(&mut rng),
+    );
+    let cov = Matrix3::from_diagonal(&sigma.component_mul(&sigma));
+    time(
+        &format!("{n} x {n} uniform | 0.2 m, 0.03 rad"),
+        model,
+        &map,
+        &estimate,
+        &z,
+        cov,
+        &all,
+    );
 }
 
 fn main() {
@@ -82,8 +139,8 @@ fn main() {
         sigma_signature: 1.0,
     };
     let model = FeatureModel::new(params, Pose2::IDENTITY).expect("valid");
-    println!("| problem | pose sigma | ml | nn | gnn | jcbb |");
-    println!("|---|---|---|---|---|---|");
+    println!("| problem | pose sigma | ml | nn | gnn | jcbb | jcbb, linear test |");
+    println!("|---|---|---|---|---|---|---|");
     for (sxy, deg) in [(0.1, 1.0), (0.3, 3.0)] {
         let cov = Matrix3::from_diagonal(&Vector3::new(
             sxy * sxy,
@@ -114,6 +171,7 @@ fn main() {
                 &estimate,
                 &z,
                 cov,
+                &all,
             );
         }
         // One dense cluster of 40 among 400.
@@ -138,6 +196,19 @@ fn main() {
             &estimate,
             &z,
             cov,
+            &measured,
         );
+    }
+    let sharp = FeatureModel::new(
+        LandmarkParams {
+            sigma_range: 0.1,
+            sigma_bearing: 0.01,
+            sigma_signature: 1.0,
+        },
+        Pose2::IDENTITY,
+    )
+    .expect("valid");
+    for n in [250usize, 500, 1000, 1500, 2000] {
+        uniform_field(n, &sharp);
     }
 }

@@ -271,7 +271,7 @@ pub fn associate_cmd(
     if json {
         outln!(
             "{}",
-            json!({ "correspondences": a.correspondences, "nodes": a.nodes, "fell_back": a.fell_back })
+            json!({ "correspondences": a.correspondences, "nodes": a.nodes, "work": a.work, "fell_back": a.fell_back })
         );
     } else {
         for (i, c) in a.correspondences.iter().enumerate() {
@@ -282,10 +282,11 @@ pub fn associate_cmd(
         }
         if a.nodes > 0 {
             outln!(
-                "JCBB visited {} nodes{}",
+                "JCBB visited {} nodes, {} units of work{}",
                 a.nodes,
+                a.work,
                 if a.fell_back {
-                    " (fell back to GNN)"
+                    " (past its budget: by clusters, some by GNN)"
                 } else {
                     ""
                 }
