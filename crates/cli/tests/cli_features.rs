@@ -220,3 +220,39 @@ fn extract_finds_the_corridor_pillars() {
     }
     assert!(!v["lines"].as_array().unwrap().is_empty());
 }
+
+/// The demo's own scan (360 beams, 10 cm of noise, 20% failed readings): both corridor pillars
+/// in view, 2.2 and 2.8 m away, are found, and nothing else is reported.
+#[test]
+fn extract_finds_the_pillars_in_the_demo_scan() {
+    let dir = tmp("extract-demo");
+    let demo = dir.join("demo");
+    run(&["demo", "--out", demo.to_str().unwrap()]);
+    let v = json_of(&run(&[
+        "features",
+        "extract",
+        "--scan",
+        demo.join("scan.json").to_str().unwrap(),
+        "--sigma-range",
+        "0.1",
+        "--json",
+    ]));
+    // The demo's true pose.
+    let pose = Pose2::new(6.2, 7.3, 0.6);
+    let found: Vec<[f64; 2]> = v["landmarks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let (r, b) = (c["range"].as_f64().unwrap(), c["bearing"].as_f64().unwrap());
+            pose.transform_point([r * b.cos(), r * b.sin()])
+        })
+        .collect();
+    assert_eq!(found.len(), 2, "{v}");
+    for (px, py) in [(4.0, 7.5), (9.0, 7.5)] {
+        assert!(
+            found.iter().any(|[x, y]| (x - px).hypot(y - py) < 0.15),
+            "({px}, {py}) in {found:?}"
+        );
+    }
+}

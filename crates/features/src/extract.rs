@@ -7,6 +7,10 @@
 use nalgebra::{Matrix2, Matrix3, Matrix3x2, Vector2};
 use serde::Serialize;
 
+mod narrow;
+
+use narrow::{continues_beyond, narrow_arc_of};
+
 /// A planar scan as arrays, for extraction.
 #[derive(Clone, Copy, Debug)]
 pub struct ScanPoints<'a> {
@@ -227,26 +231,40 @@ fn is_full_circle(scan: &ScanPoints<'_>) -> bool {
 }
 
 /// Whether the readings just outside a run lie behind its ends (or return nothing): what a
-/// free-standing object shows at both silhouettes, and a wall's end or a recess does not.
-fn stands_free(scan: &ScanPoints<'_>, run: &Run, margin: f64) -> bool {
+/// free-standing object shows at both silhouettes, and a wall's end or a recess does not. At
+/// each end, of the first `looked_at` valid readings outside (within `looked_at + 2` beams;
+/// beyond that nothing was seen), at least `needed` must lie behind.
+fn stands_free(
+    scan: &ScanPoints<'_>,
+    run: &Run,
+    margin: f64,
+    needed: usize,
+    looked_at: usize,
+) -> bool {
     let n = scan.ranges.len() as i64;
     let full_circle = is_full_circle(scan);
     let behind = |end: usize, step: i64| {
         let end_range = f64::from(scan.ranges[end]);
         let mut k = end as i64 + step;
-        // The first valid reading outside (within two beams; beyond that nothing was seen).
-        for _ in 0..2 {
+        let (mut seen, mut behind) = (0, 0);
+        for _ in 0..looked_at + 2 {
             if !full_circle && !(0..n).contains(&k) {
-                return true;
+                break;
             }
             let r = scan.ranges[k.rem_euclid(n) as usize];
-            let valid = r.is_finite() && f64::from(r) >= scan.range_min;
-            if valid {
-                return f64::from(r) >= scan.range_max || f64::from(r) > end_range + margin;
+            if r.is_finite() && f64::from(r) >= scan.range_min {
+                seen += 1;
+                if f64::from(r) >= scan.range_max || f64::from(r) > end_range + margin {
+                    behind += 1;
+                }
+                if seen == looked_at {
+                    break;
+                }
             }
             k += step;
         }
-        true
+        // Readings never seen (the scan's edge, dropouts) count as behind.
+        behind + (looked_at - seen) >= needed
     };
     behind(run.first, -1) && behind(run.last, 1)
 }
@@ -397,9 +415,9 @@ fn split(points: &[[f64; 2]], tolerance: f64, out: &mut Vec<(usize, usize)>, off
 ///
 /// Each segment is tried as a circle first, and kept as one only when all of these hold:
 ///
-/// - it stands free: the readings just outside both of its ends lie at least `0.3 m + 3 sigma`
-///   behind them (or return nothing), as at the two silhouettes of a pole; a wall's end, a door
-///   jamb or a recess continues on one side;
+/// - it stands free: the reading just outside each of its ends, or two of the three there,
+///   lie at least `0.3 m + 3 sigma` behind it (or return nothing), as at the two silhouettes of
+///   a pole; a wall's end, a door jamb or a recess continues on one side;
 /// - at least `circle_min_points` points;
 /// - a radius within `radius_range` and at least 3 sigma (a smaller arc bulges less than the
 ///   noise and cannot be told from a corner);
@@ -409,7 +427,12 @@ fn split(points: &[[f64; 2]], tolerance: f64, out: &mut Vec<(usize, usize)>, off
 ///   `1 - 1 / sqrt(n)` times the circle's RMS (stricter the more points there are);
 /// - a convex arc facing the sensor.
 ///
-/// Otherwise the segment is split into lines
+/// A segment those shape tests cannot judge (fewer than `2 circle_min_points` points, or a
+/// radius under 3 sigma, the bulge within the noise) may still be a narrow pole: two of the three
+/// readings beyond each end behind it, neither end continuing a surface that recedes at a
+/// grazing angle, a radius from its silhouettes within `radius_range`, the ranges on the near
+/// side of that circle within `hypot(1.5 sigma, circle_rms)` RMS, and from 10 points on a better
+/// fit than a line's (`narrow.rs`). Otherwise the segment is split into lines
 /// (split-and-merge) and the lines that are long enough are kept. A circle's measurement is the
 /// range and bearing of its centre and its diameter, with the covariance of the fit (Gauss-Newton,
 /// point noise `sigma_range`) carried through to (range, bearing, diameter).
@@ -417,9 +440,23 @@ pub fn extract(scan: &ScanPoints<'_>, options: &ExtractOptions) -> Extracted {
     let mut found = Extracted::default();
     for run in runs(scan, options) {
         let seg = run.points.as_slice();
-        if stands_free(scan, &run, 0.3 + 3.0 * options.sigma_range)
-            && let Some(c) = circle_of(seg, options)
-        {
+        let margin = 0.3 + 3.0 * options.sigma_range;
+        // The shape tests confirm a pole, so one reading behind each end suffices; a narrow arc
+        // has only its silhouettes to show, so two of the three readings beyond each end must
+        // lie behind (a wall's fragment between two stray readings has one).
+        let circle = (stands_free(scan, &run, margin, 1, 1)
+            || stands_free(scan, &run, margin, 2, 3))
+        .then(|| circle_of(seg, options))
+        .flatten()
+        .or_else(|| {
+            let sigma = options.sigma_range;
+            (stands_free(scan, &run, margin, 2, 3)
+                && !continues_beyond(scan, run.first, -1, sigma)
+                && !continues_beyond(scan, run.last, 1, sigma))
+            .then(|| narrow_arc_of(scan, &run, options))
+            .flatten()
+        });
+        if let Some(c) = circle {
             found.landmarks.push(c);
             continue;
         }
@@ -507,29 +544,46 @@ fn circle_of(points: &[[f64; 2]], options: &ExtractOptions) -> Option<CircleLand
     if fit.centre.norm() <= Vector2::new(mid[0], mid[1]).norm() {
         return None;
     }
-    let (x, y) = (fit.centre[0], fit.centre[1]);
+    Some(landmark_at(
+        fit.centre,
+        fit.radius,
+        &fit.covariance,
+        points.len(),
+        fit.rms,
+    ))
+}
+
+/// A circle's measurement: its centre's range and bearing and its diameter, the covariance of
+/// (cx, cy, R) carried through to (range, bearing, diameter).
+fn landmark_at(
+    centre: Vector2<f64>,
+    radius: f64,
+    covariance: &Matrix3<f64>,
+    points: usize,
+    rms: f64,
+) -> CircleLandmark {
+    let (x, y) = (centre[0], centre[1]);
     let q = x * x + y * y;
     let r = q.sqrt();
-    // (cx, cy, R) -> (range, bearing, diameter).
     let j = Matrix3x2::new(x / r, y / r, -y / q, x / q, 0.0, 0.0);
     let mut full = Matrix3::<f64>::zeros();
     full.fixed_view_mut::<3, 2>(0, 0).copy_from(&j);
     full[(2, 2)] = 2.0;
-    let cov = full * fit.covariance * full.transpose();
-    let mut covariance = [[0.0; 3]; 3];
-    for (i, row) in covariance.iter_mut().enumerate() {
+    let cov = full * covariance * full.transpose();
+    let mut out = [[0.0; 3]; 3];
+    for (i, row) in out.iter_mut().enumerate() {
         for (k, v) in row.iter_mut().enumerate() {
             *v = cov[(i, k)];
         }
     }
-    Some(CircleLandmark {
+    CircleLandmark {
         range: r,
         bearing: y.atan2(x),
-        signature: 2.0 * fit.radius,
-        covariance,
-        points: points.len(),
-        rms: fit.rms,
-    })
+        signature: 2.0 * radius,
+        covariance: out,
+        points,
+        rms,
+    }
 }
 
 sensor_models_core::option_setters!(ExtractOptions {

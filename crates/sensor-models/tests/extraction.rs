@@ -161,3 +161,139 @@ fn extraction_is_precise_at_every_noise_level_and_finds_near_pillars_at_2_cm() {
     }
     assert!(failures.is_empty(), "{failures:?}");
 }
+
+/// The demo's scan geometry: 360 beams, one degree apart, 10 m.
+const DEMO_BEAMS: usize = 360;
+const DEMO_RANGE: f64 = 10.0;
+
+/// Recall by range and noise in the demo's geometry: for each pillar distance and range noise,
+/// 16 poses at that distance from a pillar (cycling through the seven, the pose free, the
+/// pillar's centre in line of sight, the heading random), a scan sampled from the beam model at
+/// each, the target pillar found when a landmark lies within 0.15 m of its centre. Returns
+/// (distance, sigma, found, reported, right) for each pair.
+fn recall_table(
+    distances: &[f64],
+    sigmas: &[f64],
+    seed: u64,
+) -> Vec<(f64, f64, usize, usize, usize)> {
+    let map = office();
+    let caster = ExactCaster::new(&map.grid, DEMO_RANGE, CasterOptions::default()).unwrap();
+    let geometry = ScanGeometry::new(ScanLayout::full_circle(DEMO_BEAMS, DEMO_RANGE)).unwrap();
+    let pillars: Vec<_> = map.pillars.iter().copied().collect();
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut out = Vec::new();
+    for &distance in distances {
+        // The poses first, shared by every noise level.
+        let mut poses = Vec::new();
+        let mut k = 0;
+        while poses.len() < 16 {
+            // The next pillar in turn (some have no free pose at some distances).
+            k += 1;
+            assert!(k < 100_000, "no free poses {distance} m from the pillars");
+            let p = pillars[k % pillars.len()];
+            let a = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let (x, y) = (p.x + distance * a.cos(), p.y + distance * a.sin());
+            let clear = (0..16).all(|j| {
+                let b = j as f64 * std::f64::consts::TAU / 16.0;
+                map.grid
+                    .state_at_world(x + 0.4 * b.cos(), y + 0.4 * b.sin())
+                    == Some(CellState::Free)
+            });
+            let toward = Pose2::new(x, y, (p.y - y).atan2(p.x - x));
+            if clear && f64::from(caster.cast(&toward)) >= distance - p.signature / 2.0 - 0.06 {
+                poses.push((Pose2::new(x, y, rng.random_range(-3.1..3.1)), p));
+            }
+        }
+        for &sigma in sigmas {
+            let model = BeamModel::new(BeamParams {
+                z_hit: 0.9,
+                z_short: 0.04,
+                z_max: 0.03,
+                z_rand: 0.03,
+                sigma_hit: sigma,
+                lambda_short: 0.5,
+                max_range: DEMO_RANGE,
+            })
+            .unwrap();
+            let options = ExtractOptions::default()
+                .with_sigma_range(sigma)
+                .with_radius_range((0.075, 0.25));
+            let (mut found, mut reported, mut right) = (0, 0, 0);
+            for (pose, target) in &poses {
+                let scan = model.sample_scan(&caster, &geometry, pose, &mut rng);
+                let ranges: Vec<f32> = (0..DEMO_BEAMS)
+                    .map(|k| match scan.reading(k) {
+                        sensor_models::raycast::Reading::Valid(z) => z,
+                        _ => f32::NAN,
+                    })
+                    .collect();
+                let points = ScanPoints {
+                    ranges: &ranges,
+                    angle_min: geometry.angle_min(),
+                    angle_increment: geometry.angle_increment(),
+                    range_min: geometry.range_min(),
+                    range_max: DEMO_RANGE,
+                };
+                let landmarks = extract(&points, &options).landmarks;
+                let centres: Vec<[f64; 2]> = landmarks
+                    .iter()
+                    .map(|c| {
+                        pose.transform_point([c.range * c.bearing.cos(), c.range * c.bearing.sin()])
+                    })
+                    .collect();
+                reported += centres.len();
+                right += centres
+                    .iter()
+                    .filter(|[x, y]| map.pillars.iter().any(|p| (p.x - x).hypot(p.y - y) < 0.15))
+                    .count();
+                if centres
+                    .iter()
+                    .any(|[x, y]| (target.x - x).hypot(target.y - y) < 0.15)
+                {
+                    found += 1;
+                }
+            }
+            out.push((distance, sigma, found, reported, right));
+        }
+    }
+    out
+}
+
+/// The goals in the demo's geometry (360 beams, one degree apart): the pillar 2.5 m away found
+/// in at least 12 of 16 scans at 2 cm of range noise, at 10 cm at least half as often, and at
+/// every noise level at least 95% of the landmarks reported within 0.15 m of a pillar's
+/// centre. Prints the recall table of docs/models.md (`-- --nocapture`).
+#[test]
+fn pillars_are_found_at_every_range_and_noise_in_the_demo_geometry() {
+    let sigmas = [0.02, 0.05, 0.1];
+    let table = recall_table(&[1.5, 2.5, 3.5, 5.0], &sigmas, 30);
+    eprintln!("| distance | sigma_hit | the pillar found | reported on a pillar |");
+    eprintln!("|---|---|---|---|");
+    for (d, s, found, reported, right) in &table {
+        eprintln!("| {d} m | {s} m | {found} of 16 | {right} of {reported} |");
+    }
+    let found_at = |d: f64, s: f64| {
+        table
+            .iter()
+            .find(|t| t.0 == d && t.1 == s)
+            .map(|t| t.2)
+            .unwrap()
+    };
+    let sharp = found_at(2.5, 0.02);
+    assert!(sharp >= 12, "2.5 m, 2 cm: {sharp} of 16");
+    let noisy = found_at(2.5, 0.1);
+    assert!(
+        2 * noisy >= sharp,
+        "2.5 m, 10 cm: {noisy} of 16 against {sharp}"
+    );
+    for s in sigmas {
+        let (reported, right) = table
+            .iter()
+            .filter(|t| t.1 == s)
+            .fold((0, 0), |(a, b), t| (a + t.3, b + t.4));
+        assert!(
+            right * 100 >= reported * 95,
+            "sigma {s}: {right} of {reported} on a pillar"
+        );
+    }
+}
