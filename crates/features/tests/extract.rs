@@ -55,6 +55,35 @@ fn an_analytic_pole_and_wall_are_recovered() {
     }
 }
 
+/// A pole too few beams wide for the circle's shape tests (six beams 1.15 degrees apart
+/// on a 0.3 m pole 2.5 m away), exact ranges: found as a narrow arc, its centre within 2 cm of
+/// the truth and its diameter within 2.5 beams' width (12 cm there) of 0.3 m; and again, as well,
+/// at every phase of the beams across it.
+#[test]
+fn a_pole_a_few_beams_wide_is_found_from_its_silhouettes() {
+    for shift in 0..8 {
+        let y = 0.3 + f64::from(shift) * 0.005;
+        let (ranges, angle_min, inc) = analytic_scan(120, [2.5, y], 0.15, 6.0);
+        let scan = ScanPoints {
+            ranges: &ranges,
+            angle_min,
+            angle_increment: inc,
+            range_min: 0.05,
+            range_max: 29.0,
+        };
+        let found = extract(&scan, &ExtractOptions::default().with_sigma_range(0.01));
+        assert_eq!(found.landmarks.len(), 1, "{found:?}");
+        let c = found.landmarks[0];
+        assert!(c.points < 8, "{c:?}");
+        let (x, yy) = (c.range * c.bearing.cos(), c.range * c.bearing.sin());
+        // A beam's width there: inc times the range, 5 cm.
+        let beam = inc * 2.5;
+        assert!((x - 2.5).hypot(yy - y) < 0.5 * beam, "shift {shift}: {c:?}");
+        assert!((c.signature - 0.3).abs() < beam, "shift {shift}: {c:?}");
+        assert!(c.covariance[0][0] > 0.0 && c.covariance[1][1] > 0.0 && c.covariance[2][2] > 0.0);
+    }
+}
+
 #[test]
 fn the_office_pillars_are_found_in_simulated_scans() {
     let map = office();

@@ -98,15 +98,15 @@ fn line_rms(points: &[[f64; 2]], sigma: f64) -> f64 {
 /// A free-standing run too short or too noisy for `circle_of`'s shape tests (a pillar a few
 /// beams wide, or an arc whose bulge is within the noise): a pole of the radius its silhouettes
 /// show. The run's beams, from its first to its last, span the pole's width to within a beam
-/// at each side, so the radius is about `beams dphi d / 2` at the centre's distance d; of five
-/// radii across that beam's width, the one whose circle's near side best explains the ranges
-/// is kept, and must lie in `radius_range`. The centre's bearing is midway between the
-/// silhouettes (range noise does not move it), its distance the ranges' plus the near side's
-/// depth. The range residuals must stay within `hypot(1.5 sigma, circle_rms)` RMS (noise and
-/// the shape's own departure from a circle in quadrature), and from [`NARROW_SHAPE_POINTS`]
-/// points on the arc must fit better than a line. Covariance: `sigma^2 / n` along the beam,
-/// the silhouettes' quantization across it (`dphi^2 / 24` in bearing) and in the diameter
-/// (`(dphi d)^2 / 6`).
+/// at each side, so the radius is about `beams dphi d / 2` at the centre's distance d, and the
+/// centre's bearing lies midway between the silhouettes to within half a beam (range noise
+/// moves neither). Of five bearings across half a beam and three radii across half a beam's
+/// width, the pair whose circle's near side best explains the ranges is kept (the radius must
+/// lie in `radius_range`; the distance is the ranges' plus the near side's depth). The range
+/// residuals must stay within `hypot(1.5 sigma, circle_rms)` RMS (noise and the shape's own
+/// departure from a circle in quadrature), and from [`NARROW_SHAPE_POINTS`] points on the arc
+/// must fit better than a line. Covariance: `sigma^2 / n` along the beam, the silhouettes'
+/// quantization across it (`dphi^2 / 24` in bearing) and in the diameter (`(dphi d)^2 / 6`).
 pub(super) fn narrow_arc_of(
     scan: &ScanPoints<'_>,
     run: &Run,
@@ -135,32 +135,36 @@ pub(super) fn narrow_arc_of(
     if points.len() >= 2 * options.circle_min_points && radius >= 3.0 * sigma {
         return None;
     }
-    // The centre's bearing: midway between the silhouettes (the first and last beams), which
-    // range noise does not move. Its range: each point's range plus the depth of the circle's
-    // near side below its centre along that beam, averaged.
+    // The centre's bearing: midway between the silhouettes (the first and last beams), to
+    // within half a beam; its radius, from their span, to within half a beam's width. Of five
+    // bearings and three radii across those intervals (a wider search of the radius trades it
+    // against the distance: a smaller circle nearer explains a few points as well), the pair
+    // whose circle's near side best explains the ranges.
     let first_angle = scan.angle_min + run.first as f64 * scan.angle_increment;
-    let bearing = sensor_models_maps::wrap_angle(
-        first_angle + 0.5 * (beams - 1) as f64 * scan.angle_increment,
-    );
-    let offsets: Vec<(f64, f64)> = points
+    let middle = first_angle + 0.5 * (beams - 1) as f64 * scan.angle_increment;
+    let ranges: Vec<(f64, f64)> = points
         .iter()
-        .map(|&[x, y]| {
-            (
-                sensor_models_maps::wrap_angle(y.atan2(x) - bearing),
-                x.hypot(y),
-            )
-        })
+        .map(|&[x, y]| (y.atan2(x), x.hypot(y)))
         .collect();
-    // The silhouettes fix the radius to within half a beam's width either way: the radius of
-    // five across that interval whose near side fits the ranges best.
-    let (radius, distance, rms) = (-2..=2)
-        .map(|k| radius + f64::from(k) * 0.25 * beam_width)
-        .filter(|&r| r > 0.0)
-        .map(|r| {
+    let mut best: Option<(f64, f64, f64, f64)> = None;
+    for j in -2..=2 {
+        let bearing = sensor_models_maps::wrap_angle(middle + f64::from(j) * 0.25 * dphi);
+        let offsets: Vec<(f64, f64)> = ranges
+            .iter()
+            .map(|&(a, r)| (sensor_models_maps::wrap_angle(a - bearing), r))
+            .collect();
+        for k in -1..=1 {
+            let r = radius + f64::from(k) * 0.25 * beam_width;
+            if r <= 0.0 {
+                continue;
+            }
             let (d, rms) = near_side_fit(&offsets, r, mean_range);
-            (r, d, rms)
-        })
-        .min_by(|a, b| a.2.total_cmp(&b.2))?;
+            if best.is_none_or(|b| rms < b.3) {
+                best = Some((bearing, r, d, rms));
+            }
+        }
+    }
+    let (bearing, radius, distance, rms) = best?;
     // The noise and the shape's own departure from a circle (`circle_rms`: a pillar drawn in
     // cells) add in quadrature.
     if rms > (1.5 * sigma).hypot(options.circle_rms) || !(lo..=hi).contains(&radius) {
