@@ -470,6 +470,31 @@ fn global_nearest_neighbour_equals_brute_force() {
     }
 }
 
+/// Each landmark measured once from `truth`, range and bearing noise `(sigma_r, sigma_b)`.
+fn noisy_measurements(
+    model: &FeatureModel,
+    truth: &Pose2,
+    landmarks: &[Landmark],
+    (sigma_r, sigma_b): (f64, f64),
+    rng: &mut StdRng,
+) -> Vec<Measurement> {
+    let (nr, nb) = (
+        Normal::new(0.0, sigma_r).unwrap(),
+        Normal::new(0.0, sigma_b).unwrap(),
+    );
+    landmarks
+        .iter()
+        .map(|l| {
+            let e = model.expected(truth, l);
+            Measurement {
+                range: e.range + nr.sample(rng),
+                bearing: e.bearing + nb.sample(rng),
+                signature: 0.0,
+            }
+        })
+        .collect()
+}
+
 #[test]
 fn large_associations_stay_within_their_work_bound_and_pair_everything() {
     // 400 landmarks on a 2 m grid, each measured once from the centre, the pose known to 0.3 m
@@ -494,21 +519,7 @@ fn large_associations_stay_within_their_work_bound_and_pair_everything() {
         })
         .collect();
     let truth = Pose2::new(19.0, 19.0, 0.3);
-    let (nr, nb) = (
-        Normal::new(0.0, 0.05).unwrap(),
-        Normal::new(0.0, 0.01).unwrap(),
-    );
-    let z: Vec<Measurement> = landmarks
-        .iter()
-        .map(|l| {
-            let e = model.expected(&truth, l);
-            Measurement {
-                range: e.range + nr.sample(&mut rng),
-                bearing: e.bearing + nb.sample(&mut rng),
-                signature: 0.0,
-            }
-        })
-        .collect();
+    let z = noisy_measurements(&model, &truth, &landmarks, (0.05, 0.01), &mut rng);
     let map = LandmarkMap::new(landmarks).unwrap();
     let cov = Matrix3::from_diagonal(&Vector3::new(0.09, 0.09, 3f64.to_radians().powi(2)));
     let estimate = Pose2::new(19.05, 18.95, 0.305);
@@ -561,21 +572,7 @@ fn a_uniform_field_of_1500_landmarks_is_associated_within_the_work_bound() {
         })
         .collect();
     let truth = Pose2::new(side / 2.0, side / 2.0, 0.3);
-    let (nr, nb) = (
-        Normal::new(0.0, 0.1).unwrap(),
-        Normal::new(0.0, 0.01).unwrap(),
-    );
-    let z: Vec<Measurement> = landmarks
-        .iter()
-        .map(|l| {
-            let e = model.expected(&truth, l);
-            Measurement {
-                range: e.range + nr.sample(&mut rng),
-                bearing: e.bearing + nb.sample(&mut rng),
-                signature: 0.0,
-            }
-        })
-        .collect();
+    let z = noisy_measurements(&model, &truth, &landmarks, (0.1, 0.01), &mut rng);
     let map = LandmarkMap::new(landmarks).unwrap();
     let sigma = Vector3::new(0.2, 0.2, 0.03);
     let cov = Matrix3::from_diagonal(&sigma.component_mul(&sigma));

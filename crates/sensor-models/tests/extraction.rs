@@ -23,6 +23,27 @@ struct Tally {
     false_positives: Vec<String>,
 }
 
+/// A sampled scan's readings, the invalid ones NaN (what `extract` takes for no point).
+fn valid_ranges(scan: &sensor_models::raycast::RangeScan, beams: usize) -> Vec<f32> {
+    (0..beams)
+        .map(|k| match scan.reading(k) {
+            sensor_models::raycast::Reading::Valid(z) => z,
+            _ => f32::NAN,
+        })
+        .collect()
+}
+
+/// `ranges` in `geometry`'s layout as the extractor's input.
+fn scan_points<'a>(ranges: &'a [f32], geometry: &ScanGeometry, range_max: f64) -> ScanPoints<'a> {
+    ScanPoints {
+        ranges,
+        angle_min: geometry.angle_min(),
+        angle_increment: geometry.angle_increment(),
+        range_min: geometry.range_min(),
+        range_max,
+    }
+}
+
 fn free_poses(map: &OfficeMap, n: usize, rng: &mut StdRng) -> Vec<Pose2> {
     let grid = &map.grid;
     let mut poses = Vec::new();
@@ -67,19 +88,8 @@ fn run(sigma: f64, poses: &[Pose2], seed: u64) -> Tally {
     };
     for pose in poses {
         let scan = model.sample_scan(&caster, &geometry, pose, &mut rng);
-        let ranges: Vec<f32> = (0..BEAMS)
-            .map(|k| match scan.reading(k) {
-                sensor_models::raycast::Reading::Valid(z) => z,
-                _ => f32::NAN,
-            })
-            .collect();
-        let points = ScanPoints {
-            ranges: &ranges,
-            angle_min: geometry.angle_min(),
-            angle_increment: geometry.angle_increment(),
-            range_min: geometry.range_min(),
-            range_max: MAX_RANGE,
-        };
+        let ranges = valid_ranges(&scan, BEAMS);
+        let points = scan_points(&ranges, &geometry, MAX_RANGE);
         let found = extract(&points, &options);
         let centres: Vec<[f64; 2]> = found
             .landmarks
@@ -221,19 +231,8 @@ fn recall_table(
             let (mut found, mut reported, mut right) = (0, 0, 0);
             for (pose, target) in &poses {
                 let scan = model.sample_scan(&caster, &geometry, pose, &mut rng);
-                let ranges: Vec<f32> = (0..DEMO_BEAMS)
-                    .map(|k| match scan.reading(k) {
-                        sensor_models::raycast::Reading::Valid(z) => z,
-                        _ => f32::NAN,
-                    })
-                    .collect();
-                let points = ScanPoints {
-                    ranges: &ranges,
-                    angle_min: geometry.angle_min(),
-                    angle_increment: geometry.angle_increment(),
-                    range_min: geometry.range_min(),
-                    range_max: DEMO_RANGE,
-                };
+                let ranges = valid_ranges(&scan, DEMO_BEAMS);
+                let points = scan_points(&ranges, &geometry, DEMO_RANGE);
                 let landmarks = extract(&points, &options).landmarks;
                 let centres: Vec<[f64; 2]> = landmarks
                     .iter()
