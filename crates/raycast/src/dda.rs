@@ -46,9 +46,47 @@ pub(crate) fn traverse(
     t0: f64,
     t_limit: f64,
 ) -> Option<f64> {
+    traverse_table::<CastGridCodes>(grid.padded().0, grid, ray, stepper, t0, t_limit)
+}
+
+/// What a byte of a table laid out as the cast grid's padded cells means to a traversal.
+pub(crate) trait CellCodes {
+    /// Rays pass through.
+    fn is_free(cell: u8) -> bool;
+    /// Rays stop here and hit; a byte neither free nor an obstacle (the border) ends the walk
+    /// without a hit.
+    fn is_obstacle(cell: u8) -> bool;
+}
+
+/// The cast grid's own bytes: [`FREE_CELL`], [`OBSTACLE_CELL`], and the border.
+pub(crate) struct CastGridCodes;
+
+impl CellCodes for CastGridCodes {
+    #[inline(always)]
+    fn is_free(cell: u8) -> bool {
+        cell == FREE_CELL
+    }
+    #[inline(always)]
+    fn is_obstacle(cell: u8) -> bool {
+        cell == OBSTACLE_CELL
+    }
+}
+
+/// [`traverse`] over `cells`, a table with the cast grid's padded layout (same size and
+/// stride, a border all round) whose bytes mean what `C` says: a caster that keeps more per
+/// cell than the obstacle bit walks its own table and touches one table, not two.
+#[inline]
+pub(crate) fn traverse_table<C: CellCodes>(
+    cells: &[u8],
+    grid: &CastGrid,
+    ray: &GridRay,
+    stepper: &Stepper,
+    t0: f64,
+    t_limit: f64,
+) -> Option<f64> {
     let g = grid.geometry();
     let (w, h) = (g.width(), g.height());
-    let (cells, _) = grid.padded();
+    debug_assert_eq!(cells.len(), grid.padded().0.len(), "the cast grid's layout");
     let pu = ray.u + t0 * ray.cos;
     let pv = ray.v + t0 * ray.sin;
     if !(pu >= 0.0 && pv >= 0.0 && pu < w as f64 && pv < h as f64) {
@@ -58,7 +96,7 @@ pub(crate) fn traverse(
     let cx = ((pu as i32) as usize).min(w - 1);
     let cy = ((pv as i32) as usize).min(h - 1);
     let mut index = grid.padded_index(cx, cy);
-    if cells[index] == OBSTACLE_CELL {
+    if C::is_obstacle(cells[index]) {
         return Some(t0);
     }
     // Parameter of the next vertical and horizontal cell boundaries.
@@ -103,8 +141,8 @@ pub(crate) fn traverse(
             return None;
         }
         let cell = cells[index];
-        if cell != FREE_CELL {
-            return (cell == OBSTACLE_CELL).then_some(t);
+        if !C::is_free(cell) {
+            return C::is_obstacle(cell).then_some(t);
         }
     }
 }

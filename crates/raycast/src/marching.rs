@@ -2,15 +2,16 @@
 
 use sensor_models_maps::{DistanceField, DistanceOptions, OccupancyGrid, Pose2, wrap_angle};
 
-use crate::caster::{CastGrid, GridRay, RangeCaster, UnknownCells, batch_in_chunks};
-use crate::dda::{Stepper, traverse};
+use crate::caster::{CastGrid, GridRay, OBSTACLE_CELL, RangeCaster, UnknownCells};
+use crate::dda::{CellCodes, Stepper, traverse_table};
 use crate::error::RaycastError;
 use crate::method::CasterOptions;
 use sensor_models_core::ScanGeometry;
 use sensor_models_core::sin_cos;
 
-/// Leaps shorter than this many cells are not worth it: the exact traversal takes over.
-const LEAP_MIN: f64 = 1.0;
+/// Leaps shorter than this many cells are not worth it: the exact traversal takes over (a
+/// quarter cell, the table's resolution: measured best on W1 and W2 against a half and one).
+const LEAP_MIN: f64 = 0.25;
 /// Length (cells) of each stretch the exact traversal covers near obstacles (6: measured best
 /// on W1 and W2 among 3 to 10; shorter stretches hand back and forth too often along walls).
 const NEAR_STRETCH: f64 = 6.0;
@@ -25,18 +26,53 @@ const CLEARANCE_SLACK: f32 = std::f32::consts::SQRT_2 + 1e-4;
 ///
 /// From a point `p` in cell `c`, no obstacle cell comes closer than `d(c) - sqrt(2)` cells, where
 /// `d(c)` is the centre-to-centre distance field; so the march leaps that far along the ray
-/// without missing anything. Where the bound drops below one cell (near walls, grazing rays) it
-/// hands a short stretch to the exact traversal, then resumes leaping. The result equals
+/// without missing anything. Where the bound drops below a quarter cell (near walls, grazing
+/// rays) it hands a short stretch to the exact traversal, then resumes leaping. The result equals
 /// [`crate::ExactCaster`]'s up to rounding: range_libc's ray marching (fixed `0.999 d` steps,
 /// no exact finish) errs by 0.67 cells at the median; this one does not err.
 ///
 /// Memory: the obstacle bytes plus one byte of clearance per cell.
+///
+/// Speed (docs/benchmarks.md measures it): a march is a chain of dependent reads, each a likely
+/// cache miss on a map larger than the processor's L2, so rays are marched 16 at a time
+/// and many scans as one stream of rays; a batch reads each start's cell once for both the
+/// obstacle test and the first leap, and a scan's beams share their first leap.
 #[derive(Clone, Debug)]
 pub struct MarchingCaster {
     grid: CastGrid,
-    /// Clearance lower bound per cell in quarter cells, rounded down and capped at 255:
-    /// `floor(4 max(0, d - sqrt(2)))`. One byte a cell keeps the table in cache.
-    clearance: Vec<u8>,
+    /// One byte per cell in the cast grid's padded layout, read both by the leaps and by the
+    /// exact stretches ([`MarchCodes`]): the cells a stretch walks are those whose clearance the
+    /// leaps just read, already in cache. One byte a cell keeps the table small.
+    table: Vec<u8>,
+}
+
+/// The bytes of [`MarchingCaster`]'s table: [`MarchCodes::OBSTACLE`], [`MarchCodes::OUTSIDE`]
+/// (the border), or a free cell's clearance lower bound in quarter cells plus
+/// [`MarchCodes::FREE_FROM`]: `2 + floor(4 max(0, d - sqrt(2)))`, capped at 255.
+struct MarchCodes;
+
+impl MarchCodes {
+    const OBSTACLE: u8 = 0;
+    const OUTSIDE: u8 = 1;
+    const FREE_FROM: u8 = 2;
+
+    /// The leap in cells a byte allows: negative for an obstacle or the border, so that the
+    /// march hands them to the exact stretch (which stops there).
+    #[inline(always)]
+    fn leap(cell: u8) -> f64 {
+        (f64::from(cell) - f64::from(Self::FREE_FROM)) * 0.25
+    }
+}
+
+impl CellCodes for MarchCodes {
+    #[inline(always)]
+    fn is_free(cell: u8) -> bool {
+        cell >= Self::FREE_FROM
+    }
+    #[inline(always)]
+    fn is_obstacle(cell: u8) -> bool {
+        cell == Self::OBSTACLE
+    }
 }
 
 impl MarchingCaster {
@@ -58,28 +94,38 @@ impl MarchingCaster {
                 .with_unknown_is_occupied(unknown == UnknownCells::Occupied),
         );
         let inv = (1.0 / grid.geometry().resolution()) as f32;
-        let clearance = field
-            .distances()
-            .iter()
-            .map(|&d| {
-                let quarters = 4.0 * (d * inv - CLEARANCE_SLACK);
-                // An obstacle-free map has infinite clearance: the cap.
-                if quarters.is_nan() {
-                    0
+        let free_levels = f32::from(255 - MarchCodes::FREE_FROM);
+        let (padded, stride) = cast.padded();
+        let mut table = vec![MarchCodes::OUTSIDE; padded.len()];
+        let width = grid.geometry().width();
+        for (row, distances) in field.distances().chunks(width).enumerate() {
+            let start = (row + 1) * stride + 1;
+            let cells = &padded[start..start + width];
+            for ((byte, &d), &cell) in table[start..start + width]
+                .iter_mut()
+                .zip(distances)
+                .zip(cells)
+            {
+                *byte = if cell == OBSTACLE_CELL {
+                    MarchCodes::OBSTACLE
                 } else {
-                    quarters.clamp(0.0, 255.0) as u8
-                }
-            })
-            .collect();
-        Ok(Self {
-            grid: cast,
-            clearance,
-        })
+                    let quarters = 4.0 * (d * inv - CLEARANCE_SLACK);
+                    // An obstacle-free map has infinite clearance: the cap.
+                    let level = if quarters.is_nan() {
+                        0.0
+                    } else {
+                        quarters.clamp(0.0, free_levels)
+                    };
+                    MarchCodes::FREE_FROM + level as u8
+                };
+            }
+        }
+        Ok(Self { grid: cast, table })
     }
 }
 
-/// Rays marched side by side (16: measured best on W1 among 4 to 32; each march is a chain of
-/// dependent reads, and more chains in flight hide more of their latency).
+/// Rays marched side by side (16: within 2% of the best on W1 and W2 among 4 to 32; each march
+/// is a chain of dependent reads, and more chains in flight hide more of their latency).
 const LANES: usize = 16;
 
 /// One ray's march in progress.
@@ -122,19 +168,15 @@ impl MarchingCaster {
             m.result = max;
             return false;
         }
-        // The cell by rounding pu - 0.5 to nearest (adding 1.5 * 2^52 leaves the whole number
-        // in the low bits: three instructions, where a saturating conversion takes a dozen). On
-        // a cell edge this may pick the neighbour below, which is as good: the clearance bound
-        // of a cell holds on its closed square.
-        let round = |x: f64| ((x - 0.5) + ROUND_F64).to_bits() as u32 as usize;
-        let i = round(pv) * w + round(pu);
-        let leap = f64::from(self.clearance[i]) * 0.25;
+        let leap = MarchCodes::leap(self.table[self.table_index(pu, pv)]);
         if leap >= LEAP_MIN {
             m.t += leap;
             return true;
         }
         let stop = (m.t + NEAR_STRETCH).min(t_end);
-        if let Some(te) = traverse(&self.grid, &m.ray, &m.stepper, m.t, stop) {
+        let found =
+            traverse_table::<MarchCodes>(&self.table, &self.grid, &m.ray, &m.stepper, m.t, stop);
+        if let Some(te) = found {
             m.result = ((te * g.resolution()) as f32).min(max);
             return false;
         }
@@ -142,12 +184,31 @@ impl MarchingCaster {
         true
     }
 
-    /// Marches rays `ray_of(0..n)` (`Err(range)`: answered without a march) into `out`,
-    /// [`LANES`] at a time.
+    /// The parameter a march from grid point (u, v) starts at: its first leap, which depends
+    /// on the point alone (rays from one point share it), or 0.
+    #[inline(always)]
+    fn first_leap(&self, u: f64, v: f64) -> f64 {
+        let leap = MarchCodes::leap(self.table[self.table_index(u, v)]);
+        if leap >= LEAP_MIN { leap } else { 0.0 }
+    }
+
+    /// The table index of the cell of grid point (pu, pv), which must be on the grid: pu + 0.5
+    /// rounded to nearest (adding 1.5 * 2^52 leaves the whole number in the low bits: three
+    /// instructions, where a saturating conversion takes a dozen). On a cell edge this may pick
+    /// the neighbour below, which is as good: the clearance bound of a cell holds on its closed
+    /// square.
+    #[inline(always)]
+    fn table_index(&self, pu: f64, pv: f64) -> usize {
+        let round = |x: f64| ((x + 0.5) + ROUND_F64).to_bits() as u32 as usize;
+        round(pv) * self.grid.padded().1 + round(pu)
+    }
+
+    /// Marches rays `ray_of(0..n)` (`Ok((ray, t))`: marched from parameter `t`, a first leap
+    /// already taken; `Err(range)`: answered without a march) into `out`, [`LANES`] at a time.
     fn march_many(
         &self,
         n: usize,
-        ray_of: impl Fn(usize) -> Result<GridRay, f32>,
+        ray_of: impl Fn(usize) -> Result<(GridRay, f64), f32>,
         out: &mut [f32],
     ) {
         let stride = self.grid.padded().1;
@@ -171,8 +232,10 @@ impl MarchingCaster {
                 let i = *next;
                 *next += 1;
                 match ray_of(i) {
-                    Ok(ray) => {
-                        *slot = (i, March::new(ray, stride));
+                    Ok((ray, t)) => {
+                        let mut march = March::new(ray, stride);
+                        march.t = t;
+                        *slot = (i, march);
                         return true;
                     }
                     Err(range) => out[i] = range,
@@ -211,10 +274,92 @@ impl MarchingCaster {
             poses.len(),
             |i| {
                 let start = frame.start(&poses[i]);
-                if self.grid.is_obstacle_start(&start) {
+                if !start.fast {
+                    let ray = self.grid.ray(&poses[i]).ok_or(max)?;
+                    return Ok((ray, self.first_leap(ray.u, ray.v)));
+                }
+                // One read of the start's own cell (its column and row by floor, as the
+                // exact traversal takes them) answers both: an obstacle, or the first leap.
+                let code = self.table[start.cell + 2 * start.row + frame.columns + 3];
+                if code == MarchCodes::OBSTACLE {
                     return Err(0.0);
                 }
-                self.grid.ray(&poses[i]).ok_or(max)
+                let (sin, cos) = sin_cos(start.heading);
+                let ray = GridRay {
+                    u: start.u,
+                    v: start.v,
+                    cos,
+                    sin,
+                    heading: start.heading,
+                };
+                let leap = MarchCodes::leap(code);
+                Ok((ray, if leap >= LEAP_MIN { leap } else { 0.0 }))
+            },
+            out,
+        );
+    }
+}
+
+/// Where every beam of one robot's scan starts: the sensor's grid point, the rotation of the
+/// scan's directions into the grid's frame, and the first leap (the same for all of them).
+#[derive(Clone, Copy)]
+struct ScanStart {
+    u: f64,
+    v: f64,
+    cos: f64,
+    sin: f64,
+    first: f64,
+}
+
+impl MarchingCaster {
+    /// Expected scans of `robots` (`beams.len()` ranges each, robot after robot) marched as one
+    /// stream of rays, so that the lanes stay full across robots rather than draining at the
+    /// end of each scan.
+    fn scans_serial(
+        &self,
+        robots: &[Pose2],
+        scan: &ScanGeometry,
+        beams: &[usize],
+        out: &mut [f32],
+    ) {
+        let n = beams.len();
+        if n == 0 {
+            return;
+        }
+        let origin_theta = self.grid.geometry().origin().theta;
+        // Per robot: the sensor's grid point, the rotation of the scan's directions, and the
+        // first leap (the same for every beam from one point).
+        let starts: Vec<Option<ScanStart>> = robots
+            .iter()
+            .map(|robot| {
+                let (u, v, _) = self.grid.start(&scan.sensor_in_world(robot))?;
+                let (sin, cos) = sin_cos(wrap_angle(robot.theta - origin_theta));
+                let first = self.first_leap(u, v);
+                Some(ScanStart {
+                    u,
+                    v,
+                    cos,
+                    sin,
+                    first,
+                })
+            })
+            .collect();
+        let directions = scan.directions();
+        let max = self.grid.max_range();
+        self.march_many(
+            robots.len() * n,
+            |i| {
+                let (robot, beam) = (i / n, i % n);
+                let start = starts[robot].ok_or(max)?;
+                let [c, s] = directions[beams[beam]];
+                let ray = GridRay {
+                    u: start.u,
+                    v: start.v,
+                    cos: start.cos * c - start.sin * s,
+                    sin: start.sin * c + start.cos * s,
+                    heading: 0.0,
+                };
+                Ok((ray, start.first))
             },
             out,
         );
@@ -233,42 +378,13 @@ impl RangeCaster for MarchingCaster {
         m.result
     }
 
-    /// Chunks of [`Self::cast_batch_serial`], in parallel with the `parallel` feature.
-    fn cast_batch(&self, poses: &[Pose2], out: &mut [f32]) {
-        batch_in_chunks(poses, out, |p, o| self.cast_batch_serial(p, o));
-    }
-
-    fn expected_scan(&self, robot: &Pose2, scan: &ScanGeometry, beams: &[usize], out: &mut [f32]) {
-        assert_eq!(beams.len(), out.len(), "one output per beam");
-        let sensor = scan.sensor_in_world(robot);
-        let Some((u, v, _)) = self.grid.start(&sensor) else {
-            out.fill(self.grid.max_range());
-            return;
-        };
-        let turn = wrap_angle(robot.theta - self.grid.geometry().origin().theta);
-        let (st, ct) = sin_cos(turn);
-        let directions = scan.directions();
-        self.march_many(
-            beams.len(),
-            |i| {
-                let [c, s] = directions[beams[i]];
-                Ok(GridRay {
-                    u,
-                    v,
-                    cos: ct * c - st * s,
-                    sin: st * c + ct * s,
-                    heading: 0.0,
-                })
-            },
-            out,
-        );
-    }
+    crate::caster::batched_caster_methods!(4096, 32);
 
     fn name(&self) -> &'static str {
         "ray-marching"
     }
 
     fn memory_bytes(&self) -> usize {
-        self.grid.memory_bytes() + self.clearance.len()
+        self.grid.memory_bytes() + self.table.len()
     }
 }

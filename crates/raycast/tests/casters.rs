@@ -322,3 +322,53 @@ fn lookup_table_refuses_past_its_budget() {
         .unwrap();
     assert!(err.to_string().contains("over the budget"), "{err}");
 }
+
+#[test]
+fn ray_marching_equals_the_exact_traversal_ray_by_ray() {
+    let mut rng = StdRng::seed_from_u64(12);
+    for trial in 0..6 {
+        let grid = random_grid(&mut rng, 80, 60, 0.05, Pose2::new(-1.0, 2.0, 0.0));
+        let exact = ExactCaster::new(&grid, 3.0, CasterOptions::default()).unwrap();
+        let marching = build_caster(
+            CasterKind::RayMarching,
+            &grid,
+            3.0,
+            CasterOptions::default(),
+        )
+        .unwrap();
+        let g = grid.geometry();
+        // Random starts, and starts exactly on cell edges and corners (where the start's cell
+        // is the one above and to the right, as for the exact traversal), beside obstacles too.
+        let mut rays: Vec<Pose2> = (0..3000)
+            .map(|k| {
+                let (mut u, mut v) = (
+                    rng.random_range(0.0..g.width() as f64),
+                    rng.random_range(0.0..g.height() as f64),
+                );
+                if k % 3 == 0 {
+                    u = u.floor();
+                }
+                if k % 4 == 0 {
+                    v = v.floor();
+                }
+                let [x, y] = g.grid_to_world(u, v);
+                Pose2::new(x, y, rng.random_range(-PI..PI))
+            })
+            .collect();
+        rays.push(Pose2::new(f64::NAN, 0.0, 0.0));
+        let mut got = vec![0.0; rays.len()];
+        marching.cast_batch(&rays, &mut got);
+        for (ray, &range) in rays.iter().zip(&got) {
+            let want = exact.cast(ray);
+            assert!(
+                (range - want).abs() < 1e-4,
+                "trial {trial} {ray:?}: marching {range} vs exact {want}"
+            );
+            assert_eq!(
+                marching.cast(ray),
+                range,
+                "{ray:?}: one ray against the batch"
+            );
+        }
+    }
+}
