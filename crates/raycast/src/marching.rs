@@ -47,8 +47,9 @@ pub struct MarchingCaster {
 }
 
 /// The bytes of [`MarchingCaster`]'s table: [`MarchCodes::OBSTACLE`], [`MarchCodes::OUTSIDE`]
-/// (the border), or a free cell's clearance lower bound in quarter cells plus
-/// [`MarchCodes::FREE_FROM`]: `2 + floor(4 max(0, d - sqrt(2)))`, capped at 255.
+/// (the border), or [`MarchCodes::FREE_FROM`] plus the level of a free cell's clearance lower
+/// bound `max(0, d - sqrt(2))` cells, rounded down: quarter cells up to 40 cells, then steps of
+/// 2 cells up to 226 ([`LEAPS`] holds each level's leap).
 struct MarchCodes;
 
 impl MarchCodes {
@@ -60,9 +61,47 @@ impl MarchCodes {
     /// march hands them to the exact stretch (which stops there).
     #[inline(always)]
     fn leap(cell: u8) -> f64 {
-        (f64::from(cell) - f64::from(Self::FREE_FROM)) * 0.25
+        LEAPS[cell as usize]
+    }
+
+    /// The code of a free cell whose clearance lower bound is `cells` (rounded down to a level).
+    fn of_clearance(cells: f32) -> u8 {
+        let level = if cells.is_nan() {
+            // An obstacle-free map has infinite clearance: the cap.
+            253.0
+        } else if cells < LINEAR_CELLS as f32 {
+            (4.0 * cells.max(0.0)).floor()
+        } else {
+            (LINEAR_LEVELS as f32 + ((cells - LINEAR_CELLS as f32) / COARSE_STEP as f32).floor())
+                .min(253.0)
+        };
+        Self::FREE_FROM + level as u8
     }
 }
+
+/// Free levels below this many cells are quarter cells apart; above, [`COARSE_STEP`] cells
+/// (leaps in the open are long and lose little by the coarser step; 40 and 2 were within noise
+/// of 16 to 40 cells and 1 to 4 on W1 and W2).
+const LINEAR_CELLS: usize = 40;
+const LINEAR_LEVELS: usize = 4 * LINEAR_CELLS;
+const COARSE_STEP: usize = 2;
+
+/// The leap of every code (negative for the obstacle and border codes). A read of this table
+/// (in the L1 cache) is the shortest way from the byte to its leap: a march's steps form a chain
+/// of dependent operations, and a shorter chain is a faster march.
+const LEAPS: [f64; 256] = {
+    let mut leaps = [-1.0; 256];
+    let mut level = 0;
+    while level < 254 {
+        leaps[level + 2] = if level < LINEAR_LEVELS {
+            level as f64 * 0.25
+        } else {
+            (LINEAR_CELLS + (level - LINEAR_LEVELS) * COARSE_STEP) as f64
+        };
+        level += 1;
+    }
+    leaps
+};
 
 impl CellCodes for MarchCodes {
     #[inline(always)]
@@ -94,7 +133,6 @@ impl MarchingCaster {
                 .with_unknown_is_occupied(unknown == UnknownCells::Occupied),
         );
         let inv = (1.0 / grid.geometry().resolution()) as f32;
-        let free_levels = f32::from(255 - MarchCodes::FREE_FROM);
         let (padded, stride) = cast.padded();
         let mut table = vec![MarchCodes::OUTSIDE; padded.len()];
         let width = grid.geometry().width();
@@ -109,14 +147,7 @@ impl MarchingCaster {
                 *byte = if cell == OBSTACLE_CELL {
                     MarchCodes::OBSTACLE
                 } else {
-                    let quarters = 4.0 * (d * inv - CLEARANCE_SLACK);
-                    // An obstacle-free map has infinite clearance: the cap.
-                    let level = if quarters.is_nan() {
-                        0.0
-                    } else {
-                        quarters.clamp(0.0, free_levels)
-                    };
-                    MarchCodes::FREE_FROM + level as u8
+                    MarchCodes::of_clearance(d * inv - CLEARANCE_SLACK)
                 };
             }
         }
@@ -386,5 +417,39 @@ impl RangeCaster for MarchingCaster {
 
     fn memory_bytes(&self) -> usize {
         self.grid.memory_bytes() + self.table.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_code_never_leaps_past_its_clearance_and_loses_at_most_a_level() {
+        for k in 0..=30_000 {
+            let clearance = k as f32 * 0.01;
+            let leap = MarchCodes::leap(MarchCodes::of_clearance(clearance));
+            let step = if clearance < LINEAR_CELLS as f32 {
+                0.25
+            } else {
+                COARSE_STEP as f64
+            };
+            let cap = LEAPS[255];
+            assert!(
+                leap <= f64::from(clearance) + 1e-9,
+                "{clearance}: leap {leap}"
+            );
+            assert!(
+                leap > f64::from(clearance).min(cap) - step - 1e-6,
+                "{clearance}: leap {leap}, a level is {step}"
+            );
+        }
+        assert_eq!(MarchCodes::leap(MarchCodes::of_clearance(-0.3)), 0.0);
+        assert_eq!(
+            MarchCodes::leap(MarchCodes::of_clearance(f32::NAN)),
+            LEAPS[255]
+        );
+        assert!(MarchCodes::leap(MarchCodes::OBSTACLE) < 0.0);
+        assert!(MarchCodes::leap(MarchCodes::OUTSIDE) < 0.0);
     }
 }
