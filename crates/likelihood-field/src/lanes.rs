@@ -83,15 +83,18 @@ pub(crate) fn sum_nearest(
     let mut at = [0i32; LANES];
     for (xs, ys) in endpoints.xs.chunks(LANES).zip(endpoints.ys.chunks(LANES)) {
         let at = &mut at[..xs.len()];
-        // One simple loop over the chunk: the compiler vectorizes it.
+        // One simple loop over the chunk, the endpoints off the map counted in it: the
+        // compiler vectorizes it.
+        let mut outside_here = 0u32;
         for ((a, &x), &y) in at.iter_mut().zip(xs).zip(ys) {
             let du = ((fu + c * x - s * y) + ROUNDING) - ROUNDING;
             let dv = ((fv + s * x + c * y) + ROUNDING) - ROUNDING;
             let inside = (du >= lo_u) & (du < hi_u) & (dv >= lo_v) & (dv < hi_v);
             let offset = ((dv * wf + du) + ROUNDING).to_bits() as i32 - ROUNDING_BITS;
             *a = if inside { base + offset } else { outside };
+            outside_here += u32::from(!inside);
         }
-        off_map += at.iter().filter(|&&a| a == outside).count();
+        off_map += outside_here as usize;
         // The reads, into four sums (shorter chains of dependent additions).
         let mut quads = at.chunks_exact(4);
         for quad in &mut quads {
