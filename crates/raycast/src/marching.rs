@@ -64,6 +64,14 @@ impl MarchCodes {
         LEAPS[cell as usize]
     }
 
+    /// The parameter a march from a cell of this byte starts at: its leap, or 0 where the cell
+    /// allows none.
+    #[inline(always)]
+    fn start(cell: u8) -> f64 {
+        let leap = Self::leap(cell);
+        if leap >= LEAP_MIN { leap } else { 0.0 }
+    }
+
     /// The code of a free cell whose clearance lower bound is `cells` (rounded down to a level).
     fn of_clearance(cells: f32) -> u8 {
         let level = if cells.is_nan() {
@@ -219,8 +227,7 @@ impl MarchingCaster {
     /// on the point alone (rays from one point share it), or 0.
     #[inline(always)]
     fn first_leap(&self, u: f64, v: f64) -> f64 {
-        let leap = MarchCodes::leap(self.table[self.table_index(u, v)]);
-        if leap >= LEAP_MIN { leap } else { 0.0 }
+        MarchCodes::start(self.table[self.table_index(u, v)])
     }
 
     /// The table index of the cell of grid point (pu, pv), which must be on the grid: pu + 0.5
@@ -323,8 +330,7 @@ impl MarchingCaster {
                     sin,
                     heading: start.heading,
                 };
-                let leap = MarchCodes::leap(code);
-                Ok((ray, if leap >= LEAP_MIN { leap } else { 0.0 }))
+                Ok((ray, MarchCodes::start(code)))
             },
             out,
         );
